@@ -1,0 +1,3 @@
+//! Trim (and, later, linearization and controllers) on the analytic model.
+
+pub mod trim;

@@ -1,0 +1,151 @@
+//! Static trim: for a pose ξ* = [p, 0, 0, ψ, q] at rest, the inputs F* with f(x*, F*) = 0,
+//! i.e. u(ξ*, F*) = g(ξ*) (ξ̇ = 0 removes C ξ̇). u is linear in F, so F* solves
+//! G(ξ*) F = g(ξ*) with G = ∂u/∂F, by least squares; a pose that cannot be held (a residual
+//! left over) or that needs inputs beyond their limits is an error naming the input.
+
+use crate::model::Model;
+use crate::state::StateLayout;
+use crate::vehicle::Vehicle;
+use nalgebra::{DMatrix, DVector};
+
+/// Bounds of every input, F = [T₁ … T₄, τ₁ … τ_n].
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputLimits {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    /// Input names for messages ("rotor_1", "joint_2", …).
+    pub names: Vec<String>,
+}
+
+impl InputLimits {
+    /// Thrust limits from the rotors, torque limits ±effort from the joints.
+    pub fn from_vehicle(vehicle: &Vehicle) -> Self {
+        let mut lower = Vec::new();
+        let mut upper = Vec::new();
+        let mut names = Vec::new();
+        for r in &vehicle.rotors {
+            lower.push(r.thrust_min);
+            upper.push(r.thrust_max);
+            names.push(r.name.clone());
+        }
+        for j in &vehicle.joints {
+            lower.push(-j.limits.effort);
+            upper.push(j.limits.effort);
+            names.push(j.name.clone());
+        }
+        Self {
+            lower,
+            upper,
+            names,
+        }
+    }
+}
+
+/// The equilibrium: state x*, inputs F* and the residual |f(x*, F*)|∞.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trim {
+    pub state: Vec<f64>,
+    pub inputs: Vec<f64>,
+    pub residual: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrimError {
+    #[error("infeasible trim: {input} needs {value:.6} but its limits are [{lower}, {upper}] ({excess:.6} beyond)")]
+    InputOutOfRange {
+        input: String,
+        value: f64,
+        lower: f64,
+        upper: f64,
+        excess: f64,
+    },
+    #[error("infeasible trim: the pose cannot be held level at rest (unbalanced generalized force {residual:.3e} on {channel})")]
+    Unbalanced { channel: String, residual: f64 },
+    #[error("infeasible trim: the input map is singular (rank {rank} of {needed})")]
+    SingularInputMap { rank: usize, needed: usize },
+    #[error("trim pose has {got} joint angles, the vehicle has {expected} joints")]
+    Dimension { got: usize, expected: usize },
+    #[error("trim pose entry {0} is not finite")]
+    NonFinite(usize),
+    #[error("model evaluation failed: {0}")]
+    Model(#[from] crate::model::ModelError),
+}
+
+/// Trims the vehicle at rest, level, at position `p` (m), yaw `psi` (rad) and joint angles `q`.
+pub fn static_trim(
+    model: &Model,
+    limits: &InputLimits,
+    p: [f64; 3],
+    psi: f64,
+    q: &[f64],
+) -> Result<Trim, TrimError> {
+    let layout: StateLayout = model.layout();
+    if q.len() != layout.n_joints {
+        return Err(TrimError::Dimension {
+            got: q.len(),
+            expected: layout.n_joints,
+        });
+    }
+    let mut xi = vec![p[0], p[1], p[2], 0.0, 0.0, psi];
+    xi.extend_from_slice(q);
+    if let Some(i) = xi.iter().position(|v| !v.is_finite()) {
+        return Err(TrimError::NonFinite(i));
+    }
+    let mut data = model.data::<f64>();
+    let g = DVector::from_vec(model.gravity_vector(&xi, &mut data));
+    let gmap: DMatrix<f64> = model.input_matrix(&xi);
+    let svd = gmap.clone().svd(true, true);
+    let tol = 1e-12 * svd.singular_values.max();
+    let rank = svd.rank(tol);
+    if rank < layout.nu() {
+        return Err(TrimError::SingularInputMap {
+            rank,
+            needed: layout.nu(),
+        });
+    }
+    let f = svd
+        .solve(&g, tol)
+        .map_err(|_| TrimError::SingularInputMap {
+            rank,
+            needed: layout.nu(),
+        })?;
+    let residual_vec = &gmap * &f - &g;
+    // Relative tolerance: rounding of an O(50 N) balance is ~1e-14 N; 1e-9 relative leaves room
+    // and still rejects any physically unbalanced pose.
+    let scale = g.amax().max(1.0);
+    if let Some((i, r)) = residual_vec
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+    {
+        if r.abs() > 1e-9 * scale {
+            return Err(TrimError::Unbalanced {
+                channel: layout.channel_name(i),
+                residual: *r,
+            });
+        }
+    }
+    for (i, &value) in f.iter().enumerate() {
+        let (lo, hi) = (limits.lower[i], limits.upper[i]);
+        if value < lo || value > hi {
+            return Err(TrimError::InputOutOfRange {
+                input: limits.names[i].clone(),
+                value,
+                lower: lo,
+                upper: hi,
+                excess: if value < lo { lo - value } else { value - hi },
+            });
+        }
+    }
+    let mut state = xi.clone();
+    state.extend(std::iter::repeat_n(0.0, layout.nq()));
+    let inputs: Vec<f64> = f.iter().copied().collect();
+    let mut xdot = vec![0.0; layout.nx()];
+    model.derivative(&state, &inputs, &mut data, &mut xdot)?;
+    let residual = xdot.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    Ok(Trim {
+        state,
+        inputs,
+        residual,
+    })
+}

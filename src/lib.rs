@@ -1,0 +1,14 @@
+//! muav-validate: a validation harness for manipulating UAVs (a quadcopter with a serial arm).
+//!
+//! The vehicle is described once in URDF ([`vehicle`]); it is simulated by an independent
+//! ground-truth multibody engine ([`plant`]) and by the analytic Euler–Lagrange model
+//! ([`model`]) that drives trim, control and estimation.
+
+pub mod control;
+pub mod error;
+pub mod model;
+pub mod plant;
+pub mod rotation;
+pub mod scalar;
+pub mod state;
+pub mod vehicle;

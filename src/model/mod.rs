@@ -1,0 +1,550 @@
+//! The analytic Euler–Lagrange model of paper section 2, for any number n of arm joints.
+//!
+//! B(ξ) ξ̈ + C(ξ, ξ̇) ξ̇ + g(ξ) = u,  u = R̄ N F  (paper eqs. 26–28)
+//!
+//! It is built from the same [`Vehicle`] as the engine plant, and is generic over the scalar
+//! ([`Scalar`]) so that exact derivatives come from automatic differentiation. The model is
+//! immutable; [`ModelData`] is the scratch space of one evaluation (no allocation per call).
+//!
+//! Derivation (not transcription): every body k (base, links) has world-frame CoM velocity
+//! v_k = J_v,k ξ̇ and angular velocity ω_k = J_ω,k ξ̇, built by the recursion in
+//! [`Model::kinematics`]. Then
+//! - B = Σ_k m_k J_v,kᵀ J_v,k + J_ω,kᵀ I_k^w J_ω,k (eqs. 15–21 in one line, I_k^w = R_k I_k R_kᵀ;
+//!   erratum: eqs. 14 and 17 print R_l H R_l without the transpose on the right factor);
+//! - C ξ̇ = Σ_k m_k J_v,kᵀ J̇_v,k ξ̇ + J_ω,kᵀ (I_k^w J̇_ω,k ξ̇ + ω_k × I_k^w ω_k), which equals the
+//!   Christoffel form Σ Γ_ijk ξ̇_j ξ̇_k ([`christoffel`] builds the matrix and tests compare);
+//! - g = ∂U/∂ξ with U = Σ_k m_k g e₃ᵀ c_k (Z up). Erratum: eqs. 23–25 print U = −m g e₃ᵀ p,
+//!   the wrong sign for gravity along −Z;
+//! - u = Σ_rotors J_v(point)ᵀ f_i + J_ω,0ᵀ τ_i + [0; τ_arm], which is R̄ N F with
+//!   R̄ = diag(R_b, Qᵀ, I) because J_v(point) = [I, −[R r_i]× T, ·] and J_ω,0 = [0, T, 0]. The
+//!   Ω matrix of eq. (28) is derived from the rotor positions and spins, not typed in.
+
+pub mod christoffel;
+
+use crate::rotation::{axis_angle, euler_rate_axes, lift3, rotation_zyx};
+use crate::scalar::{c, Scalar};
+use crate::state::StateLayout;
+use crate::vehicle::Vehicle;
+use nalgebra::{DMatrix, Matrix3, Vector3};
+
+/// Why a model evaluation failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    #[error("the mass matrix B(ξ) is not positive definite at pivot {pivot} (θ = {theta:.6} rad; the ZYX Euler angles are singular at θ = ±π/2)")]
+    SingularMassMatrix { pivot: usize, theta: f64 },
+    #[error("{what} has length {got}, expected {expected}")]
+    Dimension {
+        what: &'static str,
+        got: usize,
+        expected: usize,
+    },
+}
+
+#[derive(Clone, Debug)]
+struct BodyParams {
+    mass: f64,
+    com: Vector3<f64>,
+    inertia: Matrix3<f64>,
+}
+
+#[derive(Clone, Debug)]
+struct JointParams {
+    translation: Vector3<f64>,
+    rotation: Matrix3<f64>,
+    axis: Vector3<f64>,
+}
+
+#[derive(Clone, Debug)]
+struct RotorParams {
+    position: Vector3<f64>,
+    axis: Vector3<f64>,
+    /// σ c a: reaction torque per newton, base frame.
+    torque_per_thrust: Vector3<f64>,
+}
+
+/// The immutable analytic model.
+#[derive(Clone, Debug)]
+pub struct Model {
+    layout: StateLayout,
+    gravity: f64,
+    bodies: Vec<BodyParams>,
+    joints: Vec<JointParams>,
+    rotors: Vec<RotorParams>,
+}
+
+/// Scratch space for one model evaluation with scalar `T`. Create once with
+/// [`Model::data`], reuse for every call.
+#[derive(Clone, Debug)]
+pub struct ModelData<T: Scalar> {
+    nq: usize,
+    /// Body orientation R_k (link frame → world).
+    pub rot: Vec<Matrix3<T>>,
+    /// Body frame origin o_k (world).
+    pub origin: Vec<Vector3<T>>,
+    /// Body CoM c_k (world).
+    pub com: Vec<Vector3<T>>,
+    /// World inertia about the CoM, I_k^w.
+    pub inertia: Vec<Matrix3<T>>,
+    /// ω_k, world.
+    pub omega: Vec<Vector3<T>>,
+    /// v_k of the CoM, world.
+    pub v_com: Vec<Vector3<T>>,
+    /// J̇_ω,k ξ̇ (angular acceleration at ξ̈ = 0).
+    alpha_bias: Vec<Vector3<T>>,
+    /// J̇_v,k ξ̇ (CoM acceleration at ξ̈ = 0).
+    a_com_bias: Vec<Vector3<T>>,
+    /// Columns of J_v,k (CoM), body-major: jv[k * nq + i].
+    jv: Vec<Vector3<T>>,
+    /// Columns of J_ω,k.
+    jw: Vec<Vector3<T>>,
+    /// Columns of J_v of the frame origin of the current body (recursion scratch).
+    jv_origin: Vec<Vector3<T>>,
+    jv_origin_next: Vec<Vector3<T>>,
+    /// B(ξ).
+    pub mass_matrix: DMatrix<T>,
+}
+
+impl Model {
+    /// Builds the model from the validated vehicle; `gravity` in m/s² along −Z.
+    pub fn new(vehicle: &Vehicle, gravity: f64) -> Self {
+        let bodies = vehicle
+            .bodies
+            .iter()
+            .map(|b| BodyParams {
+                mass: b.inertial.mass,
+                com: b.inertial.com,
+                inertia: b.inertial.inertia,
+            })
+            .collect();
+        let joints = vehicle
+            .joints
+            .iter()
+            .map(|j| JointParams {
+                translation: j.origin.translation.vector,
+                rotation: *j.origin.rotation.to_rotation_matrix().matrix(),
+                axis: j.axis,
+            })
+            .collect();
+        let rotors = vehicle
+            .rotors
+            .iter()
+            .map(|r| RotorParams {
+                position: r.position,
+                axis: r.axis,
+                torque_per_thrust: r.torque_per_thrust(),
+            })
+            .collect();
+        Self {
+            layout: StateLayout::new(vehicle.n_joints()),
+            gravity,
+            bodies,
+            joints,
+            rotors,
+        }
+    }
+
+    pub fn layout(&self) -> StateLayout {
+        self.layout
+    }
+
+    pub fn gravity(&self) -> f64 {
+        self.gravity
+    }
+
+    /// Scratch space for scalar `T`.
+    pub fn data<T: Scalar>(&self) -> ModelData<T> {
+        let nb = self.bodies.len();
+        let nq = self.layout.nq();
+        let z3 = Vector3::zeros();
+        ModelData {
+            nq,
+            rot: vec![Matrix3::identity(); nb],
+            origin: vec![z3; nb],
+            com: vec![z3; nb],
+            inertia: vec![Matrix3::zeros(); nb],
+            omega: vec![z3; nb],
+            v_com: vec![z3; nb],
+            alpha_bias: vec![z3; nb],
+            a_com_bias: vec![z3; nb],
+            jv: vec![z3; nb * nq],
+            jw: vec![z3; nb * nq],
+            jv_origin: vec![z3; nq],
+            jv_origin_next: vec![z3; nq],
+            mass_matrix: DMatrix::zeros(nq, nq),
+        }
+    }
+
+    /// Forward kinematics, Jacobians and bias accelerations of every body at (ξ, ξ̇).
+    ///
+    /// Base: R₀ = R_b(Φ), ω₀ = T Φ̇ = φ̇ a₁ + θ̇ a₂ + ψ̇ a₃, J̇_ω,0 ξ̇ = θ̇ (ψ̇ a₃ × a₂) + φ̇ ((ψ̇ a₃ + θ̇ a₂) × a₁).
+    /// Joint j (body j → j+1): r = R_j t_j, z = R_j R_o,j a_j, R_{j+1} = R_j R_o,j Rot(a_j, q_j),
+    /// ω_{j+1} = ω_j + z q̇_j, α_{j+1} = α_j + (ω_j × z) q̇_j,
+    /// o_{j+1} = o_j + r, a_o,{j+1} = a_o,j + α_j × r + ω_j × (ω_j × r).
+    /// CoM: d = R_k c_k, a_c = a_o + α × d + ω × (ω × d), J_v,c = J_v,o + J_ω × d.
+    pub fn kinematics<T: Scalar>(&self, xi: &[T], xi_dot: &[T], d: &mut ModelData<T>) {
+        let nq = self.layout.nq();
+        let (phi, theta, psi) = (xi[3], xi[4], xi[5]);
+        let (dphi, dtheta, dpsi) = (xi_dot[3], xi_dot[4], xi_dot[5]);
+        let [a1, a2, a3] = euler_rate_axes(theta, psi);
+        let zero3 = Vector3::zeros();
+
+        let mut rot = rotation_zyx(phi, theta, psi);
+        let mut origin = Vector3::new(xi[0], xi[1], xi[2]);
+        let mut omega = a1 * dphi + a2 * dtheta + a3 * dpsi;
+        let mut alpha =
+            a3.cross(&a2) * (dpsi * dtheta) + (a3 * dpsi + a2 * dtheta).cross(&a1) * dphi;
+        let mut v_origin = Vector3::new(xi_dot[0], xi_dot[1], xi_dot[2]);
+        let mut a_origin = zero3;
+
+        // Base columns.
+        for i in 0..nq {
+            d.jv_origin[i] = zero3;
+            d.jw[i] = zero3;
+        }
+        d.jv_origin[0] = Vector3::x();
+        d.jv_origin[1] = Vector3::y();
+        d.jv_origin[2] = Vector3::z();
+        d.jw[3] = a1;
+        d.jw[4] = a2;
+        d.jw[5] = a3;
+
+        for k in 0..self.bodies.len() {
+            if k > 0 {
+                let j = &self.joints[k - 1];
+                let qj = xi[5 + k];
+                let dqj = xi_dot[5 + k];
+                let r = rot * j.translation.map(c::<T>);
+                let joint_frame = rot * lift3::<T>(&j.rotation);
+                let z = joint_frame * j.axis.map(c::<T>);
+                // Velocity-level quantities of the child, from the parent's (still in locals).
+                let new_alpha = alpha + omega.cross(&z) * dqj;
+                a_origin += alpha.cross(&r) + omega.cross(&omega.cross(&r));
+                v_origin += omega.cross(&r);
+                omega += z * dqj;
+                alpha = new_alpha;
+                origin += r;
+                rot = joint_frame * axis_angle(&j.axis, qj);
+                // Jacobian columns: origin moves with the parent; the child's ω gains z.
+                let (prev, next) = (k - 1, k);
+                for i in 0..nq {
+                    let jw_prev = d.jw[prev * nq + i];
+                    d.jv_origin_next[i] = d.jv_origin[i] + jw_prev.cross(&r);
+                    d.jw[next * nq + i] = jw_prev;
+                }
+                d.jw[next * nq + 5 + k] = z;
+                std::mem::swap(&mut d.jv_origin, &mut d.jv_origin_next);
+            }
+            let body = &self.bodies[k];
+            let dcom = rot * body.com.map(c::<T>);
+            d.rot[k] = rot;
+            d.origin[k] = origin;
+            d.com[k] = origin + dcom;
+            d.inertia[k] = rot * lift3::<T>(&body.inertia) * rot.transpose();
+            d.omega[k] = omega;
+            d.v_com[k] = v_origin + omega.cross(&dcom);
+            d.alpha_bias[k] = alpha;
+            d.a_com_bias[k] = a_origin + alpha.cross(&dcom) + omega.cross(&omega.cross(&dcom));
+            for i in 0..nq {
+                d.jv[k * nq + i] = d.jv_origin[i] + d.jw[k * nq + i].cross(&dcom);
+            }
+        }
+    }
+
+    /// B(ξ) into `d.mass_matrix`, after [`Self::kinematics`]: Σ m J_vᵀ J_v + J_ωᵀ I^w J_ω.
+    fn assemble_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>) {
+        let nq = self.layout.nq();
+        d.mass_matrix.fill(T::zero());
+        for (k, body) in self.bodies.iter().enumerate() {
+            let m: T = c(body.mass);
+            // Only the base columns and the joints up to k are non-zero for body k.
+            let active = 6 + k;
+            for i in 0..active {
+                let jvi = d.jv[k * nq + i] * m;
+                let ijwi = d.inertia[k] * d.jw[k * nq + i];
+                for j in i..active {
+                    let v = jvi.dot(&d.jv[k * nq + j]) + ijwi.dot(&d.jw[k * nq + j]);
+                    d.mass_matrix[(i, j)] += v;
+                }
+            }
+        }
+        for i in 0..nq {
+            for j in 0..i {
+                d.mass_matrix[(i, j)] = d.mass_matrix[(j, i)];
+            }
+        }
+    }
+
+    /// B(ξ) (n+6 square, symmetric positive definite away from θ = ±π/2).
+    pub fn mass_matrix<T: Scalar>(&self, xi: &[T], d: &mut ModelData<T>) -> DMatrix<T> {
+        let zeros = vec![T::zero(); self.layout.nq()];
+        self.kinematics(xi, &zeros, d);
+        self.assemble_mass_matrix(d);
+        d.mass_matrix.clone()
+    }
+
+    /// C(ξ, ξ̇) ξ̇ + g(ξ) into `out`, after [`Self::kinematics`] at (ξ, ξ̇).
+    fn bias_and_gravity<T: Scalar>(
+        &self,
+        d: &ModelData<T>,
+        with_velocity: bool,
+        with_gravity: bool,
+        out: &mut [T],
+    ) {
+        let nq = self.layout.nq();
+        out.iter_mut().for_each(|o| *o = T::zero());
+        for (k, body) in self.bodies.iter().enumerate() {
+            let m: T = c(body.mass);
+            let force = if with_velocity {
+                d.a_com_bias[k] * m
+            } else {
+                Vector3::zeros()
+            } + if with_gravity {
+                Vector3::new(T::zero(), T::zero(), m * c::<T>(self.gravity))
+            } else {
+                Vector3::zeros()
+            };
+            let torque = if with_velocity {
+                let iw = d.inertia[k] * d.omega[k];
+                d.inertia[k] * d.alpha_bias[k] + d.omega[k].cross(&iw)
+            } else {
+                Vector3::zeros()
+            };
+            for (i, o) in out.iter_mut().enumerate().take(6 + k) {
+                *o += d.jv[k * nq + i].dot(&force) + d.jw[k * nq + i].dot(&torque);
+            }
+        }
+    }
+
+    /// The Coriolis–centrifugal vector C(ξ, ξ̇) ξ̇.
+    pub fn coriolis_vector<T: Scalar>(
+        &self,
+        xi: &[T],
+        xi_dot: &[T],
+        d: &mut ModelData<T>,
+    ) -> Vec<T> {
+        self.kinematics(xi, xi_dot, d);
+        let mut out = vec![T::zero(); self.layout.nq()];
+        self.bias_and_gravity(d, true, false, &mut out);
+        out
+    }
+
+    /// The gravity vector g(ξ) = ∂U/∂ξ, U = Σ m_k g e₃ᵀ c_k.
+    pub fn gravity_vector<T: Scalar>(&self, xi: &[T], d: &mut ModelData<T>) -> Vec<T> {
+        let zeros = vec![T::zero(); self.layout.nq()];
+        self.kinematics(xi, &zeros, d);
+        let mut out = vec![T::zero(); self.layout.nq()];
+        self.bias_and_gravity(d, false, true, &mut out);
+        out
+    }
+
+    /// Potential energy U = Σ m_k g c_k,z (J).
+    pub fn potential_energy<T: Scalar>(&self, d: &ModelData<T>) -> T {
+        self.bodies
+            .iter()
+            .enumerate()
+            .map(|(k, b)| d.com[k].z * c::<T>(b.mass * self.gravity))
+            .fold(T::zero(), |a, b| a + b)
+    }
+
+    /// Generalized input u(ξ, F) = R̄ N F, added into `out` (after kinematics at ξ).
+    fn add_generalized_input<T: Scalar>(&self, d: &ModelData<T>, inputs: &[T], out: &mut [T]) {
+        let nq = self.layout.nq();
+        let rot = d.rot[0];
+        for (r, &thrust) in self.rotors.iter().zip(inputs) {
+            let arm = rot * r.position.map(c::<T>);
+            let force = rot * r.axis.map(c::<T>) * thrust;
+            let torque = rot * r.torque_per_thrust.map(c::<T>) * thrust;
+            for (i, o) in out.iter_mut().enumerate().take(6) {
+                let jv_point = d.jv_origin_base(i, nq) + d.jw[i].cross(&arm);
+                *o += jv_point.dot(&force) + d.jw[i].dot(&torque);
+            }
+        }
+        for (j, &tau) in inputs[4..].iter().enumerate() {
+            out[6 + j] += tau;
+        }
+    }
+
+    /// u(ξ, F) = R̄ N F (paper eq. 27).
+    pub fn generalized_input<T: Scalar>(
+        &self,
+        xi: &[T],
+        inputs: &[T],
+        d: &mut ModelData<T>,
+    ) -> Vec<T> {
+        let zeros = vec![T::zero(); self.layout.nq()];
+        self.kinematics(xi, &zeros, d);
+        let mut out = vec![T::zero(); self.layout.nq()];
+        self.add_generalized_input(d, inputs, &mut out);
+        out
+    }
+
+    /// ξ̈ = B⁻¹ (u − C ξ̇ − g) into `xi_ddot`.
+    pub fn accelerations<T: Scalar>(
+        &self,
+        x: &[T],
+        inputs: &[T],
+        d: &mut ModelData<T>,
+        xi_ddot: &mut [T],
+    ) -> Result<(), ModelError> {
+        let nq = self.layout.nq();
+        self.check_lengths(x.len(), inputs.len())?;
+        let (xi, xi_dot) = x.split_at(nq);
+        self.kinematics(xi, xi_dot, d);
+        self.assemble_mass_matrix(d);
+        self.bias_and_gravity(d, true, true, xi_ddot);
+        for v in xi_ddot.iter_mut() {
+            *v = -*v;
+        }
+        self.add_generalized_input(d, inputs, xi_ddot);
+        cholesky_solve_in_place(&mut d.mass_matrix, xi_ddot).map_err(|pivot| {
+            ModelError::SingularMassMatrix {
+                pivot,
+                theta: xi[4].re(),
+            }
+        })
+    }
+
+    /// ẋ = f(x, F) = [ξ̇; B⁻¹(u − C ξ̇ − g)] into `x_dot`.
+    pub fn derivative<T: Scalar>(
+        &self,
+        x: &[T],
+        inputs: &[T],
+        d: &mut ModelData<T>,
+        x_dot: &mut [T],
+    ) -> Result<(), ModelError> {
+        let nq = self.layout.nq();
+        if x_dot.len() != 2 * nq {
+            return Err(ModelError::Dimension {
+                what: "state derivative",
+                got: x_dot.len(),
+                expected: 2 * nq,
+            });
+        }
+        self.check_lengths(x.len(), inputs.len())?;
+        let (top, bottom) = x_dot.split_at_mut(nq);
+        top.copy_from_slice(&x[nq..]);
+        self.accelerations(x, inputs, d, bottom)
+    }
+
+    fn check_lengths(&self, nx: usize, nu: usize) -> Result<(), ModelError> {
+        if nx != self.layout.nx() {
+            return Err(ModelError::Dimension {
+                what: "state",
+                got: nx,
+                expected: self.layout.nx(),
+            });
+        }
+        if nu != self.layout.nu() {
+            return Err(ModelError::Dimension {
+                what: "input",
+                got: nu,
+                expected: self.layout.nu(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Kinetic energy ½ ξ̇ᵀ B ξ̇ computed body by body from the kinematics at (ξ, ξ̇).
+    pub fn kinetic_energy<T: Scalar>(&self, d: &ModelData<T>) -> T {
+        let half: T = c(0.5);
+        self.bodies
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                let v = d.v_com[k];
+                let w = d.omega[k];
+                (v.dot(&v) * c::<T>(b.mass) + w.dot(&(d.inertia[k] * w))) * half
+            })
+            .fold(T::zero(), |a, b| a + b)
+    }
+
+    /// Linear momentum Σ m_k v_k and angular momentum about the system CoM (world frame).
+    pub fn momenta(&self, d: &ModelData<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let mass: f64 = self.bodies.iter().map(|b| b.mass).sum();
+        let com = self
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(k, b)| d.com[k] * b.mass)
+            .sum::<Vector3<f64>>()
+            / mass;
+        let mut p = Vector3::zeros();
+        let mut l = Vector3::zeros();
+        for (k, b) in self.bodies.iter().enumerate() {
+            p += d.v_com[k] * b.mass;
+            l += (d.com[k] - com).cross(&(d.v_com[k] * b.mass)) + d.inertia[k] * d.omega[k];
+        }
+        (p, l)
+    }
+
+    /// The input matrix ∂u/∂F at ξ ((n+6) × (n+4)); u is linear in F.
+    pub fn input_matrix(&self, xi: &[f64]) -> DMatrix<f64> {
+        let nu = self.layout.nu();
+        let mut d = self.data::<f64>();
+        let mut m = DMatrix::zeros(self.layout.nq(), nu);
+        for col in 0..nu {
+            let mut e = vec![0.0; nu];
+            e[col] = 1.0;
+            let u = self.generalized_input(xi, &e, &mut d);
+            m.column_mut(col).copy_from_slice(&u);
+        }
+        m
+    }
+}
+
+impl<T: Scalar> ModelData<T> {
+    /// Column i of J_v of the base origin: e_i for i < 3, else 0.
+    #[inline]
+    fn jv_origin_base(&self, i: usize, _nq: usize) -> Vector3<T> {
+        match i {
+            0 => Vector3::x(),
+            1 => Vector3::y(),
+            2 => Vector3::z(),
+            _ => Vector3::zeros(),
+        }
+    }
+
+    /// Number of generalized coordinates this scratch space was made for.
+    pub fn nq(&self) -> usize {
+        self.nq
+    }
+}
+
+/// Solves A x = b in place for symmetric positive definite A (Cholesky, A overwritten by L).
+/// Returns the failing pivot index if A is not positive definite.
+pub fn cholesky_solve_in_place<T: Scalar>(a: &mut DMatrix<T>, b: &mut [T]) -> Result<(), usize> {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut diag = a[(j, j)];
+        for k in 0..j {
+            diag -= a[(j, k)] * a[(j, k)];
+        }
+        if !(diag.re() > 0.0) {
+            return Err(j);
+        }
+        let l = nalgebra::ComplexField::sqrt(diag);
+        a[(j, j)] = l;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / l;
+        }
+    }
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[(i, k)] * b[k];
+        }
+        b[i] = s / a[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= a[(k, i)] * b[k];
+        }
+        b[i] = s / a[(i, i)];
+    }
+    Ok(())
+}

@@ -1,0 +1,235 @@
+//! The validated vehicle description: a free-floating base, a serial arm of `n ≥ 0` revolute
+//! joints and four rotors, all in SI units and radians, in the frames documented in
+//! `urdf/muav.urdf`. It is the only source of physical parameters for the engine plant and the
+//! analytic model; [`load_urdf`] is the only way to make one from a file.
+
+mod urdf;
+
+pub use urdf::{load_urdf, parse_urdf};
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use std::path::PathBuf;
+
+/// Mass properties of one rigid body, in its own link frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inertial {
+    /// Mass (kg).
+    pub mass: f64,
+    /// Centre of mass in the link frame (m).
+    pub com: Vector3<f64>,
+    /// Inertia tensor about the centre of mass, expressed in the link frame axes (kg·m²).
+    /// The URDF gives it in the `<inertial><origin rpy>` frame; the loader rotates it:
+    /// I_link = R_rpy I_urdf R_rpyᵀ.
+    pub inertia: Matrix3<f64>,
+}
+
+/// A drawable or collidable primitive, placed in its link frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shape {
+    pub name: Option<String>,
+    /// Pose of the primitive in the link frame.
+    pub origin: Isometry3<f64>,
+    pub geometry: Geometry,
+    /// RGBA colour in 0..1, if the URDF gave one.
+    pub rgba: Option<[f32; 4]>,
+}
+
+/// Primitive geometry, URDF semantics (cylinders and capsules along their local Z).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Geometry {
+    /// Full edge lengths (m).
+    Box {
+        size: Vector3<f64>,
+    },
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
+    Capsule {
+        radius: f64,
+        length: f64,
+    },
+    Sphere {
+        radius: f64,
+    },
+}
+
+/// One rigid body of the vehicle: the base or an arm link.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    pub name: String,
+    pub inertial: Inertial,
+    pub visuals: Vec<Shape>,
+    pub collisions: Vec<Shape>,
+}
+
+/// Joint limits from the URDF `<limit>` element.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    /// Lower and upper position limits (rad); infinite for a continuous joint.
+    pub lower: f64,
+    pub upper: f64,
+    /// Largest torque magnitude the actuator gives (N·m).
+    pub effort: f64,
+    /// Largest speed (rad/s).
+    pub velocity: f64,
+}
+
+/// A revolute arm joint: joint `j` connects body `j` (0 = base) to body `j + 1`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArmJoint {
+    pub name: String,
+    /// Pose of the joint frame in the parent link frame (URDF `<origin>`). The child link frame
+    /// is the joint frame rotated by q about `axis`: X_child = origin · Rot(axis, q).
+    pub origin: Isometry3<f64>,
+    /// Unit rotation axis in the joint frame; positive q is right-handed about it.
+    pub axis: Vector3<f64>,
+    pub limits: JointLimits,
+}
+
+/// Sense of rotation of a rotor, seen from above along its thrust axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Spin {
+    /// Angular velocity along +thrust axis: the drag reacts on the body with −c·T about it.
+    Ccw,
+    /// Angular velocity along −thrust axis: the drag reacts on the body with +c·T about it.
+    Cw,
+}
+
+impl Spin {
+    /// Sign of the reaction yaw torque per unit c·T: −1 for ccw, +1 for cw.
+    pub fn reaction_sign(self) -> f64 {
+        match self {
+            Spin::Ccw => -1.0,
+            Spin::Cw => 1.0,
+        }
+    }
+}
+
+/// One rotor, fixed to the base.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rotor {
+    pub name: String,
+    /// Rotor number 1..4, matching the columns of the paper's Ω matrix (eq. 28).
+    pub index: usize,
+    /// Thrust point in the base frame (m).
+    pub position: Vector3<f64>,
+    /// Unit thrust direction in the base frame.
+    pub axis: Vector3<f64>,
+    pub spin: Spin,
+    /// Yaw-moment coefficient c = d/b (m): reaction torque magnitude per newton of thrust.
+    pub yaw_moment_coefficient: f64,
+    /// Thrust limits (N).
+    pub thrust_min: f64,
+    pub thrust_max: f64,
+    /// Disk radius (m), for drawing and clearance.
+    pub radius: f64,
+}
+
+impl Rotor {
+    /// Reaction torque on the base per newton of thrust, in the base frame: σ c a.
+    pub fn torque_per_thrust(&self) -> Vector3<f64> {
+        self.axis * (self.spin.reaction_sign() * self.yaw_moment_coefficient)
+    }
+
+    /// Moment about the base origin per newton of thrust, in the base frame: r × a + σ c a.
+    pub fn moment_per_thrust(&self) -> Vector3<f64> {
+        self.position.cross(&self.axis) + self.torque_per_thrust()
+    }
+}
+
+/// The validated vehicle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vehicle {
+    pub name: String,
+    /// The file it was loaded from (for messages).
+    pub source: PathBuf,
+    /// `bodies[0]` is the base, `bodies[j + 1]` the child of `joints[j]`.
+    pub bodies: Vec<Body>,
+    pub joints: Vec<ArmJoint>,
+    /// Sorted by index 1..4.
+    pub rotors: [Rotor; 4],
+}
+
+/// Standard gravity (m/s²), the default for every plant and model.
+pub const STANDARD_GRAVITY: f64 = 9.81;
+
+/// Composite mass properties of the whole vehicle, in the base frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CompositeMass {
+    pub mass: f64,
+    /// Centre of mass in the base frame (m).
+    pub com: Vector3<f64>,
+    /// Inertia about the composite centre of mass, base axes (kg·m²).
+    pub inertia: Matrix3<f64>,
+}
+
+impl Vehicle {
+    /// Number of arm joints n.
+    pub fn n_joints(&self) -> usize {
+        self.joints.len()
+    }
+
+    pub fn base(&self) -> &Body {
+        &self.bodies[0]
+    }
+
+    pub fn total_mass(&self) -> f64 {
+        self.bodies.iter().map(|b| b.inertial.mass).sum()
+    }
+
+    /// Poses of every body frame in the base frame at joint angles `q` (forward kinematics):
+    /// X_0 = I, X_{j+1} = X_j · origin_j · Rot(axis_j, q_j).
+    ///
+    /// # Panics
+    /// If `q.len()` differs from the number of joints (a programming error, not user input).
+    pub fn body_poses(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        assert_eq!(q.len(), self.n_joints(), "one angle per joint");
+        let mut poses = Vec::with_capacity(self.bodies.len());
+        let mut x = Isometry3::identity();
+        poses.push(x);
+        for (joint, &qj) in self.joints.iter().zip(q) {
+            let rot = UnitQuaternion::from_scaled_axis(joint.axis * qj);
+            x = x * joint.origin * Isometry3::from_parts(Translation3::identity(), rot);
+            poses.push(x);
+        }
+        poses
+    }
+
+    /// Total mass, centre of mass and inertia about it (base frame) at joint angles `q`:
+    /// I = Σ R_k I_k R_kᵀ + m_k (|d_k|² 1 − d_k d_kᵀ), d_k = c_k − c.
+    pub fn composite_mass(&self, q: &[f64]) -> CompositeMass {
+        let poses = self.body_poses(q);
+        let mass = self.total_mass();
+        let coms: Vec<Vector3<f64>> = poses
+            .iter()
+            .zip(&self.bodies)
+            .map(|(x, b)| x.transform_point(&b.inertial.com.into()).coords)
+            .collect();
+        let com = coms
+            .iter()
+            .zip(&self.bodies)
+            .map(|(c, b)| c * b.inertial.mass)
+            .sum::<Vector3<f64>>()
+            / mass;
+        let mut inertia = Matrix3::zeros();
+        for ((x, b), c) in poses.iter().zip(&self.bodies).zip(&coms) {
+            let r = x.rotation.to_rotation_matrix();
+            let d = c - com;
+            inertia += r.matrix() * b.inertial.inertia * r.matrix().transpose()
+                + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * b.inertial.mass;
+        }
+        CompositeMass { mass, com, inertia }
+    }
+
+    /// Hover thrust per rotor (N) when the whole weight is shared equally: m g / 4.
+    pub fn hover_thrust_per_rotor(&self, gravity: f64) -> f64 {
+        self.total_mass() * gravity / 4.0
+    }
+}
+
+/// Rotation from URDF roll-pitch-yaw (fixed axes X, Y, Z): R = Rz(y) Ry(p) Rx(r).
+pub fn rotation_from_rpy(rpy: [f64; 3]) -> Rotation3<f64> {
+    Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2])
+}

@@ -1,0 +1,469 @@
+//! URDF → [`Vehicle`]: the only module that touches urdf-rs. The file is read once, checked as
+//! XML (roxmltree, for positions and for the `<muav_rotor>` extension and the presence of
+//! `<inertial>`, which urdf-rs silently defaults to zero), then parsed by urdf-rs and validated.
+
+use super::{
+    rotation_from_rpy, ArmJoint, Body, Geometry, Inertial, JointLimits, Rotor, Shape, Spin, Vehicle,
+};
+use crate::error::VehicleError;
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
+use std::collections::HashMap;
+use std::path::Path;
+
+/// Reads and validates a vehicle URDF file.
+pub fn load_urdf(path: &Path) -> Result<Vehicle, VehicleError> {
+    let text = std::fs::read_to_string(path).map_err(|e| VehicleError::Read {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    parse_urdf(&text, path)
+}
+
+/// Validates URDF text; `path` is used only in messages and as [`Vehicle::source`].
+pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
+    let err = |element: String, problem: String| VehicleError::Invalid {
+        path: path.to_path_buf(),
+        element,
+        problem,
+    };
+    let doc = roxmltree::Document::parse(text).map_err(|e| VehicleError::Xml {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    let root = doc.root_element();
+    if root.tag_name().name() != "robot" {
+        return Err(err(
+            format!("<{}>", root.tag_name().name()),
+            "the root element must be <robot>".into(),
+        ));
+    }
+    // Which links carry an <inertial>: urdf-rs would give the others zero mass.
+    let mut has_inertial = HashMap::new();
+    for link in root.children().filter(|n| n.has_tag_name("link")) {
+        let name = link.attribute("name").unwrap_or("").to_string();
+        has_inertial.insert(name, link.children().any(|c| c.has_tag_name("inertial")));
+    }
+    let rotors = parse_rotors(&root, path)?;
+
+    let robot = urdf_rs::read_from_string(text).map_err(|e| VehicleError::Urdf {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+
+    // Topology: exactly one root link, a serial chain below it.
+    let mut names = std::collections::HashSet::new();
+    for link in &robot.links {
+        if !names.insert(link.name.as_str()) {
+            return Err(err(format!("link '{}'", link.name), "defined twice".into()));
+        }
+    }
+    let mut children_of: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    for joint in &robot.joints {
+        for end in [&joint.parent.link, &joint.child.link] {
+            if !names.contains(end.as_str()) {
+                return Err(err(
+                    format!("joint '{}'", joint.name),
+                    format!("refers to link '{end}', which is not defined"),
+                ));
+            }
+        }
+        if parent_joint.insert(&joint.child.link, joint).is_some() {
+            return Err(err(
+                format!("link '{}'", joint.child.link),
+                "is the child of more than one joint".into(),
+            ));
+        }
+        children_of
+            .entry(&joint.parent.link)
+            .or_default()
+            .push(joint);
+    }
+    let roots: Vec<&str> = robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|n| !parent_joint.contains_key(n))
+        .collect();
+    let base_name = match roots.as_slice() {
+        [one] => *one,
+        [] => {
+            return Err(err(
+                "<robot>".into(),
+                "no base link: every link is the child of a joint (a cycle)".into(),
+            ))
+        }
+        many => {
+            return Err(err(
+                "<robot>".into(),
+                format!(
+                    "expected one base link (a link that is no joint's child), found {}: {}",
+                    many.len(),
+                    many.join(", ")
+                ),
+            ))
+        }
+    };
+
+    let links: HashMap<&str, &urdf_rs::Link> =
+        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let mut bodies = vec![make_body(links[base_name], &has_inertial, path)?];
+    let mut joints = Vec::new();
+    let mut current = base_name;
+    loop {
+        let kids = children_of.get(current).map(Vec::as_slice).unwrap_or(&[]);
+        let joint = match kids {
+            [] => break,
+            [one] => *one,
+            many => {
+                return Err(err(
+                    format!("link '{current}'"),
+                    format!(
+                        "branches into {} joints ({}); only a serial arm is modelled",
+                        many.len(),
+                        many.iter()
+                            .map(|j| j.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                ))
+            }
+        };
+        joints.push(make_joint(joint, path)?);
+        bodies.push(make_body(
+            links[joint.child.link.as_str()],
+            &has_inertial,
+            path,
+        )?);
+        current = &joint.child.link;
+    }
+    if bodies.len() != robot.links.len() {
+        return Err(err(
+            "<robot>".into(),
+            "some links are not connected to the base".into(),
+        ));
+    }
+    for rotor in &rotors {
+        if rotor.1 != base_name {
+            return Err(err(
+                format!("<muav_rotor name=\"{}\">", rotor.0.name),
+                format!(
+                    "link=\"{}\": rotors must be fixed to the base link '{base_name}'",
+                    rotor.1
+                ),
+            ));
+        }
+    }
+    let rotors: Vec<Rotor> = rotors.into_iter().map(|(r, _)| r).collect();
+    let rotors: [Rotor; 4] = rotors.try_into().map_err(|v: Vec<Rotor>| {
+        err(
+            "<muav_rotor>".into(),
+            format!("exactly four rotors are modelled, found {}", v.len()),
+        )
+    })?;
+
+    Ok(Vehicle {
+        name: robot.name.clone(),
+        source: path.to_path_buf(),
+        bodies,
+        joints,
+        rotors,
+    })
+}
+
+fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+    let rot = UnitQuaternion::from_rotation_matrix(&rotation_from_rpy(*p.rpy));
+    Isometry3::from_parts(Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]), rot)
+}
+
+fn finite(values: &[f64]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+fn make_body(
+    link: &urdf_rs::Link,
+    has_inertial: &HashMap<String, bool>,
+    path: &Path,
+) -> Result<Body, VehicleError> {
+    let err = |problem: String| VehicleError::Invalid {
+        path: path.to_path_buf(),
+        element: format!("link '{}'", link.name),
+        problem,
+    };
+    if !has_inertial.get(&link.name).copied().unwrap_or(false) {
+        return Err(err(
+            "has no <inertial>: a moving link needs its mass and inertia (urdf-rs would silently use zero)".into(),
+        ));
+    }
+    let i = &link.inertial;
+    let t = &i.inertia;
+    let raw = [i.mass.value, t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz];
+    if !finite(&raw) || !finite(&*i.origin.xyz) || !finite(&*i.origin.rpy) {
+        return Err(err("<inertial> has a non-finite number".into()));
+    }
+    if i.mass.value <= 0.0 {
+        return Err(err(format!(
+            "<mass value=\"{}\">: mass must be positive",
+            i.mass.value
+        )));
+    }
+    let tensor = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    let eig = tensor.symmetric_eigen().eigenvalues;
+    let (a, b, c) = (eig[0], eig[1], eig[2]);
+    if eig.min() <= 0.0 {
+        return Err(err(format!(
+            "<inertia> is not positive definite (principal moments {a:.6e}, {b:.6e}, {c:.6e} kg·m²)"
+        )));
+    }
+    // Triangle inequality of the principal moments, with a relative slack of 1e-9 for the
+    // rounding of printed values (a thin rod sits exactly on the bound).
+    let slack = 1e-9 * (a + b + c);
+    if a + b < c - slack || b + c < a - slack || a + c < b - slack {
+        return Err(err(format!(
+            "<inertia> breaks the triangle inequality (principal moments {a:.6e}, {b:.6e}, {c:.6e} kg·m²): no rigid body has it"
+        )));
+    }
+    let origin = pose(&i.origin);
+    let r = origin.rotation.to_rotation_matrix();
+    let inertial = Inertial {
+        mass: i.mass.value,
+        com: origin.translation.vector,
+        inertia: r.matrix() * tensor * r.matrix().transpose(),
+    };
+    let shape = |name: &Option<String>,
+                 origin: &urdf_rs::Pose,
+                 geometry: &urdf_rs::Geometry,
+                 rgba: Option<[f32; 4]>|
+     -> Result<Shape, VehicleError> {
+        let what = name.clone().unwrap_or_else(|| "(unnamed)".into());
+        let geometry = match geometry {
+            urdf_rs::Geometry::Box { size } => Geometry::Box {
+                size: Vector3::new(size[0], size[1], size[2]),
+            },
+            urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+                radius: *radius,
+                length: *length,
+            },
+            urdf_rs::Geometry::Capsule { radius, length } => Geometry::Capsule {
+                radius: *radius,
+                length: *length,
+            },
+            urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere { radius: *radius },
+            urdf_rs::Geometry::Mesh { filename, .. } => {
+                return Err(err(format!(
+                    "geometry '{what}': mesh '{filename}' is not supported (use box, cylinder, capsule or sphere)"
+                )))
+            }
+        };
+        let dims: Vec<f64> = match &geometry {
+            Geometry::Box { size } => size.iter().copied().collect(),
+            Geometry::Cylinder { radius, length } | Geometry::Capsule { radius, length } => {
+                vec![*radius, *length]
+            }
+            Geometry::Sphere { radius } => vec![*radius],
+        };
+        if !finite(&dims) || dims.iter().any(|d| *d < 0.0) {
+            return Err(err(format!(
+                "geometry '{what}' has a negative or non-finite size"
+            )));
+        }
+        Ok(Shape {
+            name: name.clone(),
+            origin: pose(origin),
+            geometry,
+            rgba,
+        })
+    };
+    let mut visuals = Vec::new();
+    for v in &link.visual {
+        let rgba = v.material.as_ref().and_then(|m| m.color.as_ref()).map(|c| {
+            [
+                c.rgba[0] as f32,
+                c.rgba[1] as f32,
+                c.rgba[2] as f32,
+                c.rgba[3] as f32,
+            ]
+        });
+        visuals.push(shape(&v.name, &v.origin, &v.geometry, rgba)?);
+    }
+    let mut collisions = Vec::new();
+    for c in &link.collision {
+        collisions.push(shape(&c.name, &c.origin, &c.geometry, None)?);
+    }
+    Ok(Body {
+        name: link.name.clone(),
+        inertial,
+        visuals,
+        collisions,
+    })
+}
+
+fn make_joint(joint: &urdf_rs::Joint, path: &Path) -> Result<ArmJoint, VehicleError> {
+    let err = |problem: String| VehicleError::Invalid {
+        path: path.to_path_buf(),
+        element: format!("joint '{}'", joint.name),
+        problem,
+    };
+    let continuous = match joint.joint_type {
+        urdf_rs::JointType::Revolute => false,
+        urdf_rs::JointType::Continuous => true,
+        ref other => {
+            return Err(err(format!(
+                "type {other:?} is not modelled: the arm must be a chain of revolute or continuous joints"
+            )))
+        }
+    };
+    let axis = Vector3::new(joint.axis.xyz[0], joint.axis.xyz[1], joint.axis.xyz[2]);
+    if !finite(axis.as_slice()) || !finite(&*joint.origin.xyz) || !finite(&*joint.origin.rpy) {
+        return Err(err("<origin> or <axis> has a non-finite number".into()));
+    }
+    if axis.norm() < 1e-9 {
+        return Err(err("<axis> is the zero vector".into()));
+    }
+    let l = &joint.limit;
+    let (lower, upper) = if continuous {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    } else {
+        if !finite(&[l.lower, l.upper]) || l.lower >= l.upper {
+            return Err(err(format!(
+                "<limit lower=\"{}\" upper=\"{}\">: a revolute joint needs finite limits with lower < upper",
+                l.lower, l.upper
+            )));
+        }
+        (l.lower, l.upper)
+    };
+    if !(l.effort.is_finite() && l.effort > 0.0) {
+        return Err(err(format!(
+            "<limit effort=\"{}\">: the joint torque limit must be positive and finite",
+            l.effort
+        )));
+    }
+    if !(l.velocity.is_finite() && l.velocity > 0.0) {
+        return Err(err(format!(
+            "<limit velocity=\"{}\">: the joint speed limit must be positive and finite",
+            l.velocity
+        )));
+    }
+    Ok(ArmJoint {
+        name: joint.name.clone(),
+        origin: pose(&joint.origin),
+        axis: axis.normalize(),
+        limits: JointLimits {
+            lower,
+            upper,
+            effort: l.effort,
+            velocity: l.velocity,
+        },
+    })
+}
+
+/// Parses the `<muav_rotor>` extension elements, sorted by index; returns each with its link.
+fn parse_rotors(root: &roxmltree::Node, path: &Path) -> Result<Vec<(Rotor, String)>, VehicleError> {
+    let mut rotors = Vec::new();
+    for node in root.children().filter(|n| n.has_tag_name("muav_rotor")) {
+        let label = format!(
+            "<muav_rotor name=\"{}\"> (line {})",
+            node.attribute("name").unwrap_or("?"),
+            node.document().text_pos_at(node.range().start).row
+        );
+        let err = |problem: String| VehicleError::Invalid {
+            path: path.to_path_buf(),
+            element: label.clone(),
+            problem,
+        };
+        let attr = |key: &str| -> Result<&str, VehicleError> {
+            node.attribute(key)
+                .ok_or_else(|| err(format!("missing attribute '{key}'")))
+        };
+        let number = |key: &str| -> Result<f64, VehicleError> {
+            let raw = attr(key)?;
+            let v: f64 = raw
+                .trim()
+                .parse()
+                .map_err(|_| err(format!("{key}=\"{raw}\" is not a number")))?;
+            if !v.is_finite() {
+                return Err(err(format!("{key}=\"{raw}\" is not finite")));
+            }
+            Ok(v)
+        };
+        let name = attr("name")?.to_string();
+        let link = attr("link").unwrap_or("").to_string();
+        let index_raw = attr("index")?;
+        let index: usize = index_raw
+            .trim()
+            .parse()
+            .ok()
+            .filter(|i| (1..=4).contains(i))
+            .ok_or_else(|| err(format!("index=\"{index_raw}\" must be 1, 2, 3 or 4")))?;
+        let spin = match attr("spin")? {
+            "ccw" => Spin::Ccw,
+            "cw" => Spin::Cw,
+            other => return Err(err(format!("spin=\"{other}\" must be \"ccw\" or \"cw\""))),
+        };
+        let c = number("yaw_moment_coefficient")?;
+        let thrust_min = number("thrust_min")?;
+        let thrust_max = number("thrust_max")?;
+        let radius = number("radius")?;
+        if c < 0.0 {
+            return Err(err(format!(
+                "yaw_moment_coefficient=\"{c}\" must not be negative"
+            )));
+        }
+        if thrust_min < 0.0 || thrust_max <= thrust_min {
+            return Err(err(format!(
+                "thrust limits [{thrust_min}, {thrust_max}] N: need 0 ≤ thrust_min < thrust_max"
+            )));
+        }
+        if radius <= 0.0 {
+            return Err(err(format!("radius=\"{radius}\" must be positive")));
+        }
+        let origin = node
+            .children()
+            .find(|n| n.has_tag_name("origin"))
+            .ok_or_else(|| err("missing <origin xyz rpy>".into()))?;
+        let triple = |key: &str| -> Result<[f64; 3], VehicleError> {
+            let raw = origin.attribute(key).unwrap_or("0 0 0");
+            let v: Vec<f64> = raw
+                .split_whitespace()
+                .map(|s| s.parse::<f64>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| err(format!("<origin {key}=\"{raw}\">: not three numbers")))?;
+            match v.as_slice() {
+                [a, b, c] if finite(&v) => Ok([*a, *b, *c]),
+                _ => Err(err(format!(
+                    "<origin {key}=\"{raw}\">: need three finite numbers"
+                ))),
+            }
+        };
+        let xyz = triple("xyz")?;
+        let rpy = triple("rpy")?;
+        let axis = rotation_from_rpy(rpy) * Vector3::z();
+        rotors.push((
+            Rotor {
+                name,
+                index,
+                position: Vector3::from(xyz),
+                axis,
+                spin,
+                yaw_moment_coefficient: c,
+                thrust_min,
+                thrust_max,
+                radius,
+            },
+            link,
+        ));
+    }
+    rotors.sort_by_key(|(r, _)| r.index);
+    for pair in rotors.windows(2) {
+        if pair[0].0.index == pair[1].0.index {
+            return Err(VehicleError::Invalid {
+                path: path.to_path_buf(),
+                element: format!("<muav_rotor index=\"{}\">", pair[0].0.index),
+                problem: "two rotors share this index".into(),
+            });
+        }
+    }
+    Ok(rotors)
+}
