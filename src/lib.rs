@@ -4,11 +4,15 @@
 //! ground-truth multibody engine ([`plant`]) and by the analytic Euler–Lagrange model
 //! ([`model`]) that drives trim, control and estimation.
 
+pub mod cli;
 pub mod control;
 pub mod error;
 pub mod model;
 pub mod plant;
+pub mod record;
 pub mod rotation;
 pub mod scalar;
+pub mod sim;
 pub mod state;
+pub mod summary;
 pub mod vehicle;

@@ -139,11 +139,12 @@ fn hover_holds(q: [f64; 2]) {
     for _ in 0..10_000 {
         plant.step(&trim.inputs).unwrap();
         let x = plant.state();
-        for i in 0..3 {
-            worst_pos = worst_pos.max((x[i] - trim.state[i]).abs());
-        }
-        for i in 3..8 {
-            worst_ang = worst_ang.max((x[i] - trim.state[i]).abs());
+        for (i, (xi, ti)) in x.iter().zip(&trim.state).take(8).enumerate() {
+            if i < 3 {
+                worst_pos = worst_pos.max((xi - ti).abs());
+            } else {
+                worst_ang = worst_ang.max((xi - ti).abs());
+            }
         }
     }
     println!("hover q = {q:?}: max position error {worst_pos:.3e} m, max angle error {worst_ang:.3e} rad");
@@ -225,7 +226,7 @@ fn engine_mass_properties_equal_the_urdf() {
     let mut plant = EnginePlant::new(&v, PlantConfig::default()).unwrap();
     for q in [
         [0.0, 0.0],
-        [0.0, 1.5707963267948966],
+        [0.0, std::f64::consts::FRAC_PI_2],
         [-1.2, 2.1],
         [2.5, -0.7],
     ] {
@@ -256,6 +257,70 @@ fn engine_mass_properties_equal_the_urdf() {
             (inertia - inertia_ref).norm() < 1e-12,
             "inertia off by {:.3e}",
             (inertia - inertia_ref).norm()
+        );
+    }
+}
+
+/// The plant is generic in the number of joints: the 1- and 3-joint fixtures build, hold a
+/// trimmed hover and keep their energy in torque-free motion like the paper vehicle.
+#[test]
+fn other_arm_lengths_hover_and_conserve_energy() {
+    for (file, n) in [("arm_1dof.urdf", 1usize), ("arm_3dof.urdf", 3)] {
+        let v = load_urdf(
+            &Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/data")
+                .join(file),
+        )
+        .unwrap();
+        assert_eq!(v.n_joints(), n);
+        let model = Model::new(&v, 9.81);
+        let q: Vec<f64> = (0..n).map(|j| 0.3 * (j as f64 + 1.0)).collect();
+        let trim = static_trim(
+            &model,
+            &InputLimits::from_vehicle(&v),
+            [0.0, 0.0, 1.0],
+            0.2,
+            &q,
+        )
+        .unwrap();
+        let mut plant = EnginePlant::new(&v, PlantConfig::default()).unwrap();
+        plant.set_state(&trim.state).unwrap();
+        for _ in 0..2000 {
+            plant.step(&trim.inputs).unwrap();
+        }
+        let x = plant.state();
+        let err = x
+            .iter()
+            .zip(&trim.state)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-9, "{file}: hover drift {err:.3e}");
+
+        let mut free = EnginePlant::new(
+            &v,
+            PlantConfig {
+                dt: 1e-3,
+                substeps: 1,
+                gravity: 0.0,
+            },
+        )
+        .unwrap();
+        let mut x0 = trim.state.clone();
+        let nq = 6 + n;
+        for (i, xi) in x0[nq..].iter_mut().enumerate() {
+            *xi = 0.5 - 0.2 * i as f64;
+        }
+        free.set_state(&x0).unwrap();
+        let (ke0, _, _) = invariants(&free.link_states());
+        for _ in 0..5000 {
+            free.step(&vec![0.0; 4 + n]).unwrap();
+        }
+        let (ke, _, _) = invariants(&free.link_states());
+        // Same first-order bound as the paper vehicle (2e-3 over 10 s at dt = 1e-3).
+        assert!(
+            ((ke - ke0) / ke0).abs() < 2e-3,
+            "{file}: energy drift {:.3e}",
+            (ke - ke0) / ke0
         );
     }
 }

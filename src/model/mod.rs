@@ -519,7 +519,7 @@ pub fn cholesky_solve_in_place<T: Scalar>(a: &mut DMatrix<T>, b: &mut [T]) -> Re
         for k in 0..j {
             diag -= a[(j, k)] * a[(j, k)];
         }
-        if !(diag.re() > 0.0) {
+        if diag.re().is_nan() || diag.re() <= 0.0 {
             return Err(j);
         }
         let l = nalgebra::ComplexField::sqrt(diag);

@@ -1,0 +1,255 @@
+//! The command line: raw arguments are validated into typed commands before anything runs.
+//!
+//! Exit codes: 0 every check passed, 1 a validation failed, 2 bad input or usage.
+
+use crate::control::trim::{static_trim, InputLimits};
+use crate::model::Model;
+use crate::plant::{EnginePlant, PlantConfig};
+use crate::record::Recording;
+use crate::sim::{fly_constant_inputs, world_poses};
+use crate::summary::VehicleSummary;
+use crate::vehicle::{load_urdf, Vehicle, STANDARD_GRAVITY};
+use clap::{Parser, Subcommand};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Exit code: every check passed.
+pub const EXIT_OK: u8 = 0;
+/// Exit code: a validation failed.
+pub const EXIT_VALIDATION_FAILED: u8 = 1;
+/// Exit code: bad input or usage.
+pub const EXIT_BAD_INPUT: u8 = 2;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "muav-validate",
+    version,
+    about = "Validation harness for manipulating UAVs: a URDF vehicle flown on a rapier ground-truth plant",
+    long_about = "Loads the vehicle from URDF, prints its summary, and flies it on the rapier multibody \
+                  engine, writing rerun recordings.\n\nExit codes: 0 passed, 1 a validation failed, 2 bad input or usage."
+)]
+struct Cli {
+    /// Vehicle URDF file, the single source of the vehicle's physics (required without a subcommand).
+    #[arg(long, value_name = "PATH")]
+    urdf: Option<PathBuf>,
+    /// Directory the recordings are written to (created if missing).
+    #[arg(long, value_name = "DIR", default_value = "recordings")]
+    out: PathBuf,
+    /// Print the report as one JSON document on stdout instead of text.
+    #[arg(long)]
+    json: bool,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print the vehicle summary: masses, inertias, total mass, hover thrust, joints, rotor layout.
+    Inspect {
+        /// Vehicle URDF file.
+        #[arg(long, value_name = "PATH")]
+        urdf: PathBuf,
+        /// Print the summary as JSON (fields documented in the README).
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// A failure, classified by exit code.
+#[derive(Debug)]
+enum Failure {
+    BadInput(String),
+    Validation(String),
+}
+
+/// Parses `std::env::args` and runs; returns the process exit code.
+pub fn main() -> ExitCode {
+    run(std::env::args_os())
+}
+
+/// Runs with explicit arguments (the first is the program name).
+pub fn run<I, T>(args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() {
+                EXIT_BAD_INPUT
+            } else {
+                EXIT_OK
+            });
+        }
+    };
+    let result = match cli.command {
+        Some(Command::Inspect { urdf, json }) => inspect(&urdf, json),
+        None => match cli.urdf {
+            Some(urdf) => validate(&urdf, &cli.out, cli.json),
+            None => Err(Failure::BadInput(
+                "--urdf PATH is required (or give a subcommand; see --help)".into(),
+            )),
+        },
+    };
+    match result {
+        Ok(()) => ExitCode::from(EXIT_OK),
+        Err(Failure::BadInput(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(EXIT_BAD_INPUT)
+        }
+        Err(Failure::Validation(msg)) => {
+            eprintln!("validation failed: {msg}");
+            ExitCode::from(EXIT_VALIDATION_FAILED)
+        }
+    }
+}
+
+fn load(urdf: &Path) -> Result<(Vehicle, VehicleSummary), Failure> {
+    let vehicle = load_urdf(urdf).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let summary = VehicleSummary::new(&vehicle, STANDARD_GRAVITY)
+        .map_err(|e| Failure::BadInput(format!("{}: {e}", urdf.display())))?;
+    Ok((vehicle, summary))
+}
+
+fn print_json<T: Serialize>(value: &T) -> Result<(), Failure> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| Failure::BadInput(e.to_string()))?;
+    println!("{text}");
+    Ok(())
+}
+
+fn inspect(urdf: &Path, json: bool) -> Result<(), Failure> {
+    let (_, summary) = load(urdf)?;
+    if json {
+        print_json(&summary)
+    } else {
+        print!("{}", summary.to_text());
+        Ok(())
+    }
+}
+
+/// Result of the short open-loop hover at the static trim.
+#[derive(Debug, Serialize)]
+struct HoverCheck {
+    /// s
+    duration: f64,
+    /// m
+    max_position_error: f64,
+    /// rad
+    max_angle_error: f64,
+    /// m and rad: pass bound on both
+    tolerance: f64,
+    passed: bool,
+    recording: String,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    vehicle: VehicleSummary,
+    hover: HoverCheck,
+    passed: bool,
+}
+
+/// The main job: summary, then a hover at the static trim on the engine, recorded.
+fn validate(urdf: &Path, out: &Path, json: bool) -> Result<(), Failure> {
+    let (vehicle, summary) = load(urdf)?;
+    std::fs::create_dir_all(out).map_err(|e| {
+        Failure::BadInput(format!(
+            "{}: cannot create the output directory: {e}",
+            out.display()
+        ))
+    })?;
+    let hover = hover_check(&vehicle, &out.join("hover.rrd"))?;
+    let passed = hover.passed;
+    let report = Report {
+        vehicle: summary,
+        hover,
+        passed,
+    };
+    if json {
+        print_json(&report)?;
+    } else {
+        print!("{}", report.vehicle.to_text());
+        let h = &report.hover;
+        println!(
+            "[{}] hover on the engine for {} s at the static trim: max position error {:.3e} m, max angle error {:.3e} rad (tolerance {:.0e})",
+            if h.passed { "PASS" } else { "FAIL" },
+            h.duration,
+            h.max_position_error,
+            h.max_angle_error,
+            h.tolerance
+        );
+        println!("recording: {}", h.recording);
+    }
+    if passed {
+        Ok(())
+    } else {
+        Err(Failure::Validation(
+            "the engine did not hold the trimmed hover".into(),
+        ))
+    }
+}
+
+fn hover_check(vehicle: &Vehicle, path: &Path) -> Result<HoverCheck, Failure> {
+    let duration = 5.0;
+    let model = Model::new(vehicle, STANDARD_GRAVITY);
+    let zeros = vec![0.0; vehicle.n_joints()];
+    let trim = static_trim(
+        &model,
+        &InputLimits::from_vehicle(vehicle),
+        [0.0, 0.0, 1.0],
+        0.0,
+        &zeros,
+    )
+    .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
+    let mut plant = EnginePlant::new(vehicle, PlantConfig::default())
+        .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
+    plant
+        .set_state(&trim.state)
+        .map_err(|e| Failure::BadInput(e.to_string()))?;
+    // Sample at 50 Hz (engine at 1 kHz).
+    let trace = fly_constant_inputs(&mut plant, &trim.inputs, duration, 20)
+        .map_err(|e| Failure::Validation(e.to_string()))?;
+    let nq = model.layout().nq();
+    let mut max_position_error = 0.0f64;
+    let mut max_angle_error = 0.0f64;
+    for x in &trace.state {
+        for (i, (xi, ti)) in x.iter().zip(&trim.state).take(nq).enumerate() {
+            let e = (xi - ti).abs();
+            if i < 3 {
+                max_position_error = max_position_error.max(e);
+            } else {
+                max_angle_error = max_angle_error.max(e);
+            }
+        }
+    }
+    let recording =
+        Recording::create(path, "muav-validate").map_err(|e| Failure::BadInput(e.to_string()))?;
+    recording.log_vehicle_shapes("world/engine", vehicle, None);
+    for (t, x) in trace.time.iter().zip(&trace.state) {
+        recording.set_time(*t);
+        recording.log_vehicle_poses("world/engine", vehicle, &world_poses(vehicle, x));
+        for (i, name) in ["X", "Y", "Z"].iter().enumerate() {
+            recording.log_scalar(&format!("plots/position/{name}"), x[i]);
+        }
+        for (i, thrust) in trace.inputs[0].iter().take(4).enumerate() {
+            recording.log_scalar(&format!("plots/thrust/rotor_{}", i + 1), *thrust);
+        }
+    }
+    let written = recording
+        .finish()
+        .map_err(|e| Failure::BadInput(e.to_string()))?;
+    // The engine holds an exact equilibrium to rounding (~1e-10 over 10 s in the fidelity
+    // tests); 1e-6 m / rad flags any real imbalance between the trim and the engine.
+    let tolerance = 1e-6;
+    Ok(HoverCheck {
+        duration,
+        max_position_error,
+        max_angle_error,
+        tolerance,
+        passed: max_position_error < tolerance && max_angle_error < tolerance,
+        recording: written.display().to_string(),
+    })
+}

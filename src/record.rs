@@ -1,0 +1,223 @@
+//! Rerun recordings: the only module that touches rerun. Recordings are written to a
+//! temporary file beside their destination and renamed only once complete and flushed, so a
+//! crash never leaves a truncated `.rrd` under the final name.
+//!
+//! Entity layout: `world/<ghost>/<body>` carries each body's pose (Transform3D, logged whole
+//! every frame) and its shapes (static, in the body frame); time series go under `plots/…`.
+//! One timeline: `sim_time` (s).
+
+use crate::vehicle::{Geometry, Vehicle};
+use nalgebra::Isometry3;
+use std::path::{Path, PathBuf};
+
+/// Why a recording could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("{}: cannot create the recording: {reason}", path.display())]
+    Create { path: PathBuf, reason: String },
+    #[error("{}: cannot finish the recording: {reason}", path.display())]
+    Finish { path: PathBuf, reason: String },
+}
+
+/// An open recording with one `sim_time` timeline.
+pub struct Recording {
+    stream: rerun::RecordingStream,
+    temporary: PathBuf,
+    destination: PathBuf,
+}
+
+fn quat(iso: &Isometry3<f64>) -> rerun::Quaternion {
+    let q = iso.rotation;
+    rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32])
+}
+
+fn translation(iso: &Isometry3<f64>) -> [f32; 3] {
+    let t = iso.translation.vector;
+    [t.x as f32, t.y as f32, t.z as f32]
+}
+
+impl Recording {
+    /// Starts a recording that will be saved to `destination` by [`Self::finish`].
+    pub fn create(destination: &Path, application: &'static str) -> Result<Self, RecordError> {
+        let file_name = destination
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_else(|| "recording.rrd".into());
+        let temporary =
+            destination.with_file_name(format!(".{file_name}.{}.tmp", std::process::id()));
+        let stream = rerun::RecordingStreamBuilder::new(application)
+            .save(&temporary)
+            .map_err(|e| RecordError::Create {
+                path: destination.to_path_buf(),
+                reason: e.to_string(),
+            })?;
+        Ok(Self {
+            stream,
+            temporary,
+            destination: destination.to_path_buf(),
+        })
+    }
+
+    /// Sets the current `sim_time` (s).
+    pub fn set_time(&self, seconds: f64) {
+        self.stream.set_duration_secs("sim_time", seconds);
+    }
+
+    /// Logs the shapes of every body (static) under `root/<body>`, coloured by `rgba` (0..255)
+    /// or by the URDF materials.
+    pub fn log_vehicle_shapes(&self, root: &str, vehicle: &Vehicle, rgba: Option<[u8; 4]>) {
+        for body in &vehicle.bodies {
+            for (i, shape) in body.visuals.iter().enumerate() {
+                let color = rgba.unwrap_or_else(|| {
+                    shape
+                        .rgba
+                        .map(|c| c.map(|v| (v * 255.0).round() as u8))
+                        .unwrap_or([200, 200, 200, 255])
+                });
+                let path = format!("{root}/{}/shape_{i}", body.name);
+                let center = translation(&shape.origin);
+                let q = quat(&shape.origin);
+                let result = match &shape.geometry {
+                    Geometry::Box { size } => self.stream.log_static(
+                        path,
+                        &rerun::Boxes3D::from_half_sizes([[
+                            size.x as f32 / 2.0,
+                            size.y as f32 / 2.0,
+                            size.z as f32 / 2.0,
+                        ]])
+                        .with_centers([center])
+                        .with_quaternions([q])
+                        .with_colors([
+                            rerun::Color::from_unmultiplied_rgba(
+                                color[0], color[1], color[2], color[3],
+                            ),
+                        ]),
+                    ),
+                    Geometry::Cylinder { radius, length } => self.stream.log_static(
+                        path,
+                        &rerun::Cylinders3D::from_lengths_and_radii(
+                            [*length as f32],
+                            [*radius as f32],
+                        )
+                        .with_centers([center])
+                        .with_quaternions([q])
+                        .with_colors([
+                            rerun::Color::from_unmultiplied_rgba(
+                                color[0], color[1], color[2], color[3],
+                            ),
+                        ]),
+                    ),
+                    Geometry::Capsule { radius, length } => self.stream.log_static(
+                        path,
+                        &rerun::Capsules3D::from_lengths_and_radii(
+                            [*length as f32],
+                            [*radius as f32],
+                        )
+                        .with_translations([center])
+                        .with_quaternions([q])
+                        .with_colors([
+                            rerun::Color::from_unmultiplied_rgba(
+                                color[0], color[1], color[2], color[3],
+                            ),
+                        ]),
+                    ),
+                    Geometry::Sphere { radius } => self.stream.log_static(
+                        path,
+                        &rerun::Ellipsoids3D::from_centers_and_radii([center], [*radius as f32])
+                            .with_colors([rerun::Color::from_unmultiplied_rgba(
+                                color[0], color[1], color[2], color[3],
+                            )]),
+                    ),
+                };
+                // Logging into a file sink only fails on a programming error of the archetype.
+                let _ = result;
+            }
+        }
+        // Rotor disks (from the rotor extension) on the base.
+        let base = &vehicle.bodies[0].name;
+        for r in &vehicle.rotors {
+            let color = rgba.unwrap_or(match r.spin {
+                crate::vehicle::Spin::Ccw => [60, 160, 255, 160],
+                crate::vehicle::Spin::Cw => [255, 90, 90, 160],
+            });
+            let axis = nalgebra::Unit::new_normalize(r.axis);
+            let q = nalgebra::UnitQuaternion::rotation_between(&nalgebra::Vector3::z(), &axis)
+                .unwrap_or_else(nalgebra::UnitQuaternion::identity);
+            let _ = self.stream.log_static(
+                format!("{root}/{base}/{}", r.name),
+                &rerun::Cylinders3D::from_lengths_and_radii([0.005f32], [r.radius as f32])
+                    .with_centers([[
+                        r.position.x as f32,
+                        r.position.y as f32,
+                        r.position.z as f32,
+                    ]])
+                    .with_quaternions([rerun::Quaternion::from_xyzw([
+                        q.i as f32, q.j as f32, q.k as f32, q.w as f32,
+                    ])])
+                    .with_colors([rerun::Color::from_unmultiplied_rgba(
+                        color[0], color[1], color[2], color[3],
+                    )]),
+            );
+        }
+    }
+
+    /// Logs the world pose of every body of `vehicle` under `root/<body>` at the current time.
+    pub fn log_vehicle_poses(&self, root: &str, vehicle: &Vehicle, poses: &[Isometry3<f64>]) {
+        for (body, pose) in vehicle.bodies.iter().zip(poses) {
+            let _ = self.stream.log(
+                format!("{root}/{}", body.name),
+                &rerun::Transform3D::from_translation_rotation(translation(pose), quat(pose)),
+            );
+        }
+    }
+
+    /// Logs one scalar sample of a time series at the current time.
+    pub fn log_scalar(&self, entity: &str, value: f64) {
+        let _ = self
+            .stream
+            .log(entity.to_string(), &rerun::Scalars::new([value]));
+    }
+
+    /// Logs a text event at the current time.
+    pub fn log_event(&self, entity: &str, text: &str) {
+        let _ = self
+            .stream
+            .log(entity.to_string(), &rerun::TextLog::new(text.to_string()));
+    }
+
+    /// Flushes and moves the recording to its destination.
+    pub fn finish(self) -> Result<PathBuf, RecordError> {
+        let Recording {
+            stream,
+            temporary,
+            destination,
+        } = self;
+        let result = stream
+            .flush_blocking()
+            .map_err(|e| e.to_string())
+            .and_then(|()| {
+                drop(stream);
+                std::fs::rename(&temporary, &destination).map_err(|e| e.to_string())
+            });
+        match result {
+            Ok(()) => Ok(destination),
+            Err(reason) => {
+                // Nothing partial is left behind under either name.
+                let _ = std::fs::remove_file(&temporary);
+                Err(RecordError::Finish {
+                    path: destination,
+                    reason,
+                })
+            }
+        }
+    }
+
+    /// Abandons the recording: the temporary file is removed and nothing is written.
+    pub fn abandon(self) {
+        let Recording {
+            stream, temporary, ..
+        } = self;
+        drop(stream);
+        let _ = std::fs::remove_file(&temporary);
+    }
+}

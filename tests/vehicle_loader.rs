@@ -1,0 +1,112 @@
+//! The URDF loader: the paper vehicle loads with its Table 2 values, other arm lengths load,
+//! and each kind of bad input is rejected with a message naming the file, the element and what
+//! is wrong.
+
+use muav_validate::error::VehicleError;
+use muav_validate::vehicle::{load_urdf, Spin};
+use std::path::{Path, PathBuf};
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+#[test]
+fn paper_vehicle_has_the_table_2_parameters() {
+    let v = load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf")).unwrap();
+    assert_eq!(v.n_joints(), 2);
+    assert_eq!(v.base().inertial.mass, 4.34);
+    let i = v.base().inertial.inertia;
+    assert_eq!((i[(0, 0)], i[(1, 1)], i[(2, 2)]), (0.0820, 0.0845, 0.1377));
+    assert!((v.total_mass() - 4.74).abs() < 1e-12);
+    for (k, r) in v.rotors.iter().enumerate() {
+        assert_eq!(r.index, k + 1);
+        assert!((r.position.xy().norm() - 0.33).abs() < 1e-12);
+        assert_eq!(r.yaw_moment_coefficient, 8.004e-4);
+    }
+    // Numbering and spins of the paper's Ω matrix (eq. 28): roll row [0 −l 0 l], pitch row
+    // [−l 0 l 0], yaw row [−c c −c c].
+    let l = 0.33;
+    let c = 8.004e-4;
+    let expected = [[0.0, -l, -c], [-l, 0.0, c], [0.0, l, -c], [l, 0.0, c]];
+    for (r, e) in v.rotors.iter().zip(expected) {
+        let m = r.moment_per_thrust();
+        assert!(
+            (m.x - e[0]).abs() < 1e-12 && (m.y - e[1]).abs() < 1e-12 && (m.z - e[2]).abs() < 1e-15,
+            "{}: {m}",
+            r.name
+        );
+    }
+    assert_eq!(v.rotors[0].spin, Spin::Ccw);
+    for b in &v.bodies[1..] {
+        assert_eq!(b.inertial.mass, 0.2);
+    }
+}
+
+#[test]
+fn one_and_three_joint_arms_load() {
+    assert_eq!(load_urdf(&data("arm_1dof.urdf")).unwrap().n_joints(), 1);
+    let v = load_urdf(&data("arm_3dof.urdf")).unwrap();
+    assert_eq!(v.n_joints(), 3);
+    assert_eq!(v.joints[2].axis, nalgebra::Vector3::x());
+}
+
+/// Loads a bad fixture and checks that the message names the file and contains `needles`.
+fn rejects(file: &str, needles: &[&str]) -> VehicleError {
+    let path = data(file);
+    let err = load_urdf(&path).expect_err(file);
+    let msg = err.to_string();
+    assert!(msg.contains(file), "message does not name the file: {msg}");
+    for n in needles {
+        assert!(msg.contains(n), "message for {file} lacks '{n}': {msg}");
+    }
+    err
+}
+
+#[test]
+fn missing_file_is_reported() {
+    let err = rejects("does_not_exist.urdf", &["cannot read"]);
+    assert!(matches!(err, VehicleError::Read { .. }));
+}
+
+#[test]
+fn malformed_xml_is_reported_with_its_position() {
+    let err = rejects("malformed_xml.urdf", &["malformed XML", "link"]);
+    assert!(matches!(err, VehicleError::Xml { .. }));
+}
+
+#[test]
+fn topology_errors_name_the_links() {
+    rejects("two_roots.urdf", &["base_link", "link_1", "one base link"]);
+    rejects("no_base.urdf", &["no base link"]);
+    rejects(
+        "branch.urdf",
+        &["link 'base_link'", "branches", "joint_1", "joint_3"],
+    );
+    rejects("prismatic_joint.urdf", &["joint 'joint_2'", "Prismatic"]);
+}
+
+#[test]
+fn physical_errors_name_the_link() {
+    rejects("missing_inertial.urdf", &["link 'link_2'", "no <inertial>"]);
+    rejects(
+        "zero_mass.urdf",
+        &["link 'link_1'", "mass must be positive"],
+    );
+    rejects(
+        "negative_inertia.urdf",
+        &["link 'link_1'", "not positive definite"],
+    );
+    rejects(
+        "triangle_inequality.urdf",
+        &["link 'base_link'", "triangle inequality"],
+    );
+    rejects("non_finite.urdf", &["link 'base_link'", "non-finite"]);
+}
+
+#[test]
+fn rotor_errors_name_the_rotor() {
+    rejects("three_rotors.urdf", &["exactly four rotors", "found 3"]);
+    rejects("bad_rotor_spin.urdf", &["rotor_2", "spin=\"sideways\""]);
+}
