@@ -4,9 +4,11 @@
 //! ground-truth multibody engine ([`plant`]) and by the analytic Euler–Lagrange model
 //! ([`model`]) that drives trim, control and estimation.
 
+pub mod agreement;
 pub mod cli;
 pub mod control;
 pub mod error;
+pub mod integrate;
 pub mod model;
 pub mod plant;
 pub mod record;

@@ -550,6 +550,36 @@ impl EnginePlant {
         m
     }
 
+    /// G(x) with ν = G ξ̇: the engine's generalized velocity ν = [v_com,root; ω; q̇] (world
+    /// axes) from the paper's ξ̇ = [ṗ; Φ̇; q̇]: v_com = ṗ − [R c_b]× T Φ̇, ω = T Φ̇.
+    /// The model's B(ξ) must equal Gᵀ M_engine G.
+    pub fn paper_velocity_map(&self, x: &[f64]) -> DMatrix<f64> {
+        let nq = self.layout.nq();
+        let ndofs = 6 + self.joint_dofs.len();
+        let r = rotation_zyx(x[3], x[4], x[5]);
+        let t = euler_rate_matrix(x[4], x[5]);
+        let arm = (r * self.base_com).cross_matrix();
+        let mut g = DMatrix::zeros(ndofs, nq);
+        g.view_mut((0, 0), (3, 3)).fill_with_identity();
+        g.view_mut((0, 3), (3, 3)).copy_from(&(-arm * t));
+        g.view_mut((3, 3), (3, 3)).copy_from(&t);
+        for (j, &dof) in self.joint_dofs.iter().enumerate() {
+            g[(dof, 6 + j)] = 1.0;
+        }
+        g
+    }
+
+    /// The engine's mass matrix at state x mapped to the paper's coordinates, Gᵀ M G.
+    pub fn mass_matrix_in_paper_coordinates(
+        &mut self,
+        x: &[f64],
+    ) -> Result<DMatrix<f64>, PlantError> {
+        self.set_state(x)?;
+        let m = self.engine_mass_matrix();
+        let g = self.paper_velocity_map(x);
+        Ok(g.transpose() * m * g)
+    }
+
     /// Index of each arm joint in the engine's generalized coordinates.
     pub fn joint_dofs(&self) -> &[usize] {
         &self.joint_dofs

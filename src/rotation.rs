@@ -31,6 +31,25 @@ pub fn rotation_zyx<T: Scalar>(phi: T, theta: T, psi: T) -> Matrix3<T> {
     )
 }
 
+/// R_b exactly as printed in paper eq. (4), typos included: θ where φ belongs in entries
+/// (1,2), (1,3), (2,2), (2,3). Only for the planted-defect regression tests.
+pub fn rotation_zyx_as_printed<T: Scalar>(phi: T, theta: T, psi: T) -> Matrix3<T> {
+    let (sf, cf) = (sin(phi), cos(phi));
+    let (st, ct) = (sin(theta), cos(theta));
+    let (sp, cp) = (sin(psi), cos(psi));
+    Matrix3::new(
+        cp * ct,
+        -sp * ct + cp * st * sf,
+        sp * st + cp * st * cf,
+        sp * ct,
+        cp * ct + sp * st * sf,
+        -cp * st + sp * st * cf,
+        -st,
+        ct * sf,
+        ct * cf,
+    )
+}
+
 /// Columns of T(Φ): the world-frame axes about which φ̇, θ̇, ψ̇ rotate.
 /// a₁ = (c_ψ c_θ, s_ψ c_θ, −s_θ), a₂ = (−s_ψ, c_ψ, 0), a₃ = (0, 0, 1).
 pub fn euler_rate_axes<T: Scalar>(theta: T, psi: T) -> [Vector3<T>; 3] {

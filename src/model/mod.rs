@@ -20,8 +20,9 @@
 //!   Ω matrix of eq. (28) is derived from the rotor positions and spins, not typed in.
 
 pub mod christoffel;
+pub mod jacobian;
 
-use crate::rotation::{axis_angle, euler_rate_axes, lift3, rotation_zyx};
+use crate::rotation::{axis_angle, euler_rate_axes, lift3, rotation_zyx, rotation_zyx_as_printed};
 use crate::scalar::{c, Scalar};
 use crate::state::StateLayout;
 use crate::vehicle::Vehicle;
@@ -62,9 +63,27 @@ struct RotorParams {
     torque_per_thrust: Vector3<f64>,
 }
 
+/// Planted defects: deliberate errors a user's model might contain, switched on one at a
+/// time by the model-mismatch regression tests to show that the agreement check catches them.
+/// All off by default ([`Model::new`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PlantedDefects {
+    /// R_b exactly as printed in eq. (4), with θ where φ belongs.
+    pub printed_rotation: bool,
+    /// Link inertia as printed in eqs. (14)/(17): R_b R_l H R_l R_bᵀ (no transpose on R_l).
+    pub inertia_without_transpose: bool,
+    /// Link rotational inertia H_l left out (point-mass links).
+    pub no_link_rotational_inertia: bool,
+    /// The Coriolis–centrifugal term C ξ̇ left out.
+    pub no_coriolis: bool,
+    /// The potential with the printed sign of eqs. (23)–(25) (gravity pulling up).
+    pub printed_potential_sign: bool,
+}
+
 /// The immutable analytic model.
 #[derive(Clone, Debug)]
 pub struct Model {
+    defects: PlantedDefects,
     layout: StateLayout,
     gravity: f64,
     bodies: Vec<BodyParams>,
@@ -135,6 +154,7 @@ impl Model {
             })
             .collect();
         Self {
+            defects: PlantedDefects::default(),
             layout: StateLayout::new(vehicle.n_joints()),
             gravity,
             bodies,
@@ -143,12 +163,31 @@ impl Model {
         }
     }
 
+    /// The same model with planted defects switched on (regression tests of the agreement check).
+    pub fn with_defects(mut self, defects: PlantedDefects) -> Self {
+        self.defects = defects;
+        self
+    }
+
+    pub fn defects(&self) -> PlantedDefects {
+        self.defects
+    }
+
     pub fn layout(&self) -> StateLayout {
         self.layout
     }
 
     pub fn gravity(&self) -> f64 {
         self.gravity
+    }
+
+    /// g as it enters U = Σ m g e₃ᵀ c (negated by the printed-potential defect).
+    fn signed_gravity(&self) -> f64 {
+        if self.defects.printed_potential_sign {
+            -self.gravity
+        } else {
+            self.gravity
+        }
     }
 
     /// Scratch space for scalar `T`.
@@ -188,7 +227,12 @@ impl Model {
         let [a1, a2, a3] = euler_rate_axes(theta, psi);
         let zero3 = Vector3::zeros();
 
-        let mut rot = rotation_zyx(phi, theta, psi);
+        let mut rot = if self.defects.printed_rotation {
+            rotation_zyx_as_printed(phi, theta, psi)
+        } else {
+            rotation_zyx(phi, theta, psi)
+        };
+        let base_rot = rot;
         let mut origin = Vector3::new(xi[0], xi[1], xi[2]);
         let mut omega = a1 * dphi + a2 * dtheta + a3 * dpsi;
         let mut alpha =
@@ -239,7 +283,16 @@ impl Model {
             d.rot[k] = rot;
             d.origin[k] = origin;
             d.com[k] = origin + dcom;
-            d.inertia[k] = rot * lift3::<T>(&body.inertia) * rot.transpose();
+            d.inertia[k] = if k == 0 {
+                rot * lift3::<T>(&body.inertia) * rot.transpose()
+            } else if self.defects.no_link_rotational_inertia {
+                Matrix3::zeros()
+            } else if self.defects.inertia_without_transpose {
+                let rel = base_rot.transpose() * rot;
+                base_rot * rel * lift3::<T>(&body.inertia) * rel * base_rot.transpose()
+            } else {
+                rot * lift3::<T>(&body.inertia) * rot.transpose()
+            };
             d.omega[k] = omega;
             d.v_com[k] = v_origin + omega.cross(&dcom);
             d.alpha_bias[k] = alpha;
@@ -299,7 +352,7 @@ impl Model {
             } else {
                 Vector3::zeros()
             } + if with_gravity {
-                Vector3::new(T::zero(), T::zero(), m * c::<T>(self.gravity))
+                Vector3::new(T::zero(), T::zero(), m * c::<T>(self.signed_gravity()))
             } else {
                 Vector3::zeros()
             };
@@ -342,7 +395,7 @@ impl Model {
         self.bodies
             .iter()
             .enumerate()
-            .map(|(k, b)| d.com[k].z * c::<T>(b.mass * self.gravity))
+            .map(|(k, b)| d.com[k].z * c::<T>(b.mass * self.signed_gravity()))
             .fold(T::zero(), |a, b| a + b)
     }
 
@@ -391,7 +444,7 @@ impl Model {
         let (xi, xi_dot) = x.split_at(nq);
         self.kinematics(xi, xi_dot, d);
         self.assemble_mass_matrix(d);
-        self.bias_and_gravity(d, true, true, xi_ddot);
+        self.bias_and_gravity(d, !self.defects.no_coriolis, true, xi_ddot);
         for v in xi_ddot.iter_mut() {
             *v = -*v;
         }

@@ -1,0 +1,395 @@
+//! Model agreement: does the analytic model describe the engine plant? Trajectory discrepancy
+//! is separated from integration error by flying the same open-loop inputs on the engine at a
+//! ladder of step sizes: a correct model leaves a discrepancy that shrinks at the engine's
+//! order (1) and extrapolates to ~0 as dt → 0; a wrong model leaves a floor.
+
+pub mod defects;
+pub mod per_term;
+pub mod profiles;
+
+use crate::integrate::Rk4;
+use crate::model::{Model, ModelError};
+use crate::plant::{EnginePlant, PlantConfig, PlantError};
+use crate::state::StateLayout;
+use crate::vehicle::Vehicle;
+use profiles::InputProfile;
+use serde::Serialize;
+
+/// Step sizes and sampling of the agreement check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LadderConfig {
+    /// Engine steps (s), largest first, each half the previous.
+    pub engine_steps: Vec<f64>,
+    pub substeps: usize,
+    /// RK4 step of the model (s): small enough that its error is negligible (O(dt⁴)).
+    pub model_step: f64,
+    /// Comparison grid (s); a multiple of every step.
+    pub sample_period: f64,
+    pub gravity: f64,
+}
+
+impl Default for LadderConfig {
+    fn default() -> Self {
+        Self {
+            engine_steps: vec![1e-3, 5e-4, 2.5e-4, 1.25e-4],
+            substeps: 1,
+            model_step: 1e-4,
+            sample_period: 0.01,
+            gravity: crate::vehicle::STANDARD_GRAVITY,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AgreementError {
+    #[error("engine run '{profile}' at dt = {dt}: {source}")]
+    Engine {
+        profile: String,
+        dt: f64,
+        source: PlantError,
+    },
+    #[error("model run '{profile}': {source}")]
+    Model { profile: String, source: ModelError },
+    #[error("model run '{profile}' became non-finite at t = {time:.4} s")]
+    ModelDiverged { profile: String, time: f64 },
+}
+
+/// States sampled on the comparison grid.
+#[derive(Clone, Debug, Default)]
+pub struct Trajectory {
+    pub time: Vec<f64>,
+    pub states: Vec<Vec<f64>>,
+}
+
+fn steps_per(period: f64, dt: f64) -> usize {
+    ((period / dt).round() as usize).max(1)
+}
+
+/// Flies `profile` on the engine at step `dt`, inputs sampled at the start of each step and
+/// held over it.
+pub fn simulate_engine(
+    vehicle: &Vehicle,
+    profile: &InputProfile,
+    dt: f64,
+    cfg: &LadderConfig,
+) -> Result<Trajectory, AgreementError> {
+    let err = |source| AgreementError::Engine {
+        profile: profile.name.clone(),
+        dt,
+        source,
+    };
+    let mut plant = EnginePlant::new(
+        vehicle,
+        PlantConfig {
+            dt,
+            substeps: cfg.substeps,
+            gravity: cfg.gravity,
+        },
+    )
+    .map_err(err)?;
+    plant.set_state(&profile.initial_state).map_err(err)?;
+    let per_sample = steps_per(cfg.sample_period, dt);
+    let samples = (profile.duration / cfg.sample_period).round() as usize;
+    let mut traj = Trajectory::default();
+    let mut inputs = profile.trim_inputs.clone();
+    for s in 0..=samples {
+        traj.time.push(s as f64 * cfg.sample_period);
+        traj.states.push(plant.state());
+        if s == samples {
+            break;
+        }
+        for k in 0..per_sample {
+            let t = (s * per_sample + k) as f64 * dt;
+            profile.inputs_at(t, &mut inputs);
+            plant.step(&inputs).map_err(err)?;
+        }
+    }
+    Ok(traj)
+}
+
+/// Flies `profile` on the analytic model with RK4 at `cfg.model_step`, inputs evaluated at the
+/// RK4 stage times (the continuous-time profile the engine converges to).
+pub fn simulate_model(
+    model: &Model,
+    profile: &InputProfile,
+    cfg: &LadderConfig,
+) -> Result<Trajectory, AgreementError> {
+    let dt = cfg.model_step;
+    let mut data = model.data::<f64>();
+    let mut rk = Rk4::new(model.layout().nx());
+    let mut x = profile.initial_state.clone();
+    let per_sample = steps_per(cfg.sample_period, dt);
+    let samples = (profile.duration / cfg.sample_period).round() as usize;
+    let nu = model.layout().nu();
+    let (mut u0, mut u1, mut u2) = (vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]);
+    let mut traj = Trajectory::default();
+    for s in 0..=samples {
+        let time = s as f64 * cfg.sample_period;
+        traj.time.push(time);
+        traj.states.push(x.clone());
+        if s == samples {
+            break;
+        }
+        for k in 0..per_sample {
+            let t = (s * per_sample + k) as f64 * dt;
+            profile.inputs_at(t, &mut u0);
+            profile.inputs_at(t + 0.5 * dt, &mut u1);
+            profile.inputs_at(t + dt, &mut u2);
+            rk.step_varying(model, &mut data, &mut x, [&u0, &u1, &u2], dt)
+                .map_err(|source| AgreementError::Model {
+                    profile: profile.name.clone(),
+                    source,
+                })?;
+        }
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(AgreementError::ModelDiverged {
+                profile: profile.name.clone(),
+                time,
+            });
+        }
+    }
+    Ok(traj)
+}
+
+/// The agreement verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    Agree,
+    Mismatch,
+}
+
+/// One channel of one profile.
+#[derive(Clone, Debug, Serialize)]
+pub struct ChannelAgreement {
+    pub channel: String,
+    pub unit: String,
+    /// max_t |x_engine − x_model| at each engine step.
+    pub discrepancy: Vec<f64>,
+    /// Fitted convergence order (slope of log D against log dt); None below the noise floor.
+    pub order: Option<f64>,
+    /// Discrepancy extrapolated to dt → 0 (intercept of D = D₀ + C dt).
+    pub extrapolated: f64,
+    pub tolerance: f64,
+    pub verdict: Verdict,
+}
+
+/// One profile.
+#[derive(Clone, Debug, Serialize)]
+pub struct ProfileAgreement {
+    pub profile: String,
+    /// Why the model run could not be completed (a diverging or singular model), if it failed.
+    pub failure: Option<String>,
+    pub engine_steps: Vec<f64>,
+    pub channels: Vec<ChannelAgreement>,
+    pub verdict: Verdict,
+}
+
+/// The whole check.
+#[derive(Clone, Debug, Serialize)]
+pub struct AgreementReport {
+    pub verdict: Verdict,
+    pub model_step: f64,
+    pub profiles: Vec<ProfileAgreement>,
+    /// "profile/channel" of every channel that does not agree.
+    pub mismatched_channels: Vec<String>,
+}
+
+/// Tolerances on the extrapolated discrepancy over a 5 s open-loop profile, per unit class.
+///
+/// Error sources left in D₀ for a correct model: the model's RK4 error (O(dt⁴), < 1e-10 at
+/// 1e-4 s), rounding (< 1e-10), and what the quadratic extrapolation misses of D(dt): the
+/// third-order term and the kinks of a maximum over time, measured at ≲ 1e-4 of the coarsest
+/// discrepancy (≤ 2e-5 on every channel of the standard profiles). The tolerances sit above
+/// that and far below what a 10 % parameter error produces (≥ 1e-3 in position over 5 s).
+pub fn tolerance(layout: &StateLayout, channel: usize) -> f64 {
+    match (channel < layout.nq(), layout.is_angular(channel)) {
+        (true, false) => 2e-5,  // m
+        (true, true) => 2e-5,   // rad
+        (false, false) => 1e-4, // m/s
+        (false, true) => 1e-4,  // rad/s
+    }
+}
+
+/// Below this discrepancy a channel is not excited by the profile and no order is fitted.
+const NOISE_FLOOR: f64 = 1e-9;
+
+/// Least-squares slope of ln D against ln dt.
+fn fitted_order(dts: &[f64], d: &[f64]) -> f64 {
+    let xs: Vec<f64> = dts.iter().map(|v| v.ln()).collect();
+    let ys: Vec<f64> = d.iter().map(|v| v.ln()).collect();
+    let n = xs.len() as f64;
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// Intercept D₀ of the least-squares fit D = D₀ + C₁ dt + C₂ dt² (a line for two steps).
+/// The quadratic term absorbs the curvature of a first-order sequence, so a correct model
+/// extrapolates to ~0 while a wrong one keeps its floor D₀.
+fn extrapolate(dts: &[f64], d: &[f64]) -> f64 {
+    let terms = if dts.len() >= 3 { 3 } else { 2 };
+    // Scale dt to O(1) for conditioning.
+    let scale = dts.iter().copied().fold(0.0, f64::max);
+    let a = nalgebra::DMatrix::from_fn(dts.len(), terms, |r, c| (dts[r] / scale).powi(c as i32));
+    let b = nalgebra::DVector::from_column_slice(d);
+    match a.clone().svd(true, true).solve(&b, 1e-12) {
+        Ok(coef) => coef[0],
+        Err(_) => f64::NAN,
+    }
+}
+
+/// Judges one profile: engine trajectories (one per step of `dts`) against the model's.
+pub fn judge(
+    profile: &str,
+    layout: &StateLayout,
+    dts: &[f64],
+    engine: &[Trajectory],
+    model: &Trajectory,
+) -> ProfileAgreement {
+    let nx = layout.nx();
+    let mut channels = Vec::with_capacity(nx);
+    for i in 0..nx {
+        let discrepancy: Vec<f64> = engine
+            .iter()
+            .map(|e| {
+                e.states
+                    .iter()
+                    .zip(&model.states)
+                    .map(|(a, b)| (a[i] - b[i]).abs())
+                    .fold(0.0, f64::max)
+            })
+            .collect();
+        let tol = tolerance(layout, i);
+        let excited = discrepancy.iter().all(|d| *d > NOISE_FLOOR);
+        let order = excited.then(|| fitted_order(dts, &discrepancy));
+        let extrapolated = if excited {
+            extrapolate(dts, &discrepancy)
+        } else {
+            discrepancy.iter().copied().fold(0.0, f64::max)
+        };
+        // Agreement: the discrepancy converges at the engine's first order and extrapolates
+        // below the tolerance. Order bounds 0.8–1.25 admit the curvature of a first-order
+        // sequence and reject a floor (order → 0) or a faster-than-possible decay.
+        // The order is only meaningful where the discrepancy is resolved, i.e. larger than
+        // the tolerance at the coarsest step; below that the engine already matches within
+        // tolerance and only D₀ is judged.
+        let resolved = discrepancy.first().is_some_and(|d| *d > tol);
+        let order_ok = !resolved || order.is_some_and(|p| (0.8..=1.25).contains(&p));
+        let finite = discrepancy.iter().all(|d| d.is_finite());
+        let verdict = if finite && order_ok && extrapolated.abs() < tol {
+            Verdict::Agree
+        } else {
+            Verdict::Mismatch
+        };
+        channels.push(ChannelAgreement {
+            channel: layout.channel_name(i),
+            unit: layout.channel_unit(i).to_string(),
+            discrepancy,
+            order,
+            extrapolated,
+            tolerance: tol,
+            verdict,
+        });
+    }
+    let verdict = if channels.iter().all(|c| c.verdict == Verdict::Agree) {
+        Verdict::Agree
+    } else {
+        Verdict::Mismatch
+    };
+    ProfileAgreement {
+        profile: profile.to_string(),
+        failure: None,
+        engine_steps: dts.to_vec(),
+        channels,
+        verdict,
+    }
+}
+
+/// A profile whose model run failed: every channel a mismatch with infinite discrepancy.
+fn failed_profile(
+    profile: &str,
+    layout: &StateLayout,
+    dts: &[f64],
+    reason: String,
+) -> ProfileAgreement {
+    let channels = (0..layout.nx())
+        .map(|i| ChannelAgreement {
+            channel: layout.channel_name(i),
+            unit: layout.channel_unit(i).to_string(),
+            discrepancy: vec![f64::INFINITY; dts.len()],
+            order: None,
+            extrapolated: f64::INFINITY,
+            tolerance: tolerance(layout, i),
+            verdict: Verdict::Mismatch,
+        })
+        .collect();
+    ProfileAgreement {
+        profile: profile.to_string(),
+        failure: Some(reason),
+        engine_steps: dts.to_vec(),
+        channels,
+        verdict: Verdict::Mismatch,
+    }
+}
+
+/// Engine trajectories of every profile at every ladder step (reusable across models).
+pub fn engine_ladder(
+    vehicle: &Vehicle,
+    profiles: &[InputProfile],
+    cfg: &LadderConfig,
+) -> Result<Vec<Vec<Trajectory>>, AgreementError> {
+    profiles
+        .iter()
+        .map(|p| {
+            cfg.engine_steps
+                .iter()
+                .map(|&dt| simulate_engine(vehicle, p, dt, cfg))
+                .collect()
+        })
+        .collect()
+}
+
+/// Judges `model` against precomputed engine runs.
+pub fn judge_model(
+    model: &Model,
+    profiles: &[InputProfile],
+    ladder: &[Vec<Trajectory>],
+    cfg: &LadderConfig,
+) -> Result<AgreementReport, AgreementError> {
+    let layout = model.layout();
+    let mut results = Vec::new();
+    for (p, engine) in profiles.iter().zip(ladder) {
+        match simulate_model(model, p, cfg) {
+            Ok(m) => results.push(judge(&p.name, &layout, &cfg.engine_steps, engine, &m)),
+            // A model that cannot even be integrated along the engine's inputs (it diverges
+            // or reaches a singular mass matrix) does not describe the engine.
+            Err(e) => results.push(failed_profile(
+                &p.name,
+                &layout,
+                &cfg.engine_steps,
+                e.to_string(),
+            )),
+        }
+    }
+    let mismatched_channels: Vec<String> = results
+        .iter()
+        .flat_map(|p| {
+            p.channels
+                .iter()
+                .filter(|c| c.verdict == Verdict::Mismatch)
+                .map(move |c| format!("{}/{}", p.profile, c.channel))
+        })
+        .collect();
+    Ok(AgreementReport {
+        verdict: if mismatched_channels.is_empty() {
+            Verdict::Agree
+        } else {
+            Verdict::Mismatch
+        },
+        model_step: cfg.model_step,
+        profiles: results,
+        mismatched_channels,
+    })
+}

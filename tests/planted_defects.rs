@@ -1,0 +1,143 @@
+//! Model-mismatch regression tests: each planted defect must turn the agreement verdict to
+//! "mismatch", with an extrapolated discrepancy at least 10× its tolerance on some channel.
+//! They prove that the agreement checks can fail.
+
+use muav_validate::agreement::defects::PlantedDefect;
+use muav_validate::agreement::per_term::{
+    acceleration_discrepancy, mass_matrix_discrepancy, ACCELERATION_TOLERANCE,
+    MASS_MATRIX_TOLERANCE,
+};
+use muav_validate::agreement::{
+    engine_ladder, judge_model, profiles::standard_profiles, AgreementReport, LadderConfig,
+    Trajectory, Verdict,
+};
+use muav_validate::model::Model;
+use muav_validate::vehicle::{load_urdf, Vehicle};
+use std::path::Path;
+use std::sync::OnceLock;
+
+fn vehicle() -> &'static Vehicle {
+    static V: OnceLock<Vehicle> = OnceLock::new();
+    V.get_or_init(|| {
+        load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf")).unwrap()
+    })
+}
+
+/// The engine runs are the same for every defect: computed once.
+fn ladder() -> &'static (
+    Vec<muav_validate::agreement::profiles::InputProfile>,
+    Vec<Vec<Trajectory>>,
+) {
+    static L: OnceLock<(
+        Vec<muav_validate::agreement::profiles::InputProfile>,
+        Vec<Vec<Trajectory>>,
+    )> = OnceLock::new();
+    L.get_or_init(|| {
+        let v = vehicle();
+        let profiles = standard_profiles(v, &Model::new(v, 9.81)).unwrap();
+        let ladder = engine_ladder(v, &profiles, &LadderConfig::default()).unwrap();
+        (profiles, ladder)
+    })
+}
+
+fn report(defect: PlantedDefect) -> AgreementReport {
+    let (profiles, ladder) = ladder();
+    judge_model(
+        &defect.model(vehicle(), 9.81),
+        profiles,
+        ladder,
+        &LadderConfig::default(),
+    )
+    .unwrap()
+}
+
+/// Largest |D₀| / tolerance over every channel (infinite when the model run failed).
+fn detection_ratio(r: &AgreementReport) -> f64 {
+    r.profiles
+        .iter()
+        .flat_map(|p| p.channels.iter())
+        .map(|c| c.extrapolated.abs() / c.tolerance)
+        .fold(0.0, f64::max)
+}
+
+fn caught(defect: PlantedDefect) {
+    let r = report(defect);
+    let ratio = detection_ratio(&r);
+    println!(
+        "{:?}: verdict {:?}, {} channels mismatched, max |D0|/tol = {ratio:.3e}",
+        defect,
+        r.verdict,
+        r.mismatched_channels.len()
+    );
+    assert_eq!(r.verdict, Verdict::Mismatch, "{defect:?} went unnoticed");
+    assert!(
+        ratio >= 10.0,
+        "{defect:?}: extrapolated discrepancy only {ratio:.2}× the tolerance"
+    );
+}
+
+#[test]
+fn printed_rotation_matrix_is_caught() {
+    caught(PlantedDefect::PrintedRotation);
+}
+
+#[test]
+fn inertia_without_transpose_is_caught() {
+    caught(PlantedDefect::InertiaWithoutTranspose);
+}
+
+#[test]
+fn missing_link_rotational_inertia_is_caught() {
+    caught(PlantedDefect::NoLinkRotationalInertia);
+}
+
+#[test]
+fn missing_coriolis_term_is_caught() {
+    caught(PlantedDefect::NoCoriolis);
+}
+
+#[test]
+fn printed_potential_sign_is_caught() {
+    caught(PlantedDefect::PrintedPotentialSign);
+}
+
+#[test]
+fn doubled_yaw_coefficient_is_caught() {
+    caught(PlantedDefect::YawCoefficientDoubled);
+}
+
+#[test]
+fn link_mass_ten_percent_off_is_caught() {
+    caught(PlantedDefect::LinkMassTenPercentOff);
+}
+
+/// The per-term checks fail too: a wrong inertia changes B, a missing Coriolis term changes ξ̈.
+#[test]
+fn per_term_checks_catch_inertia_and_coriolis_defects() {
+    let v = vehicle();
+    for d in [
+        PlantedDefect::NoLinkRotationalInertia,
+        PlantedDefect::InertiaWithoutTranspose,
+        PlantedDefect::LinkMassTenPercentOff,
+        PlantedDefect::PrintedRotation,
+    ] {
+        let e = mass_matrix_discrepancy(v, &d.model(v, 9.81), 20, 11).unwrap();
+        println!("{d:?}: mass-matrix discrepancy {e:.3e}");
+        assert!(
+            e > 10.0 * MASS_MATRIX_TOLERANCE,
+            "{d:?}: B discrepancy {e:.3e}"
+        );
+    }
+    for d in [
+        PlantedDefect::NoCoriolis,
+        PlantedDefect::PrintedPotentialSign,
+        PlantedDefect::YawCoefficientDoubled,
+    ] {
+        let e = acceleration_discrepancy(v, &d.model(v, 9.81), 10, 12).unwrap();
+        println!("{d:?}: acceleration discrepancy {e:.3e}");
+        assert!(
+            e > 10.0 * ACCELERATION_TOLERANCE,
+            "{d:?}: acceleration discrepancy {e:.3e}"
+        );
+    }
+}
