@@ -112,3 +112,103 @@ fn unwritable_output_directory_exits_with_code_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("output directory"));
 }
+
+#[test]
+fn agree_reports_agree_for_the_correct_model_and_saves_a_recording() {
+    let dir = tempfile::tempdir().unwrap();
+    let rrd = dir.path().join("agree.rrd");
+    let out = bin()
+        .args([
+            "agree",
+            "--urdf",
+            &root("urdf/muav.urdf"),
+            "--json",
+            "--save",
+        ])
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["verdict"], "agree");
+    assert_eq!(r["trajectories"]["profiles"].as_array().unwrap().len(), 3);
+    assert!(std::fs::metadata(&rrd).unwrap().len() > 10_000);
+}
+
+#[test]
+fn agree_with_a_wrong_model_exits_1_and_names_channels() {
+    let out = bin()
+        .args([
+            "agree",
+            "--urdf",
+            &root("urdf/muav.urdf"),
+            "--model-urdf",
+            &root("tests/data/heavy_links.urdf"),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("verdict: mismatch"), "{text}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("per-term check") && err.contains("channels"),
+        "{err}"
+    );
+}
+
+#[test]
+fn model_prints_the_documented_terms() {
+    let state = "0,0,1,0.1,0.2,0.3,0.5,-0.5,0,0,0,0.1,0,0,0.2,0";
+    let out = bin()
+        .args([
+            "model",
+            "--urdf",
+            &root("urdf/muav.urdf"),
+            "--state",
+            state,
+            "--input",
+            "11,12,11,12,0.1,0",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let m: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let b = m["B"].as_array().unwrap();
+    assert_eq!(b.len(), 8);
+    assert!(
+        (b[0][0].as_f64().unwrap() - 4.74).abs() < 1e-12,
+        "B₁₁ is the total mass"
+    );
+    for key in ["C_xi_dot", "g", "xi_ddot"] {
+        assert_eq!(m[key].as_array().unwrap().len(), 8, "{key}");
+    }
+    assert!(
+        (m["g"][2].as_f64().unwrap() - 4.74 * 9.81).abs() < 1e-9,
+        "g_Z is the weight"
+    );
+
+    let bad = bin()
+        .args([
+            "model",
+            "--urdf",
+            &root("urdf/muav.urdf"),
+            "--state",
+            "1,2,3",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("needs 16"));
+}

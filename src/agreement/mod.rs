@@ -393,3 +393,86 @@ pub fn judge_model(
         mismatched_channels,
     })
 }
+
+/// Per-term results.
+#[derive(Clone, Debug, Serialize)]
+pub struct PerTermAgreement {
+    /// max ‖B_model − Gᵀ M G‖ / ‖B‖ over the sampled states
+    pub mass_matrix_max_relative: f64,
+    pub mass_matrix_tolerance: f64,
+    pub mass_matrix_states: usize,
+    /// max |ξ̈_model − ξ̈_engine|∞ / max(1, |ξ̈|∞) over the sampled states and inputs
+    pub acceleration_max_relative: f64,
+    pub acceleration_tolerance: f64,
+    pub acceleration_states: usize,
+    pub verdict: Verdict,
+}
+
+/// Everything `muav-validate agree` reports, plus the runs for recording.
+#[derive(Clone, Debug, Serialize)]
+pub struct AgreementCheck {
+    /// "agree" only if the per-term checks and every trajectory channel agree.
+    pub verdict: Verdict,
+    pub per_term: PerTermAgreement,
+    pub trajectories: AgreementReport,
+    /// For each profile: the engine run at the finest step and the model run.
+    #[serde(skip)]
+    pub runs: Vec<(InputProfile, Trajectory, Trajectory)>,
+}
+
+/// Runs the per-term checks and the dt-ladder trajectory check of `model` against the engine.
+pub fn check_agreement(
+    vehicle: &Vehicle,
+    model: &Model,
+    cfg: &LadderConfig,
+) -> Result<AgreementCheck, CheckError> {
+    use per_term::*;
+    let (mm_states, acc_states) = (100, 30);
+    let mm = mass_matrix_discrepancy(vehicle, model, mm_states, 11)?;
+    let acc = acceleration_discrepancy(vehicle, model, acc_states, 12)?;
+    let per_term = PerTermAgreement {
+        mass_matrix_max_relative: mm,
+        mass_matrix_tolerance: MASS_MATRIX_TOLERANCE,
+        mass_matrix_states: mm_states,
+        acceleration_max_relative: acc,
+        acceleration_tolerance: ACCELERATION_TOLERANCE,
+        acceleration_states: acc_states,
+        verdict: if mm < MASS_MATRIX_TOLERANCE && acc < ACCELERATION_TOLERANCE {
+            Verdict::Agree
+        } else {
+            Verdict::Mismatch
+        },
+    };
+    let reference = Model::new(vehicle, cfg.gravity);
+    let profiles = profiles::standard_profiles(vehicle, &reference)?;
+    let ladder = engine_ladder(vehicle, &profiles, cfg)?;
+    let trajectories = judge_model(model, &profiles, &ladder, cfg)?;
+    let mut runs = Vec::new();
+    for (p, engine) in profiles.into_iter().zip(ladder) {
+        let model_run = simulate_model(model, &p, cfg).unwrap_or_default();
+        let finest = engine.into_iter().last().unwrap_or_default();
+        runs.push((p, finest, model_run));
+    }
+    let verdict = if per_term.verdict == Verdict::Agree && trajectories.verdict == Verdict::Agree {
+        Verdict::Agree
+    } else {
+        Verdict::Mismatch
+    };
+    Ok(AgreementCheck {
+        verdict,
+        per_term,
+        trajectories,
+        runs,
+    })
+}
+
+/// Why the agreement check could not run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CheckError {
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    #[error(transparent)]
+    Trim(#[from] crate::control::trim::TrimError),
+    #[error(transparent)]
+    Agreement(#[from] AgreementError),
+}

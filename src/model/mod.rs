@@ -83,6 +83,8 @@ pub struct PlantedDefects {
 /// The immutable analytic model.
 #[derive(Clone, Debug)]
 pub struct Model {
+    /// A zero generalized velocity, for the f64 evaluations at rest.
+    zeros: Vec<f64>,
     defects: PlantedDefects,
     layout: StateLayout,
     gravity: f64,
@@ -154,6 +156,7 @@ impl Model {
             })
             .collect();
         Self {
+            zeros: vec![0.0; 6 + vehicle.n_joints()],
             defects: PlantedDefects::default(),
             layout: StateLayout::new(vehicle.n_joints()),
             gravity,
@@ -530,18 +533,74 @@ impl Model {
         (p, l)
     }
 
-    /// The input matrix ∂u/∂F at ξ ((n+6) × (n+4)); u is linear in F.
+    /// The input matrix G = ∂u/∂F at ξ ((n+6) × (n+4)); u = G F is linear in F.
     pub fn input_matrix(&self, xi: &[f64]) -> DMatrix<f64> {
-        let nu = self.layout.nu();
         let mut d = self.data::<f64>();
-        let mut m = DMatrix::zeros(self.layout.nq(), nu);
-        for col in 0..nu {
-            let mut e = vec![0.0; nu];
-            e[col] = 1.0;
-            let u = self.generalized_input(xi, &e, &mut d);
-            m.column_mut(col).copy_from_slice(&u);
-        }
+        let mut m = DMatrix::zeros(self.layout.nq(), self.layout.nu());
+        self.input_matrix_into(xi, &mut d, &mut m);
         m
+    }
+
+    /// G = ∂u/∂F at ξ into `out`, without allocating: rotor i's column is
+    /// [J_v(point_i)ᵀ R a_i + J_ω,0ᵀ R σ_i c_i a_i], joint j's is e_{6+j}.
+    pub fn input_matrix_into(&self, xi: &[f64], d: &mut ModelData<f64>, out: &mut DMatrix<f64>) {
+        self.kinematics(xi, &self.zeros, d);
+        self.input_columns(d, out);
+    }
+
+    /// G into `out` from kinematics already computed in `d`.
+    fn input_columns(&self, d: &ModelData<f64>, out: &mut DMatrix<f64>) {
+        let nq = self.layout.nq();
+        out.fill(0.0);
+        let rot = d.rot[0];
+        for (col, r) in self.rotors.iter().enumerate() {
+            let arm = rot * r.position;
+            let force = rot * r.axis;
+            let torque = rot * r.torque_per_thrust;
+            for i in 0..6 {
+                let jv_point = d.jv_origin_base(i, nq) + d.jw[i].cross(&arm);
+                out[(i, col)] = jv_point.dot(&force) + d.jw[i].dot(&torque);
+            }
+        }
+        for j in 0..self.layout.n_joints {
+            out[(6 + j, 4 + j)] = 1.0;
+        }
+    }
+
+    /// ∂ξ̈/∂F = B(ξ)⁻¹ G(ξ) into `out` (nq × nu), exact: ξ̈ is affine in F.
+    /// `g_scratch` must be nq × nu.
+    pub fn acceleration_input_jacobian(
+        &self,
+        xi: &[f64],
+        d: &mut ModelData<f64>,
+        g_scratch: &mut DMatrix<f64>,
+        column: &mut [f64],
+        out: &mut DMatrix<f64>,
+    ) -> Result<(), ModelError> {
+        let nq = self.layout.nq();
+        self.kinematics(xi, &self.zeros, d);
+        self.assemble_mass_matrix(d);
+        self.input_columns(d, g_scratch);
+        // Factor once (the first solve), reuse the factor for the other columns.
+        for col in 0..self.layout.nu() {
+            for (i, c) in column.iter_mut().enumerate().take(nq) {
+                *c = g_scratch[(i, col)];
+            }
+            if col == 0 {
+                cholesky_solve_in_place(&mut d.mass_matrix, &mut column[..nq]).map_err(
+                    |pivot| ModelError::SingularMassMatrix {
+                        pivot,
+                        theta: xi[4],
+                    },
+                )?;
+            } else {
+                cholesky_solve_factored(&d.mass_matrix, &mut column[..nq]);
+            }
+            for (i, c) in column.iter().enumerate().take(nq) {
+                out[(i, col)] = *c;
+            }
+        }
+        Ok(())
     }
 }
 
@@ -585,6 +644,15 @@ pub fn cholesky_solve_in_place<T: Scalar>(a: &mut DMatrix<T>, b: &mut [T]) -> Re
             a[(i, j)] = s / l;
         }
     }
+    cholesky_solve_factored(a, b);
+    Ok(())
+}
+
+/// Solves L Lᵀ x = b in place, with L in the lower triangle of `l` (from
+/// [`cholesky_solve_in_place`]).
+pub fn cholesky_solve_factored<T: Scalar>(l: &DMatrix<T>, b: &mut [T]) {
+    let a = l;
+    let n = a.nrows();
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
@@ -599,5 +667,4 @@ pub fn cholesky_solve_in_place<T: Scalar>(a: &mut DMatrix<T>, b: &mut [T]) -> Re
         }
         b[i] = s / a[(i, i)];
     }
-    Ok(())
 }

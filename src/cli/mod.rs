@@ -43,8 +43,43 @@ struct Cli {
     command: Option<Command>,
 }
 
+mod agree;
+mod model_cmd;
+
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Check the analytic model against the engine: per-term (mass matrix, accelerations) and
+    /// trajectories flown at a ladder of engine steps. Exit 0 on agree, 1 on mismatch.
+    Agree {
+        /// Vehicle URDF file.
+        #[arg(long, value_name = "PATH")]
+        urdf: PathBuf,
+        /// Print the report as JSON (top-level "verdict": "agree" or "mismatch").
+        #[arg(long)]
+        json: bool,
+        /// Also write both trajectories and the discrepancy to this rerun recording.
+        #[arg(long, value_name = "FILE.rrd")]
+        save: Option<PathBuf>,
+        /// Build the analytic model from this URDF instead (same arm topology), to see how a
+        /// model with other parameters compares with the engine built from --urdf.
+        #[arg(long, value_name = "PATH")]
+        model_urdf: Option<PathBuf>,
+    },
+    /// Print the model terms B, C ξ̇, g, u and ξ̈ at one state.
+    Model {
+        /// Vehicle URDF file.
+        #[arg(long, value_name = "PATH")]
+        urdf: PathBuf,
+        /// State x = [p, Φ, q, ṗ, Φ̇, q̇] as comma-separated numbers (SI units, radians; 12 + 2n).
+        #[arg(long, value_name = "x1,x2,…", allow_hyphen_values = true)]
+        state: String,
+        /// Inputs F = [T1..T4, τ1..τn] (N, N·m); zero if omitted.
+        #[arg(long, value_name = "F1,F2,…", allow_hyphen_values = true)]
+        input: Option<String>,
+        /// Print as JSON (fields B, C_xi_dot, g, u, xi_ddot).
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the vehicle summary: masses, inertias, total mass, hover thrust, joints, rotor layout.
     Inspect {
         /// Vehicle URDF file.
@@ -87,6 +122,18 @@ where
     };
     let result = match cli.command {
         Some(Command::Inspect { urdf, json }) => inspect(&urdf, json),
+        Some(Command::Agree {
+            urdf,
+            json,
+            save,
+            model_urdf,
+        }) => agree::agree(&urdf, model_urdf.as_deref(), json, save.as_deref()),
+        Some(Command::Model {
+            urdf,
+            state,
+            input,
+            json,
+        }) => model_cmd::model_terms(&urdf, &state, input.as_deref(), json),
         None => match cli.urdf {
             Some(urdf) => validate(&urdf, &cli.out, cli.json),
             None => Err(Failure::BadInput(
@@ -112,6 +159,24 @@ fn load(urdf: &Path) -> Result<(Vehicle, VehicleSummary), Failure> {
     let summary = VehicleSummary::new(&vehicle, STANDARD_GRAVITY)
         .map_err(|e| Failure::BadInput(format!("{}: {e}", urdf.display())))?;
     Ok((vehicle, summary))
+}
+
+/// Fails early (exit 2) if `path`'s directory does not exist or is not writable.
+fn check_writable_file(path: &Path) -> Result<(), Failure> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let probe = dir.join(format!(".muav-validate-write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"").map_err(|e| {
+        Failure::BadInput(format!(
+            "{}: cannot write into {}: {e}",
+            path.display(),
+            dir.display()
+        ))
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
 }
 
 fn print_json<T: Serialize>(value: &T) -> Result<(), Failure> {
