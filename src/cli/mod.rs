@@ -45,6 +45,7 @@ struct Cli {
 
 mod agree;
 mod model_cmd;
+mod run_cmd;
 
 #[derive(Subcommand, Debug)]
 enum Command {
@@ -64,6 +65,29 @@ enum Command {
         /// model with other parameters compares with the engine built from --urdf.
         #[arg(long, value_name = "PATH")]
         model_urdf: Option<PathBuf>,
+    },
+    /// Fly an experiment on the engine plant (and its shadow on the analytic model); exit 0 if
+    /// its pass criteria hold, 1 otherwise.
+    Run {
+        /// Experiment file (TOML).
+        #[arg(long, value_name = "FILE")]
+        experiment: PathBuf,
+        /// What the controller is fed; overrides the experiment's `simulation.feedback`.
+        #[arg(long, value_enum)]
+        feedback: Option<FeedbackArg>,
+        /// Print the report as JSON (top-level boolean "passed").
+        #[arg(long)]
+        json: bool,
+    },
+    /// Print the trim, linearization, gains, closed-loop eigenvalues and controllability of an
+    /// experiment's first reference.
+    Linearize {
+        /// Experiment file (TOML).
+        #[arg(long, value_name = "FILE")]
+        experiment: PathBuf,
+        /// Print as JSON (x_star, f_star, continuous.A/B, discrete.A/B/dt, K, …).
+        #[arg(long)]
+        json: bool,
     },
     /// Print the model terms B, C ξ̇, g, u and ξ̈ at one state.
     Model {
@@ -89,6 +113,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// `--feedback` values.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum FeedbackArg {
+    /// The engine's true state.
+    Truth,
+}
+
+impl From<FeedbackArg> for crate::experiment::Feedback {
+    fn from(f: FeedbackArg) -> Self {
+        match f {
+            FeedbackArg::Truth => crate::experiment::Feedback::Truth,
+        }
+    }
 }
 
 /// A failure, classified by exit code.
@@ -134,6 +173,12 @@ where
             input,
             json,
         }) => model_cmd::model_terms(&urdf, &state, input.as_deref(), json),
+        Some(Command::Run {
+            experiment,
+            feedback,
+            json,
+        }) => run_cmd::run(&experiment, feedback.map(Into::into), json),
+        Some(Command::Linearize { experiment, json }) => run_cmd::linearize(&experiment, json),
         None => match cli.urdf {
             Some(urdf) => validate(&urdf, &cli.out, cli.json),
             None => Err(Failure::BadInput(

@@ -52,3 +52,5 @@ pub fn fly_constant_inputs(
     }
     Ok(trace)
 }
+
+pub mod closed_loop;

@@ -1,0 +1,311 @@
+//! `muav-validate run` and `muav-validate linearize`.
+
+use super::{print_json, Failure};
+use crate::control::controller::LqrController;
+use crate::control::lqr::LqrDesign;
+use crate::control::trim::InputLimits;
+use crate::experiment::{load_experiment, Experiment, Feedback};
+use crate::metrics::RunMetrics;
+use crate::model::Model;
+use crate::run::{run_experiment, ChannelDifference, CriterionResult, RunOutcome};
+use crate::sim::closed_loop::Divergence;
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::Path;
+
+/// The documented JSON of `run --json`.
+#[derive(Debug, Serialize)]
+pub struct RunReport {
+    pub experiment: String,
+    pub source: String,
+    pub feedback: Feedback,
+    pub passed: bool,
+    pub criteria: Vec<CriterionResult>,
+    pub diverged: Option<Divergence>,
+    pub metrics: RunMetrics,
+    /// max_t |x_engine − x_model| of the two closed loops, per state channel
+    pub engine_vs_model: Vec<ChannelDifference>,
+}
+
+impl RunReport {
+    pub fn new(exp: &Experiment, feedback: Feedback, outcome: &RunOutcome) -> Self {
+        Self {
+            experiment: exp.name.clone(),
+            source: exp.source.display().to_string(),
+            feedback,
+            passed: outcome.passed,
+            criteria: outcome.criteria.clone(),
+            diverged: outcome.diverged.clone(),
+            metrics: outcome.metrics.clone(),
+            engine_vs_model: outcome.engine_vs_model.clone(),
+        }
+    }
+
+    pub fn to_text(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "experiment {} ({}), feedback: {:?}",
+            self.experiment, self.source, self.feedback
+        );
+        let _ = writeln!(
+            s,
+            "  {:<7} {:<5} {:>12} {:>14} {:>12} {:>11}",
+            "channel", "unit", "final error", "max err (win)", "settling (s)", "overshoot"
+        );
+        for c in &self.metrics.channels {
+            let angular = c.unit == "rad";
+            let (scale, unit) = if angular {
+                (1f64.to_degrees(), "deg")
+            } else {
+                (1.0, c.unit.as_str())
+            };
+            let settle = c
+                .settling_time
+                .map(|t| format!("{t:.2}"))
+                .unwrap_or_else(|| "never".into());
+            let over = c
+                .overshoot_percent
+                .map(|o| format!("{o:.1} %"))
+                .unwrap_or_else(|| "-".into());
+            let _ = writeln!(
+                s,
+                "  {:<7} {:<5} {:>12.3e} {:>14.3e} {:>12} {:>11}",
+                c.channel,
+                unit,
+                c.final_error * scale,
+                c.max_error_in_window * scale,
+                settle,
+                over
+            );
+        }
+        let m = &self.metrics;
+        let _ = writeln!(
+            s,
+            "  rotor thrust range [{:.3}, {:.3}] N, saturated for {:.2} s",
+            m.min_rotor_thrust, m.peak_rotor_thrust, m.saturation_time
+        );
+        if !self.engine_vs_model.is_empty() {
+            let worst = |names: &[&str]| {
+                self.engine_vs_model
+                    .iter()
+                    .filter(|d| names.contains(&d.channel.as_str()))
+                    .map(|d| d.max_difference)
+                    .fold(0.0f64, f64::max)
+            };
+            let joints: Vec<String> = self
+                .engine_vs_model
+                .iter()
+                .map(|d| d.channel.clone())
+                .filter(|c| c.starts_with('q'))
+                .collect();
+            let joints: Vec<&str> = joints.iter().map(String::as_str).collect();
+            let _ = writeln!(
+                s,
+                "  closed-loop engine vs model: max |Δp| {:.3e} m, |ΔΦ| {:.3e} deg, |Δq| {:.3e} deg",
+                worst(&["X", "Y", "Z"]),
+                worst(&["phi", "theta", "psi"]).to_degrees(),
+                worst(&joints).to_degrees()
+            );
+        }
+        if let Some(d) = &self.diverged {
+            let _ = writeln!(
+                s,
+                "  DIVERGED at t = {:.3} s: {} = {:.4} ({})",
+                d.time, d.channel, d.value, d.reason
+            );
+        }
+        for c in &self.criteria {
+            let _ = writeln!(
+                s,
+                "  [{}] {} = {:.4e} {} (limit {:.4e})",
+                if c.passed { "PASS" } else { "FAIL" },
+                c.name,
+                c.value,
+                c.unit,
+                c.limit
+            );
+        }
+        let _ = writeln!(s, "{}", if self.passed { "passed" } else { "FAILED" });
+        s
+    }
+}
+
+pub(super) fn run(path: &Path, feedback: Option<Feedback>, json: bool) -> Result<(), Failure> {
+    let exp = load_experiment(path).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let feedback = feedback.unwrap_or(exp.feedback);
+    let outcome = run_experiment(&exp, feedback, true)
+        .map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
+    let report = RunReport::new(&exp, feedback, &outcome);
+    if json {
+        print_json(&report)?;
+    } else {
+        print!("{}", report.to_text());
+    }
+    if report.passed {
+        Ok(())
+    } else {
+        let failed: Vec<String> = report
+            .criteria
+            .iter()
+            .filter(|c| !c.passed)
+            .map(|c| c.name.clone())
+            .collect();
+        Err(Failure::Validation(match &report.diverged {
+            Some(d) => format!(
+                "{}: the run diverged at t = {:.3} s ({} {})",
+                exp.name, d.time, d.channel, d.reason
+            ),
+            None => format!("{}: criteria not met: {}", exp.name, failed.join(", ")),
+        }))
+    }
+}
+
+/// The documented JSON of `linearize --json`.
+#[derive(Debug, Serialize)]
+pub struct LinearizeReport {
+    pub experiment: String,
+    pub x_star: Vec<f64>,
+    pub f_star: Vec<f64>,
+    pub trim_residual: f64,
+    pub continuous: ContinuousPart,
+    pub discrete: DiscretePart,
+    /// Rows of the gain on [x − x*; ∫(y − y*)], integral states in the order X, Y, Z, ψ,
+    /// q1 … qn, for u = F* − K [x − x*; ∫(y − y*)].
+    #[serde(rename = "K")]
+    pub k: Vec<Vec<f64>>,
+    pub controller_kind: crate::control::lqr::ControllerKind,
+    pub design: crate::control::lqr::DesignDomain,
+    pub riccati_relative_residual: f64,
+    /// (re, im) of the continuous closed loop (continuous designs)
+    pub closed_loop_eigenvalues_continuous: Vec<(f64, f64)>,
+    /// (re, im) of the sampled closed loop at the control step
+    pub closed_loop_eigenvalues_discrete: Vec<(f64, f64)>,
+    pub controllability: Controllability,
+}
+
+#[derive(Debug, Serialize)]
+pub struct ContinuousPart {
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct DiscretePart {
+    #[serde(rename = "A")]
+    pub a: Vec<Vec<f64>>,
+    #[serde(rename = "B")]
+    pub b: Vec<Vec<f64>>,
+    pub dt: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Controllability {
+    pub plain_rank: usize,
+    pub plain_states: usize,
+    pub augmented_rank: usize,
+    pub augmented_states: usize,
+}
+
+fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| m.row(i).iter().copied().collect())
+        .collect()
+}
+
+pub fn linearize_report(exp: &Experiment, d: &LqrDesign, trim_residual: f64) -> LinearizeReport {
+    LinearizeReport {
+        experiment: exp.name.clone(),
+        x_star: d.continuous.x_star.clone(),
+        f_star: d.continuous.f_star.clone(),
+        trim_residual,
+        continuous: ContinuousPart {
+            a: rows(&d.continuous.a),
+            b: rows(&d.continuous.b),
+        },
+        discrete: DiscretePart {
+            a: rows(&d.discrete.a),
+            b: rows(&d.discrete.b),
+            dt: d.discrete.dt,
+        },
+        k: rows(&d.k),
+        controller_kind: d.kind,
+        design: d.domain,
+        riccati_relative_residual: d.riccati_residual,
+        closed_loop_eigenvalues_continuous: d.closed_loop_continuous.clone(),
+        closed_loop_eigenvalues_discrete: d.closed_loop_discrete.clone(),
+        controllability: Controllability {
+            plain_rank: d.controllability_plain.rank,
+            plain_states: d.controllability_plain.states,
+            augmented_rank: d.controllability_augmented.rank,
+            augmented_states: d.controllability_augmented.states,
+        },
+    }
+}
+
+pub(super) fn linearize(path: &Path, json: bool) -> Result<(), Failure> {
+    let exp = load_experiment(path).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
+    let controller = LqrController::new(
+        &model,
+        InputLimits::from_vehicle(&exp.plant_vehicle),
+        exp.reference.clone(),
+        &exp.controller.weights,
+        exp.controller.kind,
+        exp.controller.domain,
+        exp.controller.control_dt,
+    )
+    .map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
+    let report = linearize_report(
+        &exp,
+        &controller.designs()[0],
+        controller.trims()[0].residual,
+    );
+    if json {
+        print_json(&report)
+    } else {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "experiment {}: linearization at the first reference",
+            exp.name
+        );
+        let _ = writeln!(s, "  x* = {:?}", report.x_star);
+        let _ = writeln!(
+            s,
+            "  F* = {:?}  (trim residual {:.2e})",
+            report.f_star, report.trim_residual
+        );
+        let c = &report.controllability;
+        let _ = writeln!(
+            s,
+            "  controllability rank: plain {}/{}, integral-augmented {}/{}",
+            c.plain_rank, c.plain_states, c.augmented_rank, c.augmented_states
+        );
+        let _ = writeln!(
+            s,
+            "  {:?} design ({:?}), Riccati relative residual {:.2e}",
+            report.design, report.controller_kind, report.riccati_relative_residual
+        );
+        let rho = report
+            .closed_loop_eigenvalues_discrete
+            .iter()
+            .map(|(a, b)| a.hypot(*b))
+            .fold(0.0, f64::max);
+        let _ = writeln!(
+            s,
+            "  sampled closed loop at dt = {} s: spectral radius {:.6}",
+            report.discrete.dt, rho
+        );
+        let _ = writeln!(
+            s,
+            "  K is {} × {} (use --json for the matrices)",
+            report.k.len(),
+            report.k.first().map_or(0, Vec::len)
+        );
+        print!("{s}");
+        Ok(())
+    }
+}

@@ -1,0 +1,116 @@
+//! The experiment file as written (serde), before validation. Unknown keys are rejected.
+
+use crate::control::controller::Interpolation;
+use crate::control::lqr::{ControllerKind, DesignDomain};
+use serde::Deserialize;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawExperiment {
+    pub name: Option<String>,
+    pub description: Option<String>,
+    pub vehicle: RawVehicle,
+    pub initial: RawInitial,
+    pub reference: RawReference,
+    pub simulation: RawSimulation,
+    #[serde(default)]
+    pub controller: RawController,
+    #[serde(default)]
+    pub criteria: RawCriteria,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawVehicle {
+    pub urdf: String,
+    pub plant_urdf: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawInitial {
+    pub position: Vec<f64>,
+    pub attitude_deg: Vec<f64>,
+    pub joints_deg: Vec<f64>,
+    pub velocity: Option<Vec<f64>>,
+    pub attitude_rate_deg: Option<Vec<f64>>,
+    pub joint_rates_deg: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawReference {
+    pub position: Option<Vec<f64>>,
+    pub yaw_deg: Option<f64>,
+    pub joints_deg: Option<Vec<f64>>,
+    pub interpolation: Option<Interpolation>,
+    pub waypoint: Option<Vec<RawWaypoint>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWaypoint {
+    pub time: f64,
+    pub position: Vec<f64>,
+    pub yaw_deg: f64,
+    pub joints_deg: Vec<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSimulation {
+    pub duration: f64,
+    pub engine_dt: Option<f64>,
+    pub substeps: Option<usize>,
+    pub control_rate: Option<f64>,
+    pub gravity: Option<f64>,
+    pub feedback: Option<super::Feedback>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawController {
+    pub kind: Option<ControllerKind>,
+    pub design: Option<DesignDomain>,
+    pub q: Option<RawStateWeights>,
+    pub r: Option<RawInputWeights>,
+}
+
+/// A weight: one value for the whole group, or one per channel.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum Weight {
+    Scalar(f64),
+    PerChannel(Vec<f64>),
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawStateWeights {
+    pub position: Option<Weight>,
+    pub attitude: Option<Weight>,
+    pub joints: Option<Weight>,
+    pub velocity: Option<Weight>,
+    pub attitude_rate: Option<Weight>,
+    pub joint_rates: Option<Weight>,
+    pub integral_position: Option<Weight>,
+    pub integral_yaw: Option<Weight>,
+    pub integral_joints: Option<Weight>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawInputWeights {
+    pub thrust: Option<Weight>,
+    pub joint_torque: Option<Weight>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawCriteria {
+    pub from_time: Option<f64>,
+    pub max_position_error: Option<f64>,
+    pub max_attitude_error_deg: Option<f64>,
+    pub max_joint_error_deg: Option<f64>,
+    pub max_saturation_time: Option<f64>,
+}

@@ -1,0 +1,189 @@
+//! The sampled closed loop: the plant steps at its own rate, the controller updates at the
+//! control rate and its inputs are held in between (zero-order hold). The same loop flies the
+//! engine plant and, as a shadow, the analytic model (RK4 at the engine step).
+
+use crate::control::controller::{ControllerError, LqrController};
+use crate::integrate::Rk4;
+use crate::model::{Model, ModelData, ModelError};
+use crate::plant::{EnginePlant, PlantError};
+use crate::state::StateLayout;
+
+/// A plant the loop can fly.
+pub trait LoopPlant {
+    fn state(&mut self) -> Vec<f64>;
+    fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError>;
+    /// Plant step (s).
+    fn dt(&self) -> f64;
+}
+
+impl LoopPlant for EnginePlant {
+    fn state(&mut self) -> Vec<f64> {
+        EnginePlant::state(self)
+    }
+    fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError> {
+        EnginePlant::step(self, inputs).map_err(LoopError::Plant)
+    }
+    fn dt(&self) -> f64 {
+        self.config().dt
+    }
+}
+
+/// The analytic model as a plant, integrated by RK4 with the inputs held over each step.
+pub struct ModelPlant {
+    model: Model,
+    data: ModelData<f64>,
+    rk: Rk4,
+    x: Vec<f64>,
+    dt: f64,
+}
+
+impl ModelPlant {
+    pub fn new(model: &Model, x0: &[f64], dt: f64) -> Self {
+        Self {
+            model: model.clone(),
+            data: model.data(),
+            rk: Rk4::new(x0.len()),
+            x: x0.to_vec(),
+            dt,
+        }
+    }
+}
+
+impl LoopPlant for ModelPlant {
+    fn state(&mut self) -> Vec<f64> {
+        self.x.clone()
+    }
+    fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError> {
+        self.rk
+            .step(&self.model, &mut self.data, &mut self.x, inputs, self.dt)
+            .map_err(LoopError::Model)
+    }
+    fn dt(&self) -> f64 {
+        self.dt
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum LoopError {
+    #[error("engine plant: {0}")]
+    Plant(PlantError),
+    #[error("model plant: {0}")]
+    Model(ModelError),
+    #[error("controller: {0}")]
+    Controller(#[from] ControllerError),
+    #[error(
+        "the control period {control_dt} s is not a whole number of plant steps of {plant_dt} s"
+    )]
+    Rates { control_dt: f64, plant_dt: f64 },
+}
+
+/// Where and why a run was stopped early.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Divergence {
+    /// s
+    pub time: f64,
+    /// The first channel out of bounds.
+    pub channel: String,
+    pub value: f64,
+    pub reason: String,
+}
+
+/// A closed-loop run sampled at the control rate.
+#[derive(Clone, Debug, Default)]
+pub struct LoopTrace {
+    pub time: Vec<f64>,
+    /// True plant state at each control update.
+    pub truth: Vec<Vec<f64>>,
+    /// Setpoint x* in force at each update.
+    pub setpoint: Vec<Vec<f64>>,
+    /// Inputs applied from each update on.
+    pub inputs: Vec<Vec<f64>>,
+    pub saturated: Vec<bool>,
+    pub diverged: Option<Divergence>,
+}
+
+/// Bounds beyond which a run is declared diverged: tilt beyond 80° (near the Euler
+/// singularity, and no hovering vehicle recovers from it), 1 km from the origin, or a
+/// non-finite state.
+fn divergence(layout: &StateLayout, t: f64, x: &[f64]) -> Option<Divergence> {
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Some(Divergence {
+            time: t,
+            channel: layout.channel_name(i),
+            value: x[i],
+            reason: "non-finite state".into(),
+        });
+    }
+    for i in [3usize, 4] {
+        if x[i].abs() > 80f64.to_radians() {
+            return Some(Divergence {
+                time: t,
+                channel: layout.channel_name(i),
+                value: x[i],
+                reason: "tilt beyond 80°".into(),
+            });
+        }
+    }
+    for (i, xi) in x.iter().enumerate().take(3) {
+        if xi.abs() > 1e3 {
+            return Some(Divergence {
+                time: t,
+                channel: layout.channel_name(i),
+                value: *xi,
+                reason: "more than 1 km from the origin".into(),
+            });
+        }
+    }
+    None
+}
+
+/// Flies `plant` (already at its initial state) under `controller` for `duration` seconds.
+pub fn fly<P: LoopPlant>(
+    plant: &mut P,
+    controller: &mut LqrController,
+    layout: StateLayout,
+    duration: f64,
+) -> Result<LoopTrace, LoopError> {
+    let plant_dt = plant.dt();
+    let control_dt = controller.dt();
+    let ratio = control_dt / plant_dt;
+    let per_update = ratio.round() as usize;
+    if per_update == 0 || (ratio - per_update as f64).abs() > 1e-9 * ratio {
+        return Err(LoopError::Rates {
+            control_dt,
+            plant_dt,
+        });
+    }
+    let updates = (duration / control_dt).round() as usize;
+    let mut trace = LoopTrace::default();
+    let mut inputs = vec![0.0; layout.nu()];
+    for k in 0..=updates {
+        let t = k as f64 * control_dt;
+        let x = plant.state();
+        if let Some(d) = divergence(&layout, t, &x) {
+            trace.diverged = Some(d);
+            break;
+        }
+        let status = controller.update(t, &x, &mut inputs)?;
+        trace.time.push(t);
+        trace.truth.push(x);
+        trace.setpoint.push(controller.setpoint().0.to_vec());
+        trace.inputs.push(inputs.clone());
+        trace.saturated.push(status.saturated);
+        if k == updates {
+            break;
+        }
+        for _ in 0..per_update {
+            if let Err(e) = plant.step(&inputs) {
+                trace.diverged = Some(Divergence {
+                    time: t,
+                    channel: "-".into(),
+                    value: f64::NAN,
+                    reason: e.to_string(),
+                });
+                return Ok(trace);
+            }
+        }
+    }
+    Ok(trace)
+}
