@@ -212,3 +212,108 @@ fn model_prints_the_documented_terms() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("needs 16"));
 }
+
+#[test]
+fn run_paper_case_passes_with_json() {
+    let out = bin()
+        .args([
+            "run",
+            "--experiment",
+            &root("experiments/paper_case.toml"),
+            "--feedback",
+            "truth",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["passed"], true);
+    assert_eq!(r["metrics"]["channels"].as_array().unwrap().len(), 8);
+    assert_eq!(r["engine_vs_model"].as_array().unwrap().len(), 16);
+}
+
+#[test]
+fn failing_experiment_exits_1_and_names_the_criterion() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root("experiments/paper_case.toml")).unwrap();
+    let strict = text
+        .replace(
+            "urdf = \"../urdf/muav.urdf\"",
+            &format!("urdf = \"{}\"", root("urdf/muav.urdf")),
+        )
+        .replace("max_position_error = 0.001", "max_position_error = 1e-9");
+    let path = dir.path().join("strict.toml");
+    std::fs::write(&path, strict).unwrap();
+    let out = bin()
+        .arg("run")
+        .arg("--experiment")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("max_position_error"));
+}
+
+#[test]
+fn infeasible_trim_and_unknown_key_exit_2() {
+    let out = bin()
+        .args([
+            "run",
+            "--experiment",
+            &root("tests/data/infeasible_trim.toml"),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("infeasible trim") && err.contains("rotor_1"),
+        "{err}"
+    );
+    let out = bin()
+        .args(["run", "--experiment", &root("tests/data/unknown_key.toml")])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("duraton"));
+    let out = bin()
+        .args(["run", "--experiment", &root("tests/data/missing.toml")])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn linearize_json_has_the_documented_fields() {
+    let out = bin()
+        .args([
+            "linearize",
+            "--experiment",
+            &root("experiments/paper_case.toml"),
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["x_star"].as_array().unwrap().len(), 16);
+    assert_eq!(r["f_star"].as_array().unwrap().len(), 6);
+    assert_eq!(r["continuous"]["A"].as_array().unwrap().len(), 16);
+    assert_eq!(r["continuous"]["B"][0].as_array().unwrap().len(), 6);
+    assert_eq!(r["discrete"]["A"].as_array().unwrap().len(), 16);
+    assert_eq!(r["discrete"]["dt"], 0.01);
+    assert_eq!(r["K"].as_array().unwrap().len(), 6);
+    assert_eq!(r["K"][0].as_array().unwrap().len(), 22);
+    assert_eq!(r["controllability"]["augmented_rank"], 22);
+}

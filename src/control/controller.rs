@@ -32,7 +32,8 @@ pub struct Waypoint {
 pub enum Interpolation {
     /// Held until the next waypoint.
     Step,
-    /// Linear in every coordinate between waypoints (re-trimmed at every control update).
+    /// Linear in every coordinate between waypoints: re-trimmed at every control update, with
+    /// the segment's rates as the setpoint velocities.
     Linear,
 }
 
@@ -219,6 +220,22 @@ impl LqrController {
             .map_err(|source| ControllerError::Trim { time: t, source })?;
             self.x_star.copy_from_slice(&trim.state);
             self.f_star.copy_from_slice(&trim.inputs);
+            // The setpoint moves: its velocity is the segment's rate, so that the state
+            // feedback does not brake the motion it is asked to follow.
+            let (a, b) = (
+                &self.schedule.waypoints[segment],
+                &self.schedule.waypoints[segment + 1],
+            );
+            let span = b.time - a.time;
+            let l = self.model.layout();
+            let nq = l.nq();
+            for i in 0..3 {
+                self.x_star[nq + i] = (b.pose.position[i] - a.pose.position[i]) / span;
+            }
+            self.x_star[nq + l.yaw()] = (b.pose.yaw - a.pose.yaw) / span;
+            for (j, (qa, qb)) in a.pose.joints.iter().zip(&b.pose.joints).enumerate() {
+                self.x_star[nq + 6 + j] = (qb - qa) / span;
+            }
         } else {
             self.x_star.copy_from_slice(&self.trims[segment].state);
             self.f_star.copy_from_slice(&self.trims[segment].inputs);
@@ -226,8 +243,17 @@ impl LqrController {
         let k = &self.designs[segment].k;
         let nx = x.len();
         let yaw = self.model.layout().yaw();
-        for (i, (e, (xi, si))) in self.error.iter_mut().zip(x.iter().zip(&self.x_star)).enumerate() {
-            *e = if i == yaw { wrap_angle(xi - si) } else { xi - si };
+        for (i, (e, (xi, si))) in self
+            .error
+            .iter_mut()
+            .zip(x.iter().zip(&self.x_star))
+            .enumerate()
+        {
+            *e = if i == yaw {
+                wrap_angle(xi - si)
+            } else {
+                xi - si
+            };
         }
         if self.kind == ControllerKind::LqrI {
             self.error[nx..].copy_from_slice(&self.integral);

@@ -4,7 +4,7 @@
 //! differentiation ([`crate::model::jacobian`]). A point that is not an equilibrium is refused:
 //! a linearization there has a drift term the controller would not know about.
 
-use crate::control::riccati::{uncontrollable_eigenvalues, RiccatiError};
+use crate::control::riccati::RiccatiError;
 use crate::model::jacobian::Jacobians;
 use crate::model::{Model, ModelError};
 use nalgebra::DMatrix;
@@ -111,31 +111,89 @@ pub fn discretize(
     })
 }
 
-/// Controllability of (A, B) by the PBH test at every eigenvalue of A.
+/// Controllability of (A, B): the dimension of the controllable subspace
+/// span[B, AB, A²B, …], grown one orthonormalized Krylov block at a time (a staircase
+/// reduction, numerically sound where the plain Kalman matrix [B AB … A^{n−1}B] is not), and
+/// the uncontrollable modes: the eigenvalues of A restricted to its orthogonal complement.
 #[derive(Clone, Debug, Serialize)]
 pub struct Controllability {
     pub states: usize,
-    /// n minus the number of uncontrollable modes (counting each conjugate pair twice).
+    /// Dimension of the controllable subspace.
     pub rank: usize,
     /// Uncontrollable eigenvalues as (re, im).
     pub uncontrollable_modes: Vec<(f64, f64)>,
 }
 
+/// Relative rank tolerance of the staircase: 1e-9 of ‖[A B]‖. A truly uncontrollable
+/// direction leaves rounding (~1e-16 relative) in the projections; a controllable one
+/// of a well-posed vehicle model leaves ≳ 1e-6.
+const RANK_RTOL: f64 = 1e-9;
+
 impl Controllability {
     pub fn of(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Self, RiccatiError> {
-        let modes = uncontrollable_eigenvalues(a, b)?;
-        let lost: usize = modes
-            .iter()
-            .map(|l| if l.im.abs() > 0.0 { 2 } else { 1 })
-            .sum();
+        let n = a.nrows();
+        if a.ncols() != n || b.nrows() != n {
+            return Err(RiccatiError::DimensionMismatch {
+                matrix: "B",
+                expected: (n, b.ncols()),
+                actual: (b.nrows(), b.ncols()),
+            });
+        }
+        let scale = a.amax().max(b.amax()).max(f64::MIN_POSITIVE);
+        let tol = RANK_RTOL * scale * (n as f64).sqrt();
+        let mut basis: Vec<nalgebra::DVector<f64>> = Vec::new();
+        let mut block: Vec<nalgebra::DVector<f64>> =
+            b.column_iter().map(|c| c.into_owned()).collect();
+        while !block.is_empty() && basis.len() < n {
+            let mut next = Vec::new();
+            for mut v in block {
+                // Two passes of Gram–Schmidt against the basis (re-orthogonalization).
+                for _ in 0..2 {
+                    for q in basis.iter().chain(next.iter()) {
+                        let d = q.dot(&v);
+                        v.axpy(-d, q, 1.0);
+                    }
+                }
+                let norm = v.norm();
+                if norm > tol {
+                    next.push(v / norm);
+                }
+            }
+            block = next.iter().map(|q| a * q).collect();
+            basis.extend(next);
+        }
+        let rank = basis.len();
+        let mut uncontrollable_modes = Vec::new();
+        if rank < n {
+            // Orthonormal complement from the SVD of the basis' projector.
+            let mut p = DMatrix::<f64>::identity(n, n);
+            for q in &basis {
+                p -= q * q.transpose();
+            }
+            let svd = p.svd(true, false);
+            let u = svd.u.ok_or(RiccatiError::Breakdown {
+                algorithm: "controllability staircase",
+                iteration: 0,
+                reason: "SVD of the uncontrollable projector failed",
+            })?;
+            let mut idx: Vec<usize> = (0..n).collect();
+            idx.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
+            let comp = DMatrix::from_fn(n, n - rank, |r, c| u[(r, idx[c])]);
+            let restricted = comp.transpose() * a * &comp;
+            uncontrollable_modes = restricted
+                .complex_eigenvalues()
+                .iter()
+                .map(|l| (l.re, l.im))
+                .collect();
+        }
         Ok(Self {
-            states: a.nrows(),
-            rank: a.nrows().saturating_sub(lost),
-            uncontrollable_modes: modes.iter().map(|l| (l.re, l.im)).collect(),
+            states: n,
+            rank,
+            uncontrollable_modes,
         })
     }
 
     pub fn is_controllable(&self) -> bool {
-        self.uncontrollable_modes.is_empty()
+        self.rank == self.states
     }
 }

@@ -75,8 +75,13 @@ pub struct LqrDesign {
 pub enum DesignError {
     #[error(transparent)]
     Linearize(#[from] LinearizeError),
-    #[error("the {system} system is not controllable: uncontrollable mode(s) at {modes}")]
-    Uncontrollable { system: &'static str, modes: String },
+    #[error("the {system} system is not controllable (rank {rank} of {states}): uncontrollable mode(s) at {modes}")]
+    Uncontrollable {
+        system: &'static str,
+        rank: usize,
+        states: usize,
+        modes: String,
+    },
     #[error("weights: {0}")]
     Weights(String),
     #[error("Riccati solver: {0}")]
@@ -141,6 +146,8 @@ pub fn design_lqr(
     if !controllability_plain.is_controllable() {
         return Err(DesignError::Uncontrollable {
             system: "linearized",
+            rank: controllability_plain.rank,
+            states: controllability_plain.states,
             modes: format_modes(&controllability_plain),
         });
     }
@@ -165,6 +172,8 @@ pub fn design_lqr(
     if !controllability_augmented.is_controllable() {
         return Err(DesignError::Uncontrollable {
             system: "integral-augmented",
+            rank: controllability_augmented.rank,
+            states: controllability_augmented.states,
             modes: format_modes(&controllability_augmented),
         });
     }

@@ -508,36 +508,6 @@ fn check_pbh(
     Ok(())
 }
 
-/// Eigenvalues λ of A (Im λ ≥ 0 of each conjugate pair, repeated eigenvalues once per Schur
-/// diagonal entry) at which the PBH test finds rank [A − λI, B] < n: the uncontrollable
-/// modes. Empty means (A, B) is controllable. Same rank tolerance as the Riccati solvers.
-pub fn uncontrollable_eigenvalues(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-) -> Result<Vec<Complex<f64>>, RiccatiError> {
-    let n = a.nrows();
-    if n == 0 || a.ncols() != n || b.nrows() != n || b.ncols() == 0 {
-        return Err(RiccatiError::DimensionMismatch {
-            matrix: "B",
-            expected: (n, b.ncols().max(1)),
-            actual: (b.nrows(), b.ncols()),
-        });
-    }
-    let (_, t) = complex_schur(a).ok_or_else(|| decomposition_failed("Schur form of A"))?;
-    let c = pow2_scale(fro_norm(a));
-    let bn = fro_norm(b);
-    let b_unit = if bn > 0.0 { b / bn } else { b.clone() };
-    let pbh = Pbh::new(a / c, b_unit);
-    let mut modes = Vec::new();
-    for i in 0..n {
-        let l = t[(i, i)];
-        if l.im >= 0.0 && pbh.rank_deficient(l / c)? {
-            modes.push(l);
-        }
-    }
-    Ok(modes)
-}
-
 /// Frobenius norm without under/overflow (nalgebra's `norm()` squares entries
 /// directly, so entries ~1e-200 give 0 and ~1e200 give ∞).
 fn fro_norm(m: &DMatrix<f64>) -> f64 {

@@ -86,22 +86,25 @@ pub struct Experiment {
 }
 
 /// Default LQR weights (Bryson's rule, Q_ii = 1/(acceptable deviation)², R_ii = 1/(acceptable
-/// input deviation)²): 10 cm, 0.1 rad attitude, 0.05 rad joints, 0.5 m/s, 1 rad/s rates,
-/// 0.2 m·s and 0.2 rad·s position and yaw integrals, 0.1 rad·s joint integrals; 5 N of
-/// thrust and 0.5 N·m of joint torque. They settle the paper case within ~10 s without
-/// exceeding the thrust limits for more than a fraction of a second.
+/// input deviation)²): 10 cm; 0.1 rad roll and pitch, 0.05 rad yaw; 0.05 rad joints;
+/// 0.5 m/s; 1 rad/s roll and pitch rates, 0.5 rad/s yaw rate; 1 rad/s joint rates; 0.2 m·s
+/// position integrals, 0.1 rad·s yaw and joint integrals; 5 N of thrust and 0.5 N·m of joint
+/// torque. Yaw is weighted more because its only actuator is the rotors' drag torque
+/// (c = 0.8 mm per newton): with the roll/pitch weights it rings for ~20 s. These settle the
+/// paper case in ~7 s with the thrusts clipped for 0.4 s; much heavier position or yaw
+/// weights saturate the rotors long enough to tip the vehicle past 80°.
 pub mod default_weights {
-    pub const POSITION: f64 = 100.0;
-    pub const ATTITUDE: f64 = 100.0;
-    pub const JOINTS: f64 = 400.0;
-    pub const VELOCITY: f64 = 4.0;
-    pub const ATTITUDE_RATE: f64 = 1.0;
-    pub const JOINT_RATES: f64 = 1.0;
-    pub const INTEGRAL_POSITION: f64 = 25.0;
-    pub const INTEGRAL_YAW: f64 = 25.0;
-    pub const INTEGRAL_JOINTS: f64 = 100.0;
-    pub const THRUST: f64 = 0.04;
-    pub const JOINT_TORQUE: f64 = 4.0;
+    pub const POSITION: &[f64] = &[100.0];
+    pub const ATTITUDE: &[f64] = &[100.0, 100.0, 400.0];
+    pub const JOINTS: &[f64] = &[400.0];
+    pub const VELOCITY: &[f64] = &[4.0];
+    pub const ATTITUDE_RATE: &[f64] = &[1.0, 1.0, 4.0];
+    pub const JOINT_RATES: &[f64] = &[1.0];
+    pub const INTEGRAL_POSITION: &[f64] = &[25.0];
+    pub const INTEGRAL_YAW: &[f64] = &[100.0];
+    pub const INTEGRAL_JOINTS: &[f64] = &[100.0];
+    pub const THRUST: &[f64] = &[0.04];
+    pub const JOINT_TORQUE: &[f64] = &[4.0];
 }
 
 struct Ctx<'a> {
@@ -166,12 +169,13 @@ impl Ctx<'_> {
         &self,
         key: &str,
         w: Option<&Weight>,
-        default: f64,
+        default: &[f64],
         len: usize,
         positive: bool,
     ) -> Result<Vec<f64>, ExperimentError> {
         let values = match w {
-            None => vec![default; len],
+            None if default.len() == len => default.to_vec(),
+            None => vec![default[0]; len],
             Some(Weight::Scalar(v)) => vec![*v; len],
             Some(Weight::PerChannel(v)) => {
                 if v.len() != len {
