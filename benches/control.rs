@@ -1,0 +1,76 @@
+//! Control hot paths (issue 4 targets): CARE and DARE on the 22-state LQR-I problem
+//! (≤ 2 ms each), one controller update, and a whole 20 s paper-case run with true-state
+//! feedback, engine at 1 kHz and control at 100 Hz (≤ 0.3 s).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use muav_validate::control::controller::LqrController;
+use muav_validate::control::linearize::{discretize, linearize};
+use muav_validate::control::riccati::{solve_care, solve_dare};
+use muav_validate::control::trim::InputLimits;
+use muav_validate::experiment::{load_experiment, Feedback};
+use muav_validate::model::Model;
+use muav_validate::run::run_experiment;
+use nalgebra::{DMatrix, DVector};
+use std::hint::black_box;
+use std::path::Path;
+
+fn control(c: &mut Criterion) {
+    let exp =
+        load_experiment(&Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/paper_case.toml"))
+            .unwrap();
+    let model = Model::new(&exp.model_vehicle, 9.81);
+    let controller = LqrController::new(
+        &model,
+        InputLimits::from_vehicle(&exp.model_vehicle),
+        exp.reference.clone(),
+        &exp.controller.weights,
+        exp.controller.kind,
+        exp.controller.domain,
+        exp.controller.control_dt,
+    )
+    .unwrap();
+    let trim = &controller.trims()[0];
+    let lin = linearize(&model, &trim.state, &trim.inputs).unwrap();
+    let d = discretize(&lin.a, &lin.b, 0.01).unwrap();
+    let (nx, ny, nu) = (16, 6, 6);
+    let measured = [0usize, 1, 2, 5, 6, 7];
+    let mut ac = DMatrix::zeros(nx + ny, nx + ny);
+    let mut bc = DMatrix::zeros(nx + ny, nu);
+    let mut ad = DMatrix::zeros(nx + ny, nx + ny);
+    let mut bd = DMatrix::zeros(nx + ny, nu);
+    ac.view_mut((0, 0), (nx, nx)).copy_from(&lin.a);
+    bc.view_mut((0, 0), (nx, nu)).copy_from(&lin.b);
+    ad.view_mut((0, 0), (nx, nx)).copy_from(&d.a);
+    bd.view_mut((0, 0), (nx, nu)).copy_from(&d.b);
+    for (r, &i) in measured.iter().enumerate() {
+        ac[(nx + r, i)] = 1.0;
+        ad[(nx + r, i)] = 0.01;
+        ad[(nx + r, nx + r)] = 1.0;
+    }
+    let q = DMatrix::from_diagonal(&DVector::from_vec(exp.controller.weights.q.clone()));
+    let r = DMatrix::from_diagonal(&DVector::from_vec(exp.controller.weights.r.clone()));
+    c.bench_function("CARE 22-state LQR-I", |b| {
+        b.iter(|| solve_care(black_box(&ac), &bc, &q, &r).unwrap())
+    });
+    c.bench_function("DARE 22-state LQR-I", |b| {
+        b.iter(|| solve_dare(black_box(&ad), &bd, &q, &r).unwrap())
+    });
+
+    let mut ctl = controller;
+    let x = exp.initial_state.clone();
+    let mut u = vec![0.0; 6];
+    c.bench_function("LQR-I controller update", |b| {
+        b.iter(|| ctl.update(black_box(1.0), black_box(&x), &mut u).unwrap())
+    });
+
+    let mut group = c.benchmark_group("paper case");
+    group.sample_size(10);
+    group.bench_function(
+        "20 s run, truth feedback, engine 1 kHz, control 100 Hz",
+        |b| b.iter(|| run_experiment(black_box(&exp), Feedback::Truth, false).unwrap()),
+    );
+    group.finish();
+}
+
+criterion_group!(benches, control);
+criterion_main!(benches);
