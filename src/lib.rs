@@ -6,8 +6,10 @@
 
 pub mod agreement;
 pub mod cli;
+pub mod compare;
 pub mod control;
 pub mod error;
+pub mod estimate;
 pub mod experiment;
 pub mod integrate;
 pub mod metrics;

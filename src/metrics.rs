@@ -80,12 +80,16 @@ pub fn run_metrics(
             let past = e.iter().map(|v| -v * e0.signum()).fold(0.0f64, f64::max);
             100.0 * past / e0.abs()
         });
-        let max_error_in_window = trace
-            .time
-            .iter()
-            .zip(&e)
-            .filter(|(t, _)| **t >= from_time - 1e-12)
-            .fold(0.0f64, |m, (_, v)| m.max(v.abs()));
+        let max_error_in_window = if trace.time.iter().any(|t| *t >= from_time - 1e-12) {
+            trace
+                .time
+                .iter()
+                .zip(&e)
+                .filter(|(t, _)| **t >= from_time - 1e-12)
+                .fold(0.0f64, |m, (_, v)| m.max(v.abs()))
+        } else {
+            f64::INFINITY
+        };
         channels.push(ChannelMetrics {
             channel: layout.channel_name(i),
             unit: layout.channel_unit(i).to_string(),

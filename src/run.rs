@@ -3,11 +3,17 @@
 
 use crate::control::controller::{ControllerError, LqrController};
 use crate::control::trim::InputLimits;
+use crate::estimate::sensors::Sensor;
+use crate::estimate::{build_estimator, Estimate, EstimateError};
 use crate::experiment::{Experiment, Feedback};
 use crate::metrics::{max_difference, run_metrics, RunMetrics};
 use crate::model::Model;
 use crate::plant::{EnginePlant, PlantError};
-use crate::sim::closed_loop::{fly, Divergence, LoopError, LoopTrace, ModelPlant};
+use crate::sim::closed_loop::{
+    fly, fly_estimated, Divergence, EstimatedTrace, EstimationSetup, LoopError, LoopTrace,
+    ModelPlant,
+};
+use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 #[derive(Debug, thiserror::Error)]
@@ -18,6 +24,98 @@ pub enum RunError {
     Plant(#[from] PlantError),
     #[error("{0}")]
     Loop(#[from] LoopError),
+    #[error("estimator: {0}")]
+    Estimator(#[from] EstimateError),
+    #[error("feedback \"estimate\" needs an [estimator] section in the experiment")]
+    NoEstimator,
+}
+
+/// Estimation quality of a run.
+#[derive(Clone, Debug, Serialize)]
+pub struct EstimationMetrics {
+    pub estimator: String,
+    /// s: RMSE window start
+    pub from_time: f64,
+    /// RMS of x̂ − x per state channel over the window (SI, rad)
+    pub rmse: Vec<(String, f64)>,
+    /// Mean NEES over the window and its degrees of freedom (nx)
+    pub mean_nees: f64,
+    pub nees_dof: usize,
+    /// Mean NIS over the window, mean channels per update, and the 95 % band of the mean of
+    /// that many chi-square samples (Wilson–Hilferty)
+    pub mean_nis: f64,
+    pub nis_dof: f64,
+    pub nis_band_95: (f64, f64),
+    pub nis_in_band: bool,
+    /// Smallest eigenvalue of P and largest |P − Pᵀ| over the run
+    pub min_covariance_eigenvalue: f64,
+    pub max_covariance_asymmetry: f64,
+    /// µs per predict + update (wall time, informative only)
+    pub step_micros: f64,
+    pub failure: Option<String>,
+}
+
+/// Wilson–Hilferty approximation of the chi-square quantile with k degrees of freedom at the
+/// standard-normal quantile z: k (1 − 2/(9k) + z √(2/(9k)))³ (relative error < 1e-3 for k ≥ 10).
+pub fn chi_square_quantile(k: f64, z: f64) -> f64 {
+    let a = 2.0 / (9.0 * k);
+    k * (1.0 - a + z * a.sqrt()).powi(3)
+}
+
+/// Estimation metrics from an estimated run, window from `from_time`.
+pub fn estimation_metrics(
+    layout: &crate::state::StateLayout,
+    tr: &EstimatedTrace,
+    from_time: f64,
+) -> EstimationMetrics {
+    let lt = &tr.loop_trace;
+    let n = tr.estimate.len().min(lt.time.len());
+    let window: Vec<usize> = (0..n)
+        .filter(|&k| lt.time[k] >= from_time - 1e-12)
+        .collect();
+    let count = window.len().max(1) as f64;
+    let rmse = (0..layout.nx())
+        .map(|i| {
+            let ss: f64 = window
+                .iter()
+                .map(|&k| (tr.estimate[k][i] - lt.truth[k][i]).powi(2))
+                .sum();
+            (layout.channel_name(i), (ss / count).sqrt())
+        })
+        .collect();
+    let mean_nees = window.iter().map(|&k| tr.nees[k]).sum::<f64>() / count;
+    let nis: Vec<(f64, usize)> = window
+        .iter()
+        .filter_map(|&k| tr.nis.get(k).copied())
+        .filter(|(_, c)| *c > 0)
+        .collect();
+    let samples = nis.len().max(1) as f64;
+    let mean_nis = nis.iter().map(|(v, _)| v).sum::<f64>() / samples;
+    let total_dof: f64 = nis.iter().map(|(_, c)| *c as f64).sum();
+    let nis_dof = total_dof / samples;
+    let band = if total_dof > 0.0 {
+        (
+            chi_square_quantile(total_dof, -1.959_964) / samples,
+            chi_square_quantile(total_dof, 1.959_964) / samples,
+        )
+    } else {
+        (0.0, 0.0)
+    };
+    EstimationMetrics {
+        estimator: tr.estimator.to_string(),
+        from_time,
+        rmse,
+        mean_nees,
+        nees_dof: layout.nx(),
+        mean_nis,
+        nis_dof,
+        nis_band_95: band,
+        nis_in_band: mean_nis >= band.0 && mean_nis <= band.1,
+        min_covariance_eigenvalue: tr.min_eigenvalue,
+        max_covariance_asymmetry: tr.max_asymmetry,
+        step_micros: tr.step_micros,
+        failure: tr.estimator_failure.clone(),
+    }
 }
 
 /// One pass criterion.
@@ -47,6 +145,8 @@ pub struct RunOutcome {
     pub criteria: Vec<CriterionResult>,
     pub diverged: Option<Divergence>,
     pub passed: bool,
+    /// The estimator's run, when the experiment has one.
+    pub estimation: Option<(EstimatedTrace, EstimationMetrics)>,
 }
 
 /// Flies `exp` on the engine (and, if `shadow`, on the model) with the given feedback.
@@ -72,8 +172,38 @@ pub fn run_experiment(
     let mut controller = make_controller()?;
     let mut plant = EnginePlant::new(&exp.plant_vehicle, exp.plant)?;
     plant.set_state(&exp.initial_state)?;
-    let engine = match feedback {
-        Feedback::Truth => fly(&mut plant, &mut controller, layout, exp.duration)?,
+    let (engine, estimation, sample_dt) = match (&exp.estimator, feedback) {
+        (None, Feedback::Estimate) => return Err(RunError::NoEstimator),
+        (None, Feedback::Truth) => (
+            fly(&mut plant, &mut controller, layout, exp.duration)?,
+            None,
+            exp.controller.control_dt,
+        ),
+        (Some(spec), _) => {
+            let estimator = build_estimator(&model, &spec.config)?;
+            let measured = crate::control::lqr::measured_channels(&layout);
+            let sensor = Sensor::new(measured, &spec.sensor_noise, spec.dropout, spec.seed);
+            let x0: Vec<f64> = exp
+                .initial_state
+                .iter()
+                .zip(&spec.initial_error)
+                .map(|(x, e)| x + e)
+                .collect();
+            let initial = Estimate {
+                x: DVector::from_vec(x0),
+                p: DMatrix::from_diagonal(&DVector::from_vec(spec.initial_variance.clone())),
+            };
+            let setup = EstimationSetup {
+                estimator,
+                sensor,
+                initial,
+                dt: spec.config.dt,
+                feedback_estimate: feedback == Feedback::Estimate,
+            };
+            let tr = fly_estimated(&mut plant, &mut controller, setup, layout, exp.duration)?;
+            let metrics = estimation_metrics(&layout, &tr, spec.rmse_from_time);
+            (tr.loop_trace.clone(), Some((tr, metrics)), spec.config.dt)
+        }
     };
     let shadow_trace = if shadow {
         let mut c = make_controller()?;
@@ -82,12 +212,7 @@ pub fn run_experiment(
     } else {
         None
     };
-    let metrics = run_metrics(
-        &layout,
-        &engine,
-        exp.criteria.from_time,
-        exp.controller.control_dt,
-    );
+    let metrics = run_metrics(&layout, &engine, exp.criteria.from_time, sample_dt);
     let engine_vs_model = shadow_trace
         .as_ref()
         .map(|s| {
@@ -142,8 +267,34 @@ pub fn run_experiment(
         "s",
         1.0,
     );
+    if let Some((_, em)) = &estimation {
+        let worst = |idx: &[usize]| idx.iter().map(|&i| em.rmse[i].1).fold(0.0f64, f64::max);
+        let joints: Vec<usize> = layout.joints().collect();
+        add(
+            "max_position_rmse",
+            c.max_position_rmse,
+            worst(&[0, 1, 2]),
+            "m",
+            1.0,
+        );
+        add(
+            "max_attitude_rmse_deg",
+            c.max_attitude_rmse,
+            worst(&[3, 4, 5]),
+            "deg",
+            deg,
+        );
+        add(
+            "max_joint_rmse_deg",
+            c.max_joint_rmse,
+            worst(&joints),
+            "deg",
+            deg,
+        );
+    }
     let diverged = engine.diverged.clone();
-    let passed = diverged.is_none() && criteria.iter().all(|c| c.passed);
+    let estimator_ok = estimation.as_ref().is_none_or(|(_, m)| m.failure.is_none());
+    let passed = diverged.is_none() && estimator_ok && criteria.iter().all(|c| c.passed);
     Ok(RunOutcome {
         engine,
         shadow: shadow_trace,
@@ -152,5 +303,6 @@ pub fn run_experiment(
         criteria,
         diverged,
         passed,
+        estimation,
     })
 }

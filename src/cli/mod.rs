@@ -89,6 +89,20 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Fly an experiment with each estimator (UKF Cholesky / SVD, spherical-simplex UKF,
+    /// square-root UKF, EKF) over several seeds, estimate feedback, and tabulate RMSE,
+    /// NEES/NIS, closed-loop errors and time per step.
+    CompareEstimators {
+        /// Experiment file with an [estimator] section.
+        #[arg(long, value_name = "FILE")]
+        experiment: PathBuf,
+        /// Number of seeds (1..=N).
+        #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=1000))]
+        seeds: u64,
+        /// Print as JSON (an array of rows).
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the model terms B, C ξ̇, g, u and ξ̈ at one state.
     Model {
         /// Vehicle URDF file.
@@ -120,12 +134,15 @@ enum Command {
 enum FeedbackArg {
     /// The engine's true state.
     Truth,
+    /// The estimator's estimate (the experiment needs an [estimator] section).
+    Estimate,
 }
 
 impl From<FeedbackArg> for crate::experiment::Feedback {
     fn from(f: FeedbackArg) -> Self {
         match f {
             FeedbackArg::Truth => crate::experiment::Feedback::Truth,
+            FeedbackArg::Estimate => crate::experiment::Feedback::Estimate,
         }
     }
 }
@@ -179,6 +196,11 @@ where
             json,
         }) => run_cmd::run(&experiment, feedback.map(Into::into), json),
         Some(Command::Linearize { experiment, json }) => run_cmd::linearize(&experiment, json),
+        Some(Command::CompareEstimators {
+            experiment,
+            seeds,
+            json,
+        }) => run_cmd::compare(&experiment, seeds, json),
         None => match cli.urdf {
             Some(urdf) => validate(&urdf, &cli.out, cli.json),
             None => Err(Failure::BadInput(

@@ -25,6 +25,8 @@ pub struct RunReport {
     pub metrics: RunMetrics,
     /// max_t |x_engine − x_model| of the two closed loops, per state channel
     pub engine_vs_model: Vec<ChannelDifference>,
+    /// Estimation quality, when the experiment has an estimator
+    pub estimation: Option<crate::run::EstimationMetrics>,
 }
 
 impl RunReport {
@@ -38,6 +40,7 @@ impl RunReport {
             diverged: outcome.diverged.clone(),
             metrics: outcome.metrics.clone(),
             engine_vs_model: outcome.engine_vs_model.clone(),
+            estimation: outcome.estimation.as_ref().map(|(_, m)| m.clone()),
         }
     }
 
@@ -107,6 +110,34 @@ impl RunReport {
                 worst(&["phi", "theta", "psi"]).to_degrees(),
                 worst(&joints).to_degrees()
             );
+        }
+        if let Some(e) = &self.estimation {
+            let rms = |names: &[&str]| {
+                e.rmse
+                    .iter()
+                    .filter(|(c, _)| names.contains(&c.as_str()))
+                    .map(|(_, v)| *v)
+                    .fold(0.0f64, f64::max)
+            };
+            let _ = writeln!(
+                s,
+                "  estimator {}: RMSE from {} s: position {:.3e} m, attitude {:.3} deg, joints {:.3} deg; mean NEES {:.2} (dof {}), mean NIS {:.3} (95 % band [{:.3}, {:.3}]{}); {:.0} µs per step",
+                e.estimator,
+                e.from_time,
+                rms(&["X", "Y", "Z"]),
+                rms(&["phi", "theta", "psi"]).to_degrees(),
+                rms(&["q1", "q2", "q3", "q4", "q5", "q6"]).to_degrees(),
+                e.mean_nees,
+                e.nees_dof,
+                e.mean_nis,
+                e.nis_band_95.0,
+                e.nis_band_95.1,
+                if e.nis_in_band { ", inside" } else { ", OUTSIDE" },
+                e.step_micros
+            );
+            if let Some(f) = &e.failure {
+                let _ = writeln!(s, "  ESTIMATOR FAILED: {f}");
+            }
         }
         if let Some(d) = &self.diverged {
             let _ = writeln!(
@@ -306,6 +337,33 @@ pub(super) fn linearize(path: &Path, json: bool) -> Result<(), Failure> {
             report.k.first().map_or(0, Vec::len)
         );
         print!("{s}");
+        Ok(())
+    }
+}
+
+pub(super) fn compare(path: &Path, seeds: u64, json: bool) -> Result<(), Failure> {
+    let exp = load_experiment(path).map_err(|e| Failure::BadInput(e.to_string()))?;
+    if exp.estimator.is_none() {
+        return Err(Failure::BadInput(format!(
+            "{}: compare-estimators needs an [estimator] section",
+            path.display()
+        )));
+    }
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let rows = crate::compare::compare_estimators(&exp, seeds, |name, seed| {
+        if tty {
+            eprint!("\r{name:<13} seed {seed}/{seeds}   ");
+        }
+    })
+    .map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
+    if tty {
+        eprintln!();
+    }
+    if json {
+        print_json(&rows)
+    } else {
+        println!("experiment {}: {} seeds per estimator, estimate feedback; RMSE from the estimator window, control errors from the criteria window", exp.name, seeds);
+        print!("{}", crate::compare::table(&rows));
         Ok(())
     }
 }

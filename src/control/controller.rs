@@ -1,8 +1,14 @@
 //! The sampled LQR / LQR-I controller flying a reference schedule:
 //! u = sat(F*(t) − K [x − x*(t); z]),  z_{k+1} = z_k + dt (y_k − y*(t)) unless saturated,
-//! with the yaw error wrapped to (−π, π]. Rotor thrusts saturate at their limits and joint
-//! torques at ±effort; the integrator is frozen while any input saturates (conditional
-//! integration anti-windup).
+//! with the yaw error wrapped to (−π, π].
+//!
+//! Saturation keeps what matters to stay airborne: when the commanded rotor thrusts leave
+//! their limits, the body wrench they stand for, [T, τx, τy, τz] = M F_rotors (the rotor
+//! mixer), is given up in order of importance: first the yaw moment is scaled down (yaw
+//! authority is the rotors' weak drag torque), then roll and pitch, and only then are the
+//! thrusts clipped. Clipping each rotor on its own would turn a large yaw demand into lost
+//! roll control. Joint torques clip at ±effort. The integrator is frozen while any input is
+//! limited (conditional integration anti-windup).
 
 use crate::control::lqr::{
     design_lqr, ControllerKind, DesignDomain, DesignError, LqrDesign, LqrWeights,
@@ -114,6 +120,8 @@ pub struct LqrController {
     dt: f64,
     integral: Vec<f64>,
     saturated: bool,
+    /// Rotor mixer and its inverse (None when the rotor layout is singular: plain clipping).
+    mixer: Option<(nalgebra::Matrix4<f64>, nalgebra::Matrix4<f64>)>,
     /// Current setpoint (x*, F*).
     x_star: Vec<f64>,
     f_star: Vec<f64>,
@@ -167,6 +175,10 @@ impl LqrController {
             dt,
             integral: vec![0.0; ny],
             saturated: false,
+            mixer: {
+                let m = model.rotor_mixer();
+                m.try_inverse().map(|inv| (m, inv))
+            },
             error: vec![0.0; na],
         })
     }
@@ -258,14 +270,17 @@ impl LqrController {
         if self.kind == ControllerKind::LqrI {
             self.error[nx..].copy_from_slice(&self.integral);
         }
-        let mut saturated = false;
         for (r, o) in out.iter_mut().enumerate() {
             let mut v = self.f_star[r];
             for (c, e) in self.error.iter().enumerate() {
                 v -= k[(r, c)] * e;
             }
-            let clipped = v.clamp(self.limits.lower[r], self.limits.upper[r]);
-            saturated |= clipped != v;
+            *o = v;
+        }
+        let mut saturated = self.limit_rotors(out);
+        for (r, o) in out.iter_mut().enumerate().skip(4) {
+            let clipped = o.clamp(self.limits.lower[r], self.limits.upper[r]);
+            saturated |= clipped != *o;
             *o = clipped;
         }
         if self.kind == ControllerKind::LqrI && !saturated {
@@ -276,6 +291,61 @@ impl LqrController {
         }
         self.saturated = saturated;
         Ok(ControlStatus { saturated })
+    }
+}
+
+impl LqrController {
+    /// Brings the rotor thrusts `out[0..4]` within their limits by giving up yaw, then roll
+    /// and pitch, then clipping (module doc). Returns whether anything was limited.
+    fn limit_rotors(&self, out: &mut [f64]) -> bool {
+        let (lo, hi) = (&self.limits.lower[..4], &self.limits.upper[..4]);
+        let within = |t: &nalgebra::Vector4<f64>| {
+            (0..4).all(|i| t[i] >= lo[i] - 1e-12 && t[i] <= hi[i] + 1e-12)
+        };
+        let t = nalgebra::Vector4::new(out[0], out[1], out[2], out[3]);
+        if within(&t) {
+            return false;
+        }
+        if let Some((m, inv)) = &self.mixer {
+            let w = m * t;
+            // Largest s in [0, 1] with inv [w0, w1, w2, s w3] within limits, if any.
+            let largest_scale =
+                |base: nalgebra::Vector4<f64>, dir: nalgebra::Vector4<f64>| -> Option<f64> {
+                    let a = inv * base;
+                    let b = inv * dir;
+                    let (mut s_lo, mut s_hi) = (0.0f64, 1.0f64);
+                    for i in 0..4 {
+                        if b[i].abs() < 1e-15 {
+                            if a[i] < lo[i] - 1e-12 || a[i] > hi[i] + 1e-12 {
+                                return None;
+                            }
+                            continue;
+                        }
+                        let (p, q) = ((lo[i] - a[i]) / b[i], (hi[i] - a[i]) / b[i]);
+                        s_lo = s_lo.max(p.min(q));
+                        s_hi = s_hi.min(p.max(q));
+                    }
+                    (s_lo <= s_hi).then_some(s_hi)
+                };
+            let yaw_free = nalgebra::Vector4::new(w[0], w[1], w[2], 0.0);
+            let yaw = nalgebra::Vector4::new(0.0, 0.0, 0.0, w[3]);
+            if let Some(s) = largest_scale(yaw_free, yaw) {
+                let t = inv * (yaw_free + yaw * s);
+                out[..4].copy_from_slice(t.as_slice());
+                return true;
+            }
+            let thrust_only = nalgebra::Vector4::new(w[0], 0.0, 0.0, 0.0);
+            let tilt = nalgebra::Vector4::new(0.0, w[1], w[2], 0.0);
+            if let Some(s) = largest_scale(thrust_only, tilt) {
+                let t = inv * (thrust_only + tilt * s);
+                out[..4].copy_from_slice(t.as_slice());
+                return true;
+            }
+        }
+        for i in 0..4 {
+            out[i] = out[i].clamp(lo[i], hi[i]);
+        }
+        true
     }
 }
 

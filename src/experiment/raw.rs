@@ -17,6 +17,33 @@ pub struct RawExperiment {
     pub controller: RawController,
     #[serde(default)]
     pub criteria: RawCriteria,
+    pub estimator: Option<RawEstimator>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEstimator {
+    pub kind: Option<crate::estimate::EstimatorKind>,
+    pub sqrt: Option<crate::estimate::SqrtMethod>,
+    pub alpha: Option<f64>,
+    pub beta: Option<f64>,
+    pub kappa: Option<f64>,
+    pub simplex_w0: Option<f64>,
+    pub rate: Option<f64>,
+    pub process_noise: Option<Vec<f64>>,
+    pub measurement_noise: Option<Vec<f64>>,
+    pub sensor_noise: Option<Vec<f64>>,
+    pub dropout: Option<f64>,
+    pub seed: Option<u64>,
+    pub initial_position_error: Option<Vec<f64>>,
+    pub initial_attitude_error_deg: Option<Vec<f64>>,
+    pub initial_joint_error_deg: Option<Vec<f64>>,
+    pub initial_std_position: Option<f64>,
+    pub initial_std_attitude_deg: Option<f64>,
+    pub initial_std_joints_deg: Option<f64>,
+    pub initial_std_velocity: Option<f64>,
+    pub initial_std_rates_deg: Option<f64>,
+    pub rmse_from_time: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -113,4 +140,7 @@ pub struct RawCriteria {
     pub max_attitude_error_deg: Option<f64>,
     pub max_joint_error_deg: Option<f64>,
     pub max_saturation_time: Option<f64>,
+    pub max_position_rmse: Option<f64>,
+    pub max_attitude_rmse_deg: Option<f64>,
+    pub max_joint_rmse_deg: Option<f64>,
 }

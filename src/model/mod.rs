@@ -533,6 +533,20 @@ impl Model {
         (p, l)
     }
 
+    /// The body-frame rotor mixer M (4 × 4): [thrust along body Z; moments about the base
+    /// origin x, y, z] = M [T₁ … T₄] (for the paper vehicle, rows 3–6 of Ω in eq. 28).
+    pub fn rotor_mixer(&self) -> nalgebra::Matrix4<f64> {
+        let mut m = nalgebra::Matrix4::zeros();
+        for (c, r) in self.rotors.iter().enumerate() {
+            let moment = r.position.cross(&r.axis) + r.torque_per_thrust;
+            m[(0, c)] = r.axis.z;
+            m[(1, c)] = moment.x;
+            m[(2, c)] = moment.y;
+            m[(3, c)] = moment.z;
+        }
+        m
+    }
+
     /// The input matrix G = ∂u/∂F at ξ ((n+6) × (n+4)); u = G F is linear in F.
     pub fn input_matrix(&self, xi: &[f64]) -> DMatrix<f64> {
         let mut d = self.data::<f64>();

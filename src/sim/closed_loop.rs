@@ -187,3 +187,174 @@ pub fn fly<P: LoopPlant>(
     }
     Ok(trace)
 }
+
+/// The estimator side of a run: the filter, its sensor and its initial estimate.
+pub struct EstimationSetup {
+    pub estimator: Box<dyn crate::estimate::Estimator>,
+    pub sensor: crate::estimate::sensors::Sensor,
+    pub initial: crate::estimate::Estimate,
+    /// Estimator period (s): a whole number of plant steps, dividing the control period.
+    pub dt: f64,
+    /// Feed the controller the estimate (true) or the true state (false).
+    pub feedback_estimate: bool,
+}
+
+/// A run with a state estimator, sampled at the estimator rate.
+#[derive(Clone, Debug, Default)]
+pub struct EstimatedTrace {
+    /// Time, truth, setpoint (at the last control update), inputs, saturation.
+    pub loop_trace: LoopTrace,
+    /// Estimate after each update.
+    pub estimate: Vec<Vec<f64>>,
+    /// Diagonal of P after each update.
+    pub variance: Vec<Vec<f64>>,
+    /// Measurement (NaN for dropped channels).
+    pub measurement: Vec<Vec<f64>>,
+    /// NIS and channels used at each update.
+    pub nis: Vec<(f64, usize)>,
+    /// NEES (x̂ − x)ᵀ P⁻¹ (x̂ − x) at each update.
+    pub nees: Vec<f64>,
+    /// Smallest eigenvalue of P and |P − Pᵀ|max seen over the run.
+    pub min_eigenvalue: f64,
+    pub max_asymmetry: f64,
+    /// Why the estimator stopped, if it failed.
+    pub estimator_failure: Option<String>,
+    pub estimator: &'static str,
+    /// Mean wall time per predict + update (µs).
+    pub step_micros: f64,
+}
+
+/// Flies `plant` under `controller` with the estimator in the loop.
+pub fn fly_estimated<P: LoopPlant>(
+    plant: &mut P,
+    controller: &mut LqrController,
+    mut setup: EstimationSetup,
+    layout: StateLayout,
+    duration: f64,
+) -> Result<EstimatedTrace, LoopError> {
+    let plant_dt = plant.dt();
+    let control_dt = controller.dt();
+    let per_tick = (setup.dt / plant_dt).round() as usize;
+    let ticks_per_control = (control_dt / setup.dt).round() as usize;
+    if per_tick == 0 || ((setup.dt / plant_dt) - per_tick as f64).abs() > 1e-9 * per_tick as f64 {
+        return Err(LoopError::Rates {
+            control_dt: setup.dt,
+            plant_dt,
+        });
+    }
+    if ticks_per_control == 0
+        || ((control_dt / setup.dt) - ticks_per_control as f64).abs()
+            > 1e-9 * ticks_per_control as f64
+    {
+        return Err(LoopError::Rates {
+            control_dt,
+            plant_dt: setup.dt,
+        });
+    }
+    let ticks = (duration / setup.dt).round() as usize;
+    let ny = crate::control::lqr::measured_channels(&layout).len();
+    let mut out = EstimatedTrace {
+        min_eigenvalue: f64::INFINITY,
+        estimator: setup.estimator.name(),
+        ..Default::default()
+    };
+    let mut y = vec![0.0; ny];
+    let mut inputs = vec![0.0; layout.nu()];
+    let mut status = crate::control::controller::ControlStatus::default();
+    let mut est = Some(setup.initial.clone());
+    let mut busy = std::time::Duration::ZERO;
+    let mut steps = 0u32;
+    for k in 0..=ticks {
+        let t = k as f64 * setup.dt;
+        let x = plant.state();
+        if let Some(d) = divergence(&layout, t, &x) {
+            out.loop_trace.diverged = Some(d);
+            break;
+        }
+        setup.sensor.measure(&x, &mut y);
+        // Predict over the last period with the held input, then update.
+        if let Some(e) = est.take() {
+            let started = std::time::Instant::now();
+            let result = if k == 0 {
+                Ok(e)
+            } else {
+                setup.estimator.predict(e, &inputs, t)
+            }
+            .and_then(|e| setup.estimator.update(e, &y, t));
+            busy += started.elapsed();
+            steps += 1;
+            match result {
+                Ok((e, info)) => {
+                    out.nis.push((info.nis, info.channels));
+                    est = Some(e);
+                }
+                Err(err) => out.estimator_failure = Some(err.to_string()),
+            }
+        }
+        let Some(e) = est.as_ref() else {
+            out.loop_trace.diverged = Some(Divergence {
+                time: t,
+                channel: "-".into(),
+                value: f64::NAN,
+                reason: format!(
+                    "estimator failed: {}",
+                    out.estimator_failure.clone().unwrap_or_default()
+                ),
+            });
+            break;
+        };
+        // Consistency bookkeeping.
+        let err = DVectorF::from_fn(x.len(), |i, _| e.x[i] - x[i]);
+        let nees =
+            e.p.clone()
+                .cholesky()
+                .map(|c| err.dot(&c.solve(&err)))
+                .unwrap_or(f64::INFINITY);
+        // Definiteness and symmetry, checked every 10th update (an eigen-decomposition).
+        if k % 10 == 0 || k == ticks {
+            let eig = e.p.clone().symmetric_eigen().eigenvalues.min();
+            out.min_eigenvalue = out.min_eigenvalue.min(eig);
+            out.max_asymmetry = out.max_asymmetry.max((&e.p - e.p.transpose()).amax());
+        }
+        out.nees.push(nees);
+        out.estimate.push(e.x.iter().copied().collect());
+        out.variance.push(e.p.diagonal().iter().copied().collect());
+        out.measurement.push(y.clone());
+        if k % ticks_per_control == 0 {
+            let fed: Vec<f64> = if setup.feedback_estimate {
+                e.x.iter().copied().collect()
+            } else {
+                x.clone()
+            };
+            status = controller.update(t, &fed, &mut inputs)?;
+        }
+        let lt = &mut out.loop_trace;
+        lt.time.push(t);
+        lt.truth.push(x);
+        lt.setpoint.push(controller.setpoint().0.to_vec());
+        lt.inputs.push(inputs.clone());
+        lt.saturated.push(status.saturated);
+        if k == ticks {
+            break;
+        }
+        for _ in 0..per_tick {
+            if let Err(e) = plant.step(&inputs) {
+                out.loop_trace.diverged = Some(Divergence {
+                    time: t,
+                    channel: "-".into(),
+                    value: f64::NAN,
+                    reason: e.to_string(),
+                });
+                return Ok(out);
+            }
+        }
+    }
+    out.step_micros = if steps > 0 {
+        busy.as_secs_f64() * 1e6 / steps as f64
+    } else {
+        0.0
+    };
+    Ok(out)
+}
+
+type DVectorF = nalgebra::DVector<f64>;
