@@ -247,7 +247,7 @@ fn failing_experiment_exits_1_and_names_the_criterion() {
             "urdf = \"../urdf/muav.urdf\"",
             &format!("urdf = \"{}\"", root("urdf/muav.urdf")),
         )
-        .replace("max_position_error = 0.001", "max_position_error = 1e-9");
+        .replace("max_position_error = 0.05 ", "max_position_error = 1e-9 ");
     let path = dir.path().join("strict.toml");
     std::fs::write(&path, strict).unwrap();
     let out = bin()

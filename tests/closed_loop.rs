@@ -156,7 +156,7 @@ fn experiment_errors_name_the_key() {
         err.contains("simulation.duration") && err.contains("positive"),
         "{err}"
     );
-    let bad = text.replace("thrust = 0.04", "thrust = 0.0");
+    let bad = text.replace("thrust = 0.16 ", "thrust = 0.0 ");
     let err = parse_experiment(&bad, &path).unwrap_err().to_string();
     assert!(err.contains("controller.r.thrust"), "{err}");
 }
