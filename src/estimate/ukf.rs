@@ -21,6 +21,11 @@ pub struct Ukf {
     /// Propagated sigma points (columns), reused between steps.
     chi: DMatrix<f64>,
     column: Vec<f64>,
+    /// Scaled symmetric set with a Cholesky root: factor with the position last so that the
+    /// position sigma points are pure translations, propagated for free (see `predict`).
+    translation_shortcut: bool,
+    /// Use the shortcut when propagating (off only in the test that checks it).
+    skip_translations: bool,
 }
 
 impl Ukf {
@@ -51,7 +56,24 @@ impl Ukf {
             name,
             chi: DMatrix::zeros(n, points),
             column: vec![0.0; n],
+            translation_shortcut: config.kind == EstimatorKind::Ukf
+                && config.sqrt == SqrtMethod::Cholesky,
+            skip_translations: true,
         })
+    }
+
+    /// Lower Cholesky factor of P with the position ordered last, rows put back in state
+    /// order: S Sᵀ = P and its last three columns are non-zero only in the position rows.
+    fn position_last_root(p: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        let n = p.nrows();
+        let perm: Vec<usize> = (3..n).chain(0..3).collect();
+        let pp = DMatrix::from_fn(n, n, |r, c| p[(perm[r], perm[c])]);
+        let l = pp.cholesky()?.l();
+        let mut s = DMatrix::zeros(n, n);
+        for (r, &orig) in perm.iter().enumerate() {
+            s.row_mut(orig).copy_from(&l.row(r));
+        }
+        Some(s)
     }
 
     /// Sigma points of (x, P) into `self.chi` (eqs. 35 and 39).
@@ -61,8 +83,16 @@ impl Ukf {
         what: &'static str,
         time: f64,
     ) -> Result<(), EstimateError> {
-        let s = matrix_sqrt(&estimate.p, self.sqrt)
-            .map_err(|pivot| EstimateError::NotPositiveDefinite { time, what, pivot })?;
+        let s = if self.translation_shortcut {
+            Self::position_last_root(&estimate.p).ok_or(EstimateError::NotPositiveDefinite {
+                time,
+                what,
+                pivot: 0,
+            })?
+        } else {
+            matrix_sqrt(&estimate.p, self.sqrt)
+                .map_err(|pivot| EstimateError::NotPositiveDefinite { time, what, pivot })?
+        };
         self.chi = &s * &self.set.points;
         for mut c in self.chi.column_iter_mut() {
             c += &estimate.x;
@@ -93,13 +123,38 @@ impl Estimator for Ukf {
         time: f64,
     ) -> Result<Estimate, EstimateError> {
         self.generate(&estimate, "P (prediction sigma points)", time)?;
+        let n = estimate.x.len();
+        // The dynamics do not depend on the position (uniform gravity): a sigma point that
+        // differs from the centre only in position propagates to the propagated centre plus
+        // that offset. With the position-last factor these are the last three columns of S,
+        // points 1 + j and 1 + n + j for j = n−3 … n−1: 6 of 33 propagations saved, exactly.
+        let translations: Vec<usize> =
+            if self.translation_shortcut && self.skip_translations && self.chi.ncols() == 2 * n + 1
+            {
+                (n - 3..n).flat_map(|j| [1 + j, 1 + n + j]).collect()
+            } else {
+                Vec::new()
+            };
+        let centre_before: Vec<f64> = self.chi.column(0).iter().copied().collect();
         for i in 0..self.chi.ncols() {
+            if translations.contains(&i) {
+                continue;
+            }
             self.column.copy_from_slice(self.chi.column(i).as_slice());
             self.process.propagate(&mut self.column, inputs, time)?;
             self.chi.column_mut(i).copy_from_slice(&self.column);
         }
+        for &i in &translations {
+            for r in 0..n {
+                let offset = if r < 3 {
+                    self.chi[(r, i)] - centre_before[r]
+                } else {
+                    0.0
+                };
+                self.chi[(r, i)] = self.chi[(r, 0)] + offset;
+            }
+        }
         let x = self.mean(&self.chi);
-        let n = x.len();
         let mut p = DMatrix::from_diagonal(&DVector::from_column_slice(&self.q));
         for (i, w) in self.set.wc.iter().enumerate() {
             let d = self.chi.column(i) - &x;
@@ -182,5 +237,52 @@ impl Estimator for Ukf {
             return Err(EstimateError::NonFinite { time });
         }
         Ok((Estimate { x, p }, UpdateInfo { nis, channels: m }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vehicle::load_urdf;
+
+    /// The translation shortcut gives the prediction of the full propagation to rounding.
+    #[test]
+    fn translation_shortcut_equals_full_propagation() {
+        let v = load_urdf(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf"))
+            .unwrap();
+        let model = Model::new(&v, 9.81);
+        let cfg = EstimatorConfig {
+            kind: EstimatorKind::Ukf,
+            sqrt: SqrtMethod::Cholesky,
+            alpha: 1.0,
+            beta: 2.0,
+            kappa: 0.0,
+            simplex_w0: 0.0,
+            process_noise: crate::estimate::paper_process_noise(16),
+            measurement_noise: crate::estimate::paper_measurement_noise(6),
+            dt: 0.01,
+        };
+        let x = DVector::from_vec(vec![
+            0.3, -0.2, 1.5, 0.1, -0.05, 0.4, 0.2, 1.0, 0.5, -0.3, 0.2, 0.3, -0.2, 0.4, 1.0, -0.8,
+        ]);
+        let a = DMatrix::from_fn(16, 16, |i, j| (((i * 7 + j * 3) % 11) as f64 - 5.0) * 1e-3);
+        let p = &a * a.transpose() + DMatrix::<f64>::identity(16, 16) * 1e-4;
+        let u = [11.0, 12.0, 11.5, 12.2, 0.1, 0.2];
+        let mut fast = Ukf::new(&model, &cfg).unwrap();
+        let mut full = Ukf::new(&model, &cfg).unwrap();
+        full.skip_translations = false;
+        let ef = fast
+            .predict(
+                Estimate {
+                    x: x.clone(),
+                    p: p.clone(),
+                },
+                &u,
+                0.0,
+            )
+            .unwrap();
+        let eu = full.predict(Estimate { x, p }, &u, 0.0).unwrap();
+        assert!((&ef.x - &eu.x).amax() < 1e-13, "{}", (&ef.x - &eu.x).amax());
+        assert!((&ef.p - &eu.p).amax() < 1e-15 + 1e-12 * eu.p.amax());
     }
 }

@@ -1,0 +1,54 @@
+//! Estimator hot paths (issue 5 targets): one predict + update for n = 16 with RK4
+//! prediction for every filter (UKF ≤ 150 µs), and a whole 20 s paper case with UKF feedback
+//! (≤ 0.5 s).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use muav_validate::estimate::{build_estimator, Estimate};
+use muav_validate::experiment::{load_experiment, Feedback};
+use muav_validate::model::Model;
+use muav_validate::run::run_experiment;
+use nalgebra::{DMatrix, DVector};
+use std::hint::black_box;
+use std::path::Path;
+
+fn estimators(c: &mut Criterion) {
+    let exp =
+        load_experiment(&Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/paper_case.toml"))
+            .unwrap();
+    let model = Model::new(&exp.model_vehicle, 9.81);
+    let spec = exp.estimator.clone().unwrap();
+    let x0 = DVector::from_vec(exp.initial_state.clone());
+    let p0 = DMatrix::from_diagonal(&DVector::from_vec(spec.initial_variance.clone()));
+    let y: Vec<f64> = [0usize, 1, 2, 5, 6, 7]
+        .iter()
+        .map(|&i| exp.initial_state[i] + 0.01)
+        .collect();
+    let u = [11.0, 12.0, 11.5, 12.2, 0.1, 0.2];
+    for (kind, sqrt) in muav_validate::compare::variants() {
+        let mut cfg = spec.config.clone();
+        cfg.kind = kind;
+        cfg.sqrt = sqrt;
+        let mut f = build_estimator(&model, &cfg).unwrap();
+        let name = format!("{} predict + update (n = 16, RK4)", f.name());
+        c.bench_function(&name, |b| {
+            b.iter(|| {
+                let e = Estimate {
+                    x: x0.clone(),
+                    p: p0.clone(),
+                };
+                let e = f.predict(black_box(e), &u, 0.01).unwrap();
+                f.update(e, black_box(&y), 0.01).unwrap()
+            })
+        });
+    }
+    let mut group = c.benchmark_group("paper case");
+    group.sample_size(10);
+    group.bench_function(
+        "20 s run, UKF feedback, engine 1 kHz, control and UKF 100 Hz",
+        |b| b.iter(|| run_experiment(black_box(&exp), Feedback::Estimate, false).unwrap()),
+    );
+    group.finish();
+}
+
+criterion_group!(benches, estimators);
+criterion_main!(benches);
