@@ -145,9 +145,9 @@ impl Estimator for Ukf {
             self.chi.column_mut(i).copy_from_slice(&self.column);
         }
         for &i in &translations {
-            for r in 0..n {
+            for (r, before) in centre_before.iter().enumerate() {
                 let offset = if r < 3 {
-                    self.chi[(r, i)] - centre_before[r]
+                    self.chi[(r, i)] - before
                 } else {
                     0.0
                 };
