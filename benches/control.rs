@@ -5,6 +5,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use muav_validate::control::controller::LqrController;
 use muav_validate::control::linearize::{discretize, linearize};
+use muav_validate::control::lqr::{AugmentedSystems, ControllerKind};
 use muav_validate::control::riccati::{solve_care, solve_dare};
 use muav_validate::control::trim::InputLimits;
 use muav_validate::experiment::{load_experiment, Feedback};
@@ -32,28 +33,16 @@ fn control(c: &mut Criterion) {
     let trim = &controller.trims()[0];
     let lin = linearize(&model, &trim.state, &trim.inputs).unwrap();
     let d = discretize(&lin.a, &lin.b, 0.01).unwrap();
-    let (nx, ny, nu) = (16, 6, 6);
     let measured = [0usize, 1, 2, 5, 6, 7];
-    let mut ac = DMatrix::zeros(nx + ny, nx + ny);
-    let mut bc = DMatrix::zeros(nx + ny, nu);
-    let mut ad = DMatrix::zeros(nx + ny, nx + ny);
-    let mut bd = DMatrix::zeros(nx + ny, nu);
-    ac.view_mut((0, 0), (nx, nx)).copy_from(&lin.a);
-    bc.view_mut((0, 0), (nx, nu)).copy_from(&lin.b);
-    ad.view_mut((0, 0), (nx, nx)).copy_from(&d.a);
-    bd.view_mut((0, 0), (nx, nu)).copy_from(&d.b);
-    for (r, &i) in measured.iter().enumerate() {
-        ac[(nx + r, i)] = 1.0;
-        ad[(nx + r, i)] = 0.01;
-        ad[(nx + r, nx + r)] = 1.0;
-    }
+    let aug = AugmentedSystems::new(&lin, &d, &measured, ControllerKind::LqrI);
+    let (ac, bc, ad, bd) = (&aug.a_c, &aug.b_c, &aug.a_d, &aug.b_d);
     let q = DMatrix::from_diagonal(&DVector::from_vec(exp.controller.weights.q.clone()));
     let r = DMatrix::from_diagonal(&DVector::from_vec(exp.controller.weights.r.clone()));
     c.bench_function("CARE 22-state LQR-I", |b| {
-        b.iter(|| solve_care(black_box(&ac), &bc, &q, &r).unwrap())
+        b.iter(|| solve_care(black_box(ac), bc, &q, &r).unwrap())
     });
     c.bench_function("DARE 22-state LQR-I", |b| {
-        b.iter(|| solve_dare(black_box(&ad), &bd, &q, &r).unwrap())
+        b.iter(|| solve_dare(black_box(ad), bd, &q, &r).unwrap())
     });
 
     let mut ctl = controller;

@@ -3,7 +3,7 @@
 
 use muav_validate::control::linearize::{discretize, linearize, LinearizeError};
 use muav_validate::control::lqr::{
-    design_lqr, ControllerKind, DesignDomain, DesignError, LqrWeights,
+    design_lqr, AugmentedSystems, ControllerKind, DesignDomain, DesignError, LqrWeights,
 };
 use muav_validate::control::riccati::{
     care_relative_residual, dare_relative_residual, solve_care, solve_dare,
@@ -277,36 +277,24 @@ fn riccati_solutions_of_the_22_state_problem() {
     .unwrap();
     let lin = linearize(&m, &t.state, &t.inputs).unwrap();
     let d = discretize(&lin.a, &lin.b, 0.01).unwrap();
-    let (nx, ny, nu) = (16, 6, 6);
     let measured = [0usize, 1, 2, 5, 6, 7];
-    let mut ac = DMatrix::zeros(nx + ny, nx + ny);
-    let mut bc = DMatrix::zeros(nx + ny, nu);
-    let mut ad = DMatrix::zeros(nx + ny, nx + ny);
-    let mut bd = DMatrix::zeros(nx + ny, nu);
-    ac.view_mut((0, 0), (nx, nx)).copy_from(&lin.a);
-    bc.view_mut((0, 0), (nx, nu)).copy_from(&lin.b);
-    ad.view_mut((0, 0), (nx, nx)).copy_from(&d.a);
-    bd.view_mut((0, 0), (nx, nu)).copy_from(&d.b);
-    for (r, &i) in measured.iter().enumerate() {
-        ac[(nx + r, i)] = 1.0;
-        ad[(nx + r, i)] = 0.01;
-        ad[(nx + r, nx + r)] = 1.0;
-    }
+    let aug = AugmentedSystems::new(&lin, &d, &measured, ControllerKind::LqrI);
+    let (ac, bc, ad, bd) = (&aug.a_c, &aug.b_c, &aug.a_d, &aug.b_d);
     let w = paper_weights();
     let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(w.q.clone()));
     let r = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(w.r.clone()));
-    let care = solve_care(&ac, &bc, &q, &r).unwrap();
-    let dare = solve_dare(&ad, &bd, &q, &r).unwrap();
-    let rc = care_relative_residual(&ac, &bc, &q, &r, &care.p);
-    let rd = dare_relative_residual(&ad, &bd, &q, &r, &dare.p);
+    let care = solve_care(ac, bc, &q, &r).unwrap();
+    let dare = solve_dare(ad, bd, &q, &r).unwrap();
+    let rc = care_relative_residual(ac, bc, &q, &r, &care.p);
+    let rd = dare_relative_residual(ad, bd, &q, &r, &dare.p);
     println!("CARE relative residual {rc:.3e}, DARE relative residual {rd:.3e}");
     assert!(rc <= 1e-10 && rd <= 1e-10);
     for p in [&care.p, &dare.p] {
         assert!((p - p.transpose()).amax() <= 1e-12 * p.amax());
         assert!(p.clone().symmetric_eigen().eigenvalues.min() >= -1e-12 * p.amax());
     }
-    let cl_c = (&ac - &bc * &care.k).complex_eigenvalues();
-    let cl_d = (&ad - &bd * &dare.k).complex_eigenvalues();
+    let cl_c = (ac - bc * &care.k).complex_eigenvalues();
+    let cl_d = (ad - bd * &dare.k).complex_eigenvalues();
     let max_re = cl_c.iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max);
     let rho = cl_d.iter().map(|l| l.norm()).fold(0.0, f64::max);
     println!("continuous closed loop max Re λ = {max_re:.4e}; sampled closed loop spectral radius {rho:.6}");

@@ -50,6 +50,48 @@ pub fn measured_channels(layout: &StateLayout) -> Vec<usize> {
     idx
 }
 
+/// The systems the gain is designed on: for LQR-I the state [x − x*; z] with
+/// Ā = [[A, 0], [C, 0]], B̄ = [B; 0] (continuous) and Ā_d = [[A_d, 0], [dt C, I]],
+/// B̄_d = [B_d; 0] (ZOH at the control step); for plain LQR just (A, B) and (A_d, B_d).
+#[derive(Clone, Debug)]
+pub struct AugmentedSystems {
+    pub a_c: DMatrix<f64>,
+    pub b_c: DMatrix<f64>,
+    pub a_d: DMatrix<f64>,
+    pub b_d: DMatrix<f64>,
+}
+
+impl AugmentedSystems {
+    pub fn new(
+        continuous: &Linearization,
+        discrete: &DiscreteLinearization,
+        measured: &[usize],
+        kind: ControllerKind,
+    ) -> Self {
+        let (nx, nu) = (continuous.a.nrows(), continuous.b.ncols());
+        let ny = measured.len();
+        let na = if kind == ControllerKind::LqrI {
+            nx + ny
+        } else {
+            nx
+        };
+        let (mut a_c, mut b_c) = (DMatrix::zeros(na, na), DMatrix::zeros(na, nu));
+        let (mut a_d, mut b_d) = (DMatrix::zeros(na, na), DMatrix::zeros(na, nu));
+        a_c.view_mut((0, 0), (nx, nx)).copy_from(&continuous.a);
+        b_c.view_mut((0, 0), (nx, nu)).copy_from(&continuous.b);
+        a_d.view_mut((0, 0), (nx, nx)).copy_from(&discrete.a);
+        b_d.view_mut((0, 0), (nx, nu)).copy_from(&discrete.b);
+        if kind == ControllerKind::LqrI {
+            for (row, &i) in measured.iter().enumerate() {
+                a_c[(nx + row, i)] = 1.0;
+                a_d[(nx + row, i)] = discrete.dt;
+                a_d[(nx + row, nx + row)] = 1.0;
+            }
+        }
+        Self { a_c, b_c, a_d, b_d }
+    }
+}
+
 /// The gain and everything that justifies it.
 #[derive(Clone, Debug)]
 pub struct LqrDesign {
@@ -151,24 +193,9 @@ pub fn design_lqr(
             modes: format_modes(&controllability_plain),
         });
     }
-    // Augmented systems.
-    let mut c = DMatrix::zeros(ny, nx);
-    for (row, &i) in measured.iter().enumerate() {
-        c[(row, i)] = 1.0;
-    }
-    let (mut a_c, mut b_c) = (DMatrix::zeros(na, na), DMatrix::zeros(na, nu));
-    let (mut a_d, mut b_d) = (DMatrix::zeros(na, na), DMatrix::zeros(na, nu));
-    a_c.view_mut((0, 0), (nx, nx)).copy_from(&continuous.a);
-    b_c.view_mut((0, 0), (nx, nu)).copy_from(&continuous.b);
-    a_d.view_mut((0, 0), (nx, nx)).copy_from(&discrete.a);
-    b_d.view_mut((0, 0), (nx, nu)).copy_from(&discrete.b);
-    if kind == ControllerKind::LqrI {
-        a_c.view_mut((nx, 0), (ny, nx)).copy_from(&c);
-        a_d.view_mut((nx, 0), (ny, nx))
-            .copy_from(&(&c * control_dt));
-        a_d.view_mut((nx, nx), (ny, ny)).fill_with_identity();
-    }
-    let controllability_augmented = Controllability::of(&a_c, &b_c)?;
+    let aug = AugmentedSystems::new(&continuous, &discrete, &measured, kind);
+    let (a_c, b_c, a_d, b_d) = (&aug.a_c, &aug.b_c, &aug.a_d, &aug.b_d);
+    let controllability_augmented = Controllability::of(a_c, b_c)?;
     if !controllability_augmented.is_controllable() {
         return Err(DesignError::Uncontrollable {
             system: "integral-augmented",
@@ -181,16 +208,16 @@ pub fn design_lqr(
     let r = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&weights.r));
     let (k, riccati_residual, closed_loop_continuous) = match domain {
         DesignDomain::Continuous => {
-            let sol = solve_care(&a_c, &b_c, &q, &r)?;
-            let cl = eigenvalues(&(&a_c - &b_c * &sol.k));
+            let sol = solve_care(a_c, b_c, &q, &r)?;
+            let cl = eigenvalues(&(a_c - b_c * &sol.k));
             (sol.k, sol.relative_residual, cl)
         }
         DesignDomain::Discrete => {
-            let sol = solve_dare(&a_d, &b_d, &q, &r)?;
+            let sol = solve_dare(a_d, b_d, &q, &r)?;
             (sol.k, sol.relative_residual, Vec::new())
         }
     };
-    let closed_loop_discrete = eigenvalues(&(&a_d - &b_d * &k));
+    let closed_loop_discrete = eigenvalues(&(a_d - b_d * &k));
     Ok(LqrDesign {
         kind,
         domain,

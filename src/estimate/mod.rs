@@ -216,6 +216,22 @@ pub fn linear_update(
     // K = P Hᵀ P_y⁻¹ = (P_y⁻¹ H P)ᵀ.
     let k = chol.solve(&pht.transpose()).transpose();
     estimate.x += &k * &nu;
+    estimate.p = joseph_covariance(&estimate.p, &k, rows, r_diag);
+    if estimate.x.iter().any(|v| !v.is_finite()) {
+        return Err(EstimateError::NonFinite { time });
+    }
+    Ok(UpdateInfo { nis, channels: m })
+}
+
+/// Joseph form P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ for the selection H of `rows`
+/// ((measurement row, state index) pairs), symmetrized.
+pub fn joseph_covariance(
+    p: &DMatrix<f64>,
+    k: &DMatrix<f64>,
+    rows: &[(usize, usize)],
+    r_diag: &[f64],
+) -> DMatrix<f64> {
+    let n = p.nrows();
     let mut ikh = DMatrix::<f64>::identity(n, n);
     for (c, &(_, i)) in rows.iter().enumerate() {
         for row in 0..n {
@@ -226,12 +242,7 @@ pub fn linear_update(
     for (c, &(r, _)) in rows.iter().enumerate() {
         kr.column_mut(c).scale_mut(r_diag[r]);
     }
-    let joseph = &ikh * p * ikh.transpose() + &kr * k.transpose();
-    estimate.p = symmetrize(joseph);
-    if estimate.x.iter().any(|v| !v.is_finite()) {
-        return Err(EstimateError::NonFinite { time });
-    }
-    Ok(UpdateInfo { nis, channels: m })
+    symmetrize(&ikh * p * ikh.transpose() + &kr * k.transpose())
 }
 
 /// (P + Pᵀ)/2.

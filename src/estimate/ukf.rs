@@ -3,8 +3,8 @@
 
 use super::sigma::{matrix_sqrt, SigmaSet};
 use super::{
-    available_rows, symmetrize, Estimate, EstimateError, Estimator, EstimatorConfig, EstimatorKind,
-    ProcessModel, SqrtMethod, UpdateInfo,
+    available_rows, joseph_covariance, Estimate, EstimateError, Estimator, EstimatorConfig,
+    EstimatorKind, ProcessModel, SqrtMethod, UpdateInfo,
 };
 use crate::control::lqr::measured_channels;
 use crate::model::Model;
@@ -222,17 +222,7 @@ impl Estimator for Ukf {
         let k = chol.solve(&pxy.transpose()).transpose();
         let x = &estimate.x + &k * &nu;
         // Joseph form with the linear H (equals eq. 46 here).
-        let mut ikh = DMatrix::<f64>::identity(n, n);
-        for (c, &(_, i)) in rows.iter().enumerate() {
-            for row in 0..n {
-                ikh[(row, i)] -= k[(row, c)];
-            }
-        }
-        let mut kr = k.clone();
-        for (c, &(r, _)) in rows.iter().enumerate() {
-            kr.column_mut(c).scale_mut(self.r[r]);
-        }
-        let p = symmetrize(&ikh * &estimate.p * ikh.transpose() + &kr * k.transpose());
+        let p = joseph_covariance(&estimate.p, &k, &rows, &self.r);
         if x.iter().any(|v| !v.is_finite()) {
             return Err(EstimateError::NonFinite { time });
         }
