@@ -171,6 +171,20 @@ impl Recording {
         }
     }
 
+    /// Logs a 3D polyline (e.g. a trail) at the current time, replacing the previous one.
+    pub fn log_line_strip(&self, entity: &str, points: &[[f64; 3]], rgba: [u8; 4]) {
+        let strip: Vec<[f32; 3]> = points
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+            .collect();
+        let _ = self.stream.log(
+            entity.to_string(),
+            &rerun::LineStrips3D::new([strip]).with_colors([rerun::Color::from_unmultiplied_rgba(
+                rgba[0], rgba[1], rgba[2], rgba[3],
+            )]),
+        );
+    }
+
     /// Logs one scalar sample of a time series at the current time.
     pub fn log_scalar(&self, entity: &str, value: f64) {
         let _ = self

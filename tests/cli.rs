@@ -15,11 +15,15 @@ fn root(p: &str) -> String {
 }
 
 #[test]
-fn main_command_flies_the_hover_and_writes_the_recording() {
+fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
     let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("csv");
     let out = bin()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(["--urdf", &root("urdf/muav.urdf"), "--json", "--out"])
-        .arg(dir.path())
+        .arg(dir.path().join("rec"))
+        .arg("--csv")
+        .arg(&csv)
         .output()
         .unwrap();
     assert_eq!(
@@ -30,16 +34,51 @@ fn main_command_flies_the_hover_and_writes_the_recording() {
     );
     let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["passed"], true);
-    assert_eq!(report["hover"]["passed"], true);
-    assert!(report["hover"]["max_position_error"].as_f64().unwrap() < 1e-6);
-    let rrd = dir.path().join("hover.rrd");
-    assert!(std::fs::metadata(&rrd).unwrap().len() > 1000);
-    // Nothing but the finished recording is left in the directory.
-    let names: Vec<_> = std::fs::read_dir(dir.path())
+    assert_eq!(report["checks"][1]["name"], "engine hover");
+    assert_eq!(report["checks"][1]["passed"], true);
+    assert_eq!(report["agreement_verdict"], "agree");
+    assert_eq!(report["experiments"].as_array().unwrap().len(), 3);
+    assert!(report["claims"].as_array().unwrap().len() >= 7);
+    let rec = dir.path().join("rec");
+    for name in [
+        "hover.rrd",
+        "paper_case.rrd",
+        "payload_mismatch.rrd",
+        "waypoint_tour.rrd",
+    ] {
+        let len = std::fs::metadata(rec.join(name)).unwrap().len();
+        // The paper-case recording stays under 20 MB (issue 6).
+        assert!(len > 1000 && len < 20_000_000, "{name}: {len} bytes");
+    }
+    // Nothing but finished recordings is left behind (no temporary files).
+    let names: Vec<String> = std::fs::read_dir(&rec)
         .unwrap()
-        .map(|e| e.unwrap().file_name())
+        .map(|e| e.unwrap().file_name().to_string_lossy().to_string())
         .collect();
-    assert_eq!(names.len(), 1, "{names:?}");
+    assert!(
+        names
+            .iter()
+            .all(|n| n.ends_with(".rrd") && !n.starts_with('.')),
+        "{names:?}"
+    );
+    assert_eq!(names.len(), 4, "{names:?}");
+    let text = std::fs::read_to_string(csv.join("paper_case.csv")).unwrap();
+    let header = text.lines().next().unwrap();
+    for col in [
+        "time [s]",
+        "true_X [m]",
+        "estimate_psi [rad]",
+        "reference_q2 [rad]",
+        "input_rotor_1 [N]",
+        "measured_q1 [rad]",
+    ] {
+        assert!(header.contains(col), "CSV header lacks {col}");
+    }
+    assert_eq!(
+        text.lines().count(),
+        2002,
+        "header and 2001 samples at 100 Hz"
+    );
 }
 
 #[test]

@@ -2,11 +2,6 @@
 //!
 //! Exit codes: 0 every check passed, 1 a validation failed, 2 bad input or usage.
 
-use crate::control::trim::{static_trim, InputLimits};
-use crate::model::Model;
-use crate::plant::{EnginePlant, PlantConfig};
-use crate::record::Recording;
-use crate::sim::{fly_constant_inputs, world_poses};
 use crate::summary::VehicleSummary;
 use crate::vehicle::{load_urdf, Vehicle, STANDARD_GRAVITY};
 use clap::{Parser, Subcommand};
@@ -39,6 +34,15 @@ struct Cli {
     /// Print the report as one JSON document on stdout instead of text.
     #[arg(long)]
     json: bool,
+    /// Experiment file to run (repeatable); default: every experiments/*.toml.
+    #[arg(long, value_name = "FILE")]
+    experiment: Vec<PathBuf>,
+    /// Also write one CSV per experiment into this directory.
+    #[arg(long, value_name = "DIR")]
+    csv: Option<PathBuf>,
+    /// Recording rate (Hz) of the experiment recordings.
+    #[arg(long, value_name = "HZ", default_value_t = 100.0)]
+    record_rate: f64,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -46,6 +50,7 @@ struct Cli {
 mod agree;
 mod model_cmd;
 mod run_cmd;
+mod validate_cmd;
 
 #[derive(Subcommand, Debug)]
 enum Command {
@@ -202,7 +207,14 @@ where
             json,
         }) => run_cmd::compare(&experiment, seeds, json),
         None => match cli.urdf {
-            Some(urdf) => validate(&urdf, &cli.out, cli.json),
+            Some(urdf) => validate_cmd::validate(&validate_cmd::Options {
+                urdf,
+                out: cli.out,
+                json: cli.json,
+                experiments: cli.experiment,
+                csv: cli.csv,
+                record_rate: cli.record_rate,
+            }),
             None => Err(Failure::BadInput(
                 "--urdf PATH is required (or give a subcommand; see --help)".into(),
             )),
@@ -260,128 +272,4 @@ fn inspect(urdf: &Path, json: bool) -> Result<(), Failure> {
         print!("{}", summary.to_text());
         Ok(())
     }
-}
-
-/// Result of the short open-loop hover at the static trim.
-#[derive(Debug, Serialize)]
-struct HoverCheck {
-    /// s
-    duration: f64,
-    /// m
-    max_position_error: f64,
-    /// rad
-    max_angle_error: f64,
-    /// m and rad: pass bound on both
-    tolerance: f64,
-    passed: bool,
-    recording: String,
-}
-
-#[derive(Debug, Serialize)]
-struct Report {
-    vehicle: VehicleSummary,
-    hover: HoverCheck,
-    passed: bool,
-}
-
-/// The main job: summary, then a hover at the static trim on the engine, recorded.
-fn validate(urdf: &Path, out: &Path, json: bool) -> Result<(), Failure> {
-    let (vehicle, summary) = load(urdf)?;
-    std::fs::create_dir_all(out).map_err(|e| {
-        Failure::BadInput(format!(
-            "{}: cannot create the output directory: {e}",
-            out.display()
-        ))
-    })?;
-    let hover = hover_check(&vehicle, &out.join("hover.rrd"))?;
-    let passed = hover.passed;
-    let report = Report {
-        vehicle: summary,
-        hover,
-        passed,
-    };
-    if json {
-        print_json(&report)?;
-    } else {
-        print!("{}", report.vehicle.to_text());
-        let h = &report.hover;
-        println!(
-            "[{}] hover on the engine for {} s at the static trim: max position error {:.3e} m, max angle error {:.3e} rad (tolerance {:.0e})",
-            if h.passed { "PASS" } else { "FAIL" },
-            h.duration,
-            h.max_position_error,
-            h.max_angle_error,
-            h.tolerance
-        );
-        println!("recording: {}", h.recording);
-    }
-    if passed {
-        Ok(())
-    } else {
-        Err(Failure::Validation(
-            "the engine did not hold the trimmed hover".into(),
-        ))
-    }
-}
-
-fn hover_check(vehicle: &Vehicle, path: &Path) -> Result<HoverCheck, Failure> {
-    let duration = 5.0;
-    let model = Model::new(vehicle, STANDARD_GRAVITY);
-    let zeros = vec![0.0; vehicle.n_joints()];
-    let trim = static_trim(
-        &model,
-        &InputLimits::from_vehicle(vehicle),
-        [0.0, 0.0, 1.0],
-        0.0,
-        &zeros,
-    )
-    .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
-    let mut plant = EnginePlant::new(vehicle, PlantConfig::default())
-        .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
-    plant
-        .set_state(&trim.state)
-        .map_err(|e| Failure::BadInput(e.to_string()))?;
-    // Sample at 50 Hz (engine at 1 kHz).
-    let trace = fly_constant_inputs(&mut plant, &trim.inputs, duration, 20)
-        .map_err(|e| Failure::Validation(e.to_string()))?;
-    let nq = model.layout().nq();
-    let mut max_position_error = 0.0f64;
-    let mut max_angle_error = 0.0f64;
-    for x in &trace.state {
-        for (i, (xi, ti)) in x.iter().zip(&trim.state).take(nq).enumerate() {
-            let e = (xi - ti).abs();
-            if i < 3 {
-                max_position_error = max_position_error.max(e);
-            } else {
-                max_angle_error = max_angle_error.max(e);
-            }
-        }
-    }
-    let recording =
-        Recording::create(path, "muav-validate").map_err(|e| Failure::BadInput(e.to_string()))?;
-    recording.log_vehicle_shapes("world/engine", vehicle, None);
-    for (t, x) in trace.time.iter().zip(&trace.state) {
-        recording.set_time(*t);
-        recording.log_vehicle_poses("world/engine", vehicle, &world_poses(vehicle, x));
-        for (i, name) in ["X", "Y", "Z"].iter().enumerate() {
-            recording.log_scalar(&format!("plots/position/{name}"), x[i]);
-        }
-        for (i, thrust) in trace.inputs[0].iter().take(4).enumerate() {
-            recording.log_scalar(&format!("plots/thrust/rotor_{}", i + 1), *thrust);
-        }
-    }
-    let written = recording
-        .finish()
-        .map_err(|e| Failure::BadInput(e.to_string()))?;
-    // The engine holds an exact equilibrium to rounding (~1e-10 over 10 s in the fidelity
-    // tests); 1e-6 m / rad flags any real imbalance between the trim and the engine.
-    let tolerance = 1e-6;
-    Ok(HoverCheck {
-        duration,
-        max_position_error,
-        max_angle_error,
-        tolerance,
-        passed: max_position_error < tolerance && max_angle_error < tolerance,
-        recording: written.display().to_string(),
-    })
 }

@@ -1,0 +1,460 @@
+//! The main job, `muav-validate --urdf PATH`: the whole validation in one command.
+//! Vehicle checks, the engine hover, the model-agreement check, every experiment (recorded,
+//! optionally exported to CSV), and the paper's claims beside the measured values.
+
+use super::{load, print_json, Failure};
+use crate::agreement::{check_agreement, LadderConfig, Verdict};
+use crate::control::lqr::ControllerKind;
+use crate::control::trim::{static_trim, InputLimits};
+use crate::experiment::{load_experiment, Experiment, Feedback};
+use crate::model::Model;
+use crate::plant::{EnginePlant, PlantConfig};
+use crate::record::Recording;
+use crate::run::run_experiment;
+use crate::sim::{fly_constant_inputs, world_poses};
+use crate::summary::VehicleSummary;
+use crate::vehicle::{Vehicle, STANDARD_GRAVITY};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+pub(super) struct Options {
+    pub urdf: PathBuf,
+    pub out: PathBuf,
+    pub json: bool,
+    pub experiments: Vec<PathBuf>,
+    pub csv: Option<PathBuf>,
+    pub record_rate: f64,
+}
+
+/// One line of the report.
+#[derive(Debug, Serialize)]
+pub struct CheckLine {
+    pub name: String,
+    pub passed: bool,
+    pub summary: String,
+}
+
+/// A claim of the paper beside the measured value.
+#[derive(Debug, Serialize)]
+pub struct ClaimRow {
+    pub claim: String,
+    pub paper: String,
+    pub measured: String,
+    pub holds: bool,
+}
+
+#[derive(Debug, Serialize)]
+pub struct ExperimentResult {
+    #[serde(flatten)]
+    pub report: super::run_cmd::RunReport,
+    pub recording: String,
+    pub csv: Option<String>,
+}
+
+/// The documented JSON of the main command.
+#[derive(Debug, Serialize)]
+pub struct ValidationReport {
+    pub vehicle: VehicleSummary,
+    pub checks: Vec<CheckLine>,
+    pub agreement_verdict: Verdict,
+    pub experiments: Vec<ExperimentResult>,
+    pub claims: Vec<ClaimRow>,
+    pub passed: bool,
+}
+
+/// Result of the short open-loop hover at the static trim.
+#[derive(Debug, Serialize)]
+struct HoverCheck {
+    duration: f64,
+    max_position_error: f64,
+    max_angle_error: f64,
+    tolerance: f64,
+    passed: bool,
+    recording: String,
+}
+
+fn experiment_files(opts: &Options) -> Result<Vec<PathBuf>, Failure> {
+    if !opts.experiments.is_empty() {
+        return Ok(opts.experiments.clone());
+    }
+    let dir = Path::new("experiments");
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(Vec::new());
+    };
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    Ok(files)
+}
+
+fn progress(total: u64) -> Option<indicatif::ProgressBar> {
+    std::io::IsTerminal::is_terminal(&std::io::stderr()).then(|| {
+        let bar = indicatif::ProgressBar::new(total);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar
+    })
+}
+
+pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
+    if !(opts.record_rate.is_finite() && opts.record_rate > 0.0) {
+        return Err(Failure::BadInput(format!(
+            "--record-rate {}: must be a positive number of Hz",
+            opts.record_rate
+        )));
+    }
+    let (vehicle, summary) = load(&opts.urdf)?;
+    // Load every experiment before running anything: bad input fails fast, with exit 2.
+    let experiments: Vec<Experiment> = experiment_files(opts)?
+        .iter()
+        .map(|p| load_experiment(p).map_err(|e| Failure::BadInput(e.to_string())))
+        .collect::<Result<_, _>>()?;
+    std::fs::create_dir_all(&opts.out).map_err(|e| {
+        Failure::BadInput(format!(
+            "{}: cannot create the output directory: {e}",
+            opts.out.display()
+        ))
+    })?;
+    super::check_writable_file(&opts.out.join("probe.rrd"))?;
+    if let Some(dir) = &opts.csv {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            Failure::BadInput(format!(
+                "{}: cannot create the CSV directory: {e}",
+                dir.display()
+            ))
+        })?;
+        super::check_writable_file(&dir.join("probe.csv"))?;
+    }
+    let bar = progress(2 + experiments.len() as u64);
+    let mut checks = vec![CheckLine {
+        name: "vehicle".into(),
+        passed: true,
+        summary: format!(
+            "'{}' loaded and validated: {:.3} kg, {} arm joints, hover {:.3} N per rotor",
+            summary.name, summary.total_mass, summary.n_joints, summary.hover_thrust_per_rotor
+        ),
+    }];
+    if let Some(b) = &bar {
+        b.set_message("engine hover");
+    }
+    let hover = hover_check(&vehicle, &opts.out.join("hover.rrd"))?;
+    checks.push(CheckLine {
+        name: "engine hover".into(),
+        passed: hover.passed,
+        summary: format!(
+            "trimmed hover held for {} s: {:.2e} m, {:.2e} rad (tolerance {:.0e}); {}",
+            hover.duration,
+            hover.max_position_error,
+            hover.max_angle_error,
+            hover.tolerance,
+            hover.recording
+        ),
+    });
+    if let Some(b) = &bar {
+        b.inc(1);
+        b.set_message("model agreement");
+    }
+    let model = Model::new(&vehicle, STANDARD_GRAVITY);
+    let agreement = check_agreement(&vehicle, &model, &LadderConfig::default())
+        .map_err(|e| Failure::BadInput(format!("{}: {e}", opts.urdf.display())))?;
+    let worst_d0 = agreement
+        .trajectories
+        .profiles
+        .iter()
+        .flat_map(|p| p.channels.iter())
+        .map(|c| c.extrapolated.abs() / c.tolerance)
+        .fold(0.0, f64::max);
+    checks.push(CheckLine {
+        name: "model agreement".into(),
+        passed: agreement.verdict == Verdict::Agree,
+        summary: format!(
+            "{:?}: B to {:.1e}, ξ̈ to {:.1e}; {} profiles, worst |D(dt→0)| at {:.2}× its tolerance{}",
+            agreement.verdict,
+            agreement.per_term.mass_matrix_max_relative,
+            agreement.per_term.acceleration_max_relative,
+            agreement.trajectories.profiles.len(),
+            worst_d0,
+            if agreement.trajectories.mismatched_channels.is_empty() { String::new() } else { format!("; mismatched: {}", agreement.trajectories.mismatched_channels.join(", ")) }
+        ),
+    });
+    if let Some(b) = &bar {
+        b.inc(1);
+    }
+    let every = |exp: &Experiment| {
+        let sample = exp
+            .estimator
+            .as_ref()
+            .map(|e| e.config.dt)
+            .unwrap_or(exp.controller.control_dt);
+        ((1.0 / opts.record_rate) / sample).round().max(1.0) as usize
+    };
+    let mut results = Vec::new();
+    let mut outcomes = Vec::new();
+    for exp in &experiments {
+        if let Some(b) = &bar {
+            b.set_message(exp.name.clone());
+        }
+        let outcome = run_experiment(exp, exp.feedback, true)
+            .map_err(|e| Failure::BadInput(format!("{}: {e}", exp.source.display())))?;
+        let report = super::run_cmd::RunReport::new(exp, exp.feedback, &outcome);
+        let rrd = opts.out.join(format!("{}.rrd", exp.name));
+        let written = crate::recordings::record_run(exp, &outcome, &rrd, every(exp))
+            .map_err(|e| Failure::BadInput(e.to_string()))?;
+        let csv = match &opts.csv {
+            Some(dir) => {
+                let path = dir.join(format!("{}.csv", exp.name));
+                crate::export::write_csv(exp, &outcome, &path)
+                    .map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
+                Some(path.display().to_string())
+            }
+            None => None,
+        };
+        let failed: Vec<String> = report
+            .criteria
+            .iter()
+            .filter(|c| !c.passed)
+            .map(|c| format!("{} = {:.3e} {} > {:.3e}", c.name, c.value, c.unit, c.limit))
+            .collect();
+        checks.push(CheckLine {
+            name: format!("experiment {}", exp.name),
+            passed: report.passed,
+            summary: match (&report.diverged, failed.is_empty()) {
+                (Some(d), _) => format!(
+                    "diverged at t = {:.3} s ({} {})",
+                    d.time, d.channel, d.reason
+                ),
+                (None, true) => format!(
+                    "{} criteria met ({:?} feedback); {}",
+                    report.criteria.len(),
+                    exp.feedback,
+                    written.display()
+                ),
+                (None, false) => format!("failed: {}", failed.join("; ")),
+            },
+        });
+        results.push(ExperimentResult {
+            report,
+            recording: written.display().to_string(),
+            csv,
+        });
+        outcomes.push((exp, outcome));
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let claims = paper_claims(&outcomes)?;
+    let passed = checks.iter().all(|c| c.passed);
+    let report = ValidationReport {
+        vehicle: summary,
+        checks,
+        agreement_verdict: agreement.verdict,
+        experiments: results,
+        claims,
+        passed,
+    };
+    if opts.json {
+        print_json(&report)?;
+    } else {
+        print!("{}", report.vehicle.to_text());
+        println!();
+        for c in &report.checks {
+            println!(
+                "[{}] {:<28} {}",
+                if c.passed { "PASS" } else { "FAIL" },
+                c.name,
+                c.summary
+            );
+        }
+        if !report.claims.is_empty() {
+            println!("\nthe paper's claims (paper case, UKF-based LQR-I on the engine plant):");
+            println!("  {:<46} {:<34} {:<40} holds", "claim", "paper", "measured");
+            for c in &report.claims {
+                println!(
+                    "  {:<46} {:<34} {:<40} {}",
+                    c.claim,
+                    c.paper,
+                    c.measured,
+                    if c.holds { "yes" } else { "NO" }
+                );
+            }
+        }
+        println!(
+            "\n{}",
+            if report.passed {
+                "all checks passed"
+            } else {
+                "SOME CHECKS FAILED"
+            }
+        );
+    }
+    if report.passed {
+        Ok(())
+    } else {
+        let failed: Vec<&str> = report
+            .checks
+            .iter()
+            .filter(|c| !c.passed)
+            .map(|c| c.name.as_str())
+            .collect();
+        Err(Failure::Validation(format!(
+            "failed: {}",
+            failed.join(", ")
+        )))
+    }
+}
+
+/// The paper's claims, measured on the experiment named `paper_case` (and, for integral
+/// action, `payload_mismatch` flown with plain LQR and with LQR-I).
+fn paper_claims(
+    outcomes: &[(&Experiment, crate::run::RunOutcome)],
+) -> Result<Vec<ClaimRow>, Failure> {
+    let mut rows = Vec::new();
+    let deg = 1f64.to_degrees();
+    if let Some((_, out)) = outcomes.iter().find(|(e, _)| e.name == "paper_case") {
+        if let Some((_, m)) = &out.estimation {
+            let worst = |idx: &[usize]| idx.iter().map(|&i| m.rmse[i].1).fold(0.0f64, f64::max);
+            rows.push(ClaimRow {
+                claim: "position estimation".into(),
+                paper: "centimetre-level".into(),
+                measured: format!(
+                    "RMSE {:.2} cm (worst axis, from 2 s)",
+                    worst(&[0, 1, 2]) * 100.0
+                ),
+                holds: worst(&[0, 1, 2]) < 0.02,
+            });
+            rows.push(ClaimRow {
+                claim: "attitude estimation".into(),
+                paper: "sub-degree".into(),
+                measured: format!("RMSE {:.3}° (worst angle)", worst(&[3, 4, 5]) * deg),
+                holds: worst(&[3, 4, 5]) * deg < 1.0,
+            });
+            rows.push(ClaimRow {
+                claim: "joint estimation".into(),
+                paper: "sub-degree".into(),
+                measured: format!("RMSE {:.3}° (worst joint)", worst(&[6, 7]) * deg),
+                holds: worst(&[6, 7]) * deg < 1.0,
+            });
+        }
+        let m = &out.metrics;
+        rows.push(ClaimRow {
+            claim: "attitude control (from 15 s)".into(),
+            paper: "better than 2°".into(),
+            measured: format!("max {:.3}°", m.max_attitude_error_in_window * deg),
+            holds: m.max_attitude_error_in_window * deg < 2.0,
+        });
+        rows.push(ClaimRow {
+            claim: "joint control (from 15 s)".into(),
+            paper: "better than 1°".into(),
+            measured: format!("max {:.3}°", m.max_joint_error_in_window * deg),
+            holds: m.max_joint_error_in_window * deg < 1.0,
+        });
+        rows.push(ClaimRow {
+            claim: "position control (from 15 s)".into(),
+            paper: "within a few centimetres".into(),
+            measured: format!("max {:.2} cm", m.max_position_error_in_window * 100.0),
+            holds: m.max_position_error_in_window < 0.05,
+        });
+    }
+    if let Some((exp, out)) = outcomes.iter().find(|(e, _)| e.name == "payload_mismatch") {
+        let mut plain = (*exp).clone();
+        plain.controller.kind = ControllerKind::Lqr;
+        plain
+            .controller
+            .weights
+            .q
+            .truncate(plain.initial_state.len());
+        let feedback = if plain.estimator.is_some() {
+            plain.feedback
+        } else {
+            Feedback::Truth
+        };
+        let lqr = run_experiment(&plain, feedback, false)
+            .map_err(|e| Failure::BadInput(format!("{}: {e}", exp.source.display())))?;
+        let last = |o: &crate::run::RunOutcome| {
+            o.metrics
+                .channels
+                .iter()
+                .take(3)
+                .map(|c| c.final_error.powi(2))
+                .sum::<f64>()
+                .sqrt()
+        };
+        let (e_lqr, e_lqri) = (last(&lqr), last(out));
+        rows.push(ClaimRow {
+            claim: "integral action, plant links +10 %".into(),
+            paper: "removes the steady-state error".into(),
+            measured: format!("final |Δp| LQR {:.2e} m, LQR-I {:.2e} m", e_lqr, e_lqri),
+            holds: e_lqri < 0.1 * e_lqr,
+        });
+    }
+    Ok(rows)
+}
+
+fn hover_check(vehicle: &Vehicle, path: &Path) -> Result<HoverCheck, Failure> {
+    let duration = 5.0;
+    let model = Model::new(vehicle, STANDARD_GRAVITY);
+    let zeros = vec![0.0; vehicle.n_joints()];
+    let trim = static_trim(
+        &model,
+        &InputLimits::from_vehicle(vehicle),
+        [0.0, 0.0, 1.0],
+        0.0,
+        &zeros,
+    )
+    .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
+    let mut plant = EnginePlant::new(vehicle, PlantConfig::default())
+        .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
+    plant
+        .set_state(&trim.state)
+        .map_err(|e| Failure::BadInput(e.to_string()))?;
+    // Sample at 50 Hz (engine at 1 kHz).
+    let trace = fly_constant_inputs(&mut plant, &trim.inputs, duration, 20)
+        .map_err(|e| Failure::Validation(e.to_string()))?;
+    let nq = model.layout().nq();
+    let mut max_position_error = 0.0f64;
+    let mut max_angle_error = 0.0f64;
+    for x in &trace.state {
+        for (i, (xi, ti)) in x.iter().zip(&trim.state).take(nq).enumerate() {
+            let e = (xi - ti).abs();
+            if i < 3 {
+                max_position_error = max_position_error.max(e);
+            } else {
+                max_angle_error = max_angle_error.max(e);
+            }
+        }
+    }
+    let recording =
+        Recording::create(path, "muav-validate").map_err(|e| Failure::BadInput(e.to_string()))?;
+    recording.log_vehicle_shapes("world/engine", vehicle, None);
+    for (t, x) in trace.time.iter().zip(&trace.state) {
+        recording.set_time(*t);
+        recording.log_vehicle_poses("world/engine", vehicle, &world_poses(vehicle, x));
+        for (i, name) in ["X", "Y", "Z"].iter().enumerate() {
+            recording.log_scalar(&format!("plots/position/{name}"), x[i]);
+        }
+        for (i, thrust) in trace.inputs[0].iter().take(4).enumerate() {
+            recording.log_scalar(&format!("plots/thrust/rotor_{}", i + 1), *thrust);
+        }
+    }
+    let written = recording
+        .finish()
+        .map_err(|e| Failure::BadInput(e.to_string()))?;
+    // The engine holds an exact equilibrium to rounding (~1e-10 over 10 s in the fidelity
+    // tests); 1e-6 m / rad flags any real imbalance between the trim and the engine.
+    let tolerance = 1e-6;
+    Ok(HoverCheck {
+        duration,
+        max_position_error,
+        max_angle_error,
+        tolerance,
+        passed: max_position_error < tolerance && max_angle_error < tolerance,
+        recording: written.display().to_string(),
+    })
+}

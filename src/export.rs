@@ -1,0 +1,87 @@
+//! CSV export of a run: one row per recorded sample with time, true state, estimate,
+//! reference, inputs and measurements, named with units in the header. Written to a
+//! temporary file and renamed when complete.
+
+use crate::control::trim::InputLimits;
+use crate::experiment::Experiment;
+use crate::run::RunOutcome;
+use crate::state::StateLayout;
+use std::io::Write;
+use std::path::Path;
+
+/// Writes the CSV of `outcome` to `path`.
+pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io::Result<()> {
+    let layout = StateLayout::new(exp.plant_vehicle.n_joints());
+    let limits = InputLimits::from_vehicle(&exp.plant_vehicle);
+    let measured = crate::control::lqr::measured_channels(&layout);
+    let est = outcome.estimation.as_ref().map(|(t, _)| t);
+    let tmp = path.with_extension(format!("csv.{}.tmp", std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        let mut header = vec!["time [s]".to_string()];
+        let col = |prefix: &str, i: usize| {
+            format!(
+                "{prefix}_{} [{}]",
+                layout.channel_name(i),
+                layout.channel_unit(i)
+            )
+        };
+        header.extend((0..layout.nx()).map(|i| col("true", i)));
+        if est.is_some() {
+            header.extend((0..layout.nx()).map(|i| col("estimate", i)));
+            header.extend((0..layout.nx()).map(|i| {
+                format!(
+                    "sigma_{} [{}]",
+                    layout.channel_name(i),
+                    layout.channel_unit(i)
+                )
+            }));
+        }
+        header.extend((0..layout.nx()).map(|i| col("reference", i)));
+        header.extend(
+            limits
+                .names
+                .iter()
+                .enumerate()
+                .map(|(j, n)| format!("input_{n} [{}]", if j < 4 { "N" } else { "N m" })),
+        );
+        if est.is_some() {
+            header.extend(measured.iter().map(|&i| col("measured", i)));
+        }
+        writeln!(w, "{}", header.join(","))?;
+        let tr = &outcome.engine;
+        for k in 0..tr.time.len() {
+            let mut row: Vec<String> = vec![format!("{}", tr.time[k])];
+            row.extend(tr.truth[k].iter().map(|v| format!("{v:e}")));
+            if let Some(e) = est {
+                row.extend(e.estimate[k].iter().map(|v| format!("{v:e}")));
+                row.extend(
+                    e.variance[k]
+                        .iter()
+                        .map(|v| format!("{:e}", v.max(0.0).sqrt())),
+                );
+            }
+            row.extend(tr.setpoint[k].iter().map(|v| format!("{v:e}")));
+            row.extend(tr.inputs[k].iter().map(|v| format!("{v:e}")));
+            if let Some(e) = est {
+                row.extend(e.measurement[k].iter().map(|v| {
+                    if v.is_nan() {
+                        String::new()
+                    } else {
+                        format!("{v:e}")
+                    }
+                }));
+            }
+            writeln!(w, "{}", row.join(","))?;
+        }
+        w.flush()?;
+        Ok(())
+    })();
+    match result.and_then(|()| std::fs::rename(&tmp, path)) {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
