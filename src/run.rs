@@ -10,8 +10,8 @@ use crate::metrics::{max_difference, run_metrics, RunMetrics};
 use crate::model::Model;
 use crate::plant::{EnginePlant, PlantError};
 use crate::sim::closed_loop::{
-    fly, fly_estimated, Divergence, EstimatedTrace, EstimationSetup, LoopError, LoopTrace,
-    ModelPlant,
+    fly, fly_estimated, DisturbedPlant, Divergence, EstimatedTrace, EstimationSetup, LoopError,
+    LoopTrace, ModelPlant,
 };
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -170,8 +170,12 @@ pub fn run_experiment(
         )
     };
     let mut controller = make_controller()?;
-    let mut plant = EnginePlant::new(&exp.plant_vehicle, exp.plant)?;
-    plant.set_state(&exp.initial_state)?;
+    let mut engine_plant = EnginePlant::new(&exp.plant_vehicle, exp.plant)?;
+    engine_plant.set_state(&exp.initial_state)?;
+    let mut plant = DisturbedPlant {
+        plant: &mut engine_plant,
+        disturbances: &exp.disturbances,
+    };
     let (engine, estimation, sample_dt) = match (&exp.estimator, feedback) {
         (None, Feedback::Estimate) => return Err(RunError::NoEstimator),
         (None, Feedback::Truth) => (

@@ -37,15 +37,19 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
     assert_eq!(report["checks"][1]["name"], "engine hover");
     assert_eq!(report["checks"][1]["passed"], true);
     assert_eq!(report["agreement_verdict"], "agree");
-    assert_eq!(report["experiments"].as_array().unwrap().len(), 3);
-    assert!(report["claims"].as_array().unwrap().len() >= 7);
+    assert_eq!(report["experiments"].as_array().unwrap().len(), 6);
+    assert_eq!(report["claims"].as_array().unwrap().len(), 7);
     let rec = dir.path().join("rec");
-    for name in [
+    let expected = [
         "hover.rrd",
+        "arm_swing.rrd",
+        "hover_gust.rrd",
         "paper_case.rrd",
         "payload_mismatch.rrd",
+        "sensor_dropouts.rrd",
         "waypoint_tour.rrd",
-    ] {
+    ];
+    for name in expected {
         let len = std::fs::metadata(rec.join(name)).unwrap().len();
         // The paper-case recording stays under 20 MB (issue 6).
         assert!(len > 1000 && len < 20_000_000, "{name}: {len} bytes");
@@ -61,7 +65,7 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
             .all(|n| n.ends_with(".rrd") && !n.starts_with('.')),
         "{names:?}"
     );
-    assert_eq!(names.len(), 4, "{names:?}");
+    assert_eq!(names.len(), expected.len(), "{names:?}");
     let text = std::fs::read_to_string(csv.join("paper_case.csv")).unwrap();
     let header = text.lines().next().unwrap();
     for col in [
@@ -78,6 +82,34 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
         text.lines().count(),
         2002,
         "header and 2001 samples at 100 Hz"
+    );
+}
+
+/// A failing experiment makes the main command exit 1 and name the failed criterion.
+#[test]
+fn main_command_with_a_failing_experiment_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(root("experiments/hover_gust.toml")).unwrap();
+    let strict = text
+        .replace(
+            "urdf = \"../urdf/muav.urdf\"",
+            &format!("urdf = \"{}\"", root("urdf/muav.urdf")),
+        )
+        .replace("max_position_error = 0.001", "max_position_error = 1e-9");
+    let path = dir.path().join("strict_gust.toml");
+    std::fs::write(&path, strict).unwrap();
+    let out = bin()
+        .args(["--urdf", &root("urdf/muav.urdf"), "--out"])
+        .arg(dir.path().join("rec"))
+        .arg("--experiment")
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("[FAIL] experiment hover_gust") && text.contains("max_position_error"),
+        "{text}"
     );
 }
 

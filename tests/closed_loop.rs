@@ -160,3 +160,43 @@ fn experiment_errors_name_the_key() {
     let err = parse_experiment(&bad, &path).unwrap_err().to_string();
     assert!(err.contains("controller.r.thrust"), "{err}");
 }
+
+/// The gust and arm-swing experiments: the base stays close during the disturbance and the
+/// arm motion (10 cm and 3 cm), and both settle to their criteria; the shadow model, which
+/// does not know the gust, parts from the engine by at least the gust's displacement.
+#[test]
+fn gust_and_arm_swing_are_rejected() {
+    for (name, bound) in [("hover_gust.toml", 0.1), ("arm_swing.toml", 0.03)] {
+        let exp = experiment(name);
+        let out = run_experiment(&exp, Feedback::Truth, true).unwrap();
+        let layout = StateLayout::new(2);
+        let worst = (0..out.engine.time.len())
+            .map(|k| {
+                (0..3)
+                    .map(|i| tracking_error(&layout, &out.engine, k, i).powi(2))
+                    .sum::<f64>()
+                    .sqrt()
+            })
+            .fold(0.0, f64::max);
+        let model_gap = out
+            .engine_vs_model
+            .iter()
+            .take(3)
+            .map(|d| d.max_difference)
+            .fold(0.0, f64::max);
+        println!("{name}: worst position error {worst:.3e} m, engine vs model {model_gap:.3e} m, criteria {:?}", out.criteria.iter().map(|c| (c.name.clone(), c.value)).collect::<Vec<_>>());
+        assert!(worst < bound, "{name}: {worst}");
+        assert!(out.passed, "{name}");
+        if name == "hover_gust.toml" {
+            assert!(
+                model_gap > 0.01,
+                "the model should not know the gust: {model_gap}"
+            );
+        } else {
+            assert!(
+                model_gap < 1e-3,
+                "arm swing: engine and model closed loops agree: {model_gap}"
+            );
+        }
+    }
+}

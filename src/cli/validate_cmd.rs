@@ -273,7 +273,8 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
             );
         }
         if !report.claims.is_empty() {
-            println!("\nthe paper's claims (paper case, UKF-based LQR-I on the engine plant):");
+            println!("\nthe paper's claims beside the measured values (paper case, UKF-based LQR-I on the engine plant;");
+            println!("findings, not checks: they do not change the exit code):");
             println!("  {:<46} {:<34} {:<40} holds", "claim", "paper", "measured");
             for c in &report.claims {
                 println!(
@@ -317,49 +318,71 @@ fn paper_claims(
 ) -> Result<Vec<ClaimRow>, Failure> {
     let mut rows = Vec::new();
     let deg = 1f64.to_degrees();
-    if let Some((_, out)) = outcomes.iter().find(|(e, _)| e.name == "paper_case") {
-        if let Some((_, m)) = &out.estimation {
-            let worst = |idx: &[usize]| idx.iter().map(|&i| m.rmse[i].1).fold(0.0f64, f64::max);
+    if let Some((exp, _)) = outcomes.iter().find(|(e, _)| e.name == "paper_case") {
+        // Over seeds 1..=10 of the paper case: one seed is one noise realization.
+        const SEEDS: u64 = 10;
+        let mut worst = [0.0f64; 6];
+        let mut attitude_ok = 0;
+        for seed in 1..=SEEDS {
+            let mut e = (*exp).clone();
+            if let Some(spec) = e.estimator.as_mut() {
+                spec.seed = seed;
+            }
+            let out = run_experiment(&e, e.feedback, false)
+                .map_err(|err| Failure::BadInput(format!("{}: {err}", exp.source.display())))?;
+            if let Some((_, m)) = &out.estimation {
+                let w = |idx: &[usize]| idx.iter().map(|&i| m.rmse[i].1).fold(0.0f64, f64::max);
+                worst[0] = worst[0].max(w(&[0, 1, 2]));
+                worst[1] = worst[1].max(w(&[3, 4, 5]));
+                worst[2] = worst[2].max(w(&[6, 7]));
+            }
+            let m = &out.metrics;
+            worst[3] = worst[3].max(m.max_attitude_error_in_window);
+            worst[4] = worst[4].max(m.max_joint_error_in_window);
+            worst[5] = worst[5].max(m.max_position_error_in_window);
+            attitude_ok +=
+                usize::from(m.max_attitude_error_in_window * deg < 2.0 && out.diverged.is_none());
+        }
+        if exp.estimator.is_some() {
             rows.push(ClaimRow {
                 claim: "position estimation".into(),
                 paper: "centimetre-level".into(),
-                measured: format!(
-                    "RMSE {:.2} cm (worst axis, from 2 s)",
-                    worst(&[0, 1, 2]) * 100.0
-                ),
-                holds: worst(&[0, 1, 2]) < 0.02,
+                measured: format!("RMSE ≤ {:.2} cm (worst axis, 10 seeds)", worst[0] * 100.0),
+                holds: worst[0] < 0.02,
             });
             rows.push(ClaimRow {
                 claim: "attitude estimation".into(),
                 paper: "sub-degree".into(),
-                measured: format!("RMSE {:.3}° (worst angle)", worst(&[3, 4, 5]) * deg),
-                holds: worst(&[3, 4, 5]) * deg < 1.0,
+                measured: format!("RMSE ≤ {:.3}° (worst angle, 10 seeds)", worst[1] * deg),
+                holds: worst[1] * deg < 1.0,
             });
             rows.push(ClaimRow {
                 claim: "joint estimation".into(),
                 paper: "sub-degree".into(),
-                measured: format!("RMSE {:.3}° (worst joint)", worst(&[6, 7]) * deg),
-                holds: worst(&[6, 7]) * deg < 1.0,
+                measured: format!("RMSE ≤ {:.3}° (worst joint, 10 seeds)", worst[2] * deg),
+                holds: worst[2] * deg < 1.0,
             });
         }
-        let m = &out.metrics;
         rows.push(ClaimRow {
             claim: "attitude control (from 15 s)".into(),
             paper: "better than 2°".into(),
-            measured: format!("max {:.3}°", m.max_attitude_error_in_window * deg),
-            holds: m.max_attitude_error_in_window * deg < 2.0,
+            measured: format!(
+                "max {:.3}°; below 2° on {attitude_ok}/{SEEDS} seeds",
+                worst[3] * deg
+            ),
+            holds: attitude_ok as u64 == SEEDS,
         });
         rows.push(ClaimRow {
             claim: "joint control (from 15 s)".into(),
             paper: "better than 1°".into(),
-            measured: format!("max {:.3}°", m.max_joint_error_in_window * deg),
-            holds: m.max_joint_error_in_window * deg < 1.0,
+            measured: format!("max {:.3}° (10 seeds)", worst[4] * deg),
+            holds: worst[4] * deg < 1.0,
         });
         rows.push(ClaimRow {
             claim: "position control (from 15 s)".into(),
             paper: "within a few centimetres".into(),
-            measured: format!("max {:.2} cm", m.max_position_error_in_window * 100.0),
-            holds: m.max_position_error_in_window < 0.05,
+            measured: format!("max {:.2} cm (10 seeds)", worst[5] * 100.0),
+            holds: worst[5] < 0.05,
         });
     }
     if let Some((exp, out)) = outcomes.iter().find(|(e, _)| e.name == "payload_mismatch") {

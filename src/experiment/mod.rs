@@ -109,6 +109,8 @@ pub struct Experiment {
     pub feedback: Feedback,
     pub criteria: Criteria,
     pub estimator: Option<EstimatorSpec>,
+    /// External force/torque pulses on the engine base (the model does not know them).
+    pub disturbances: Vec<crate::sim::closed_loop::Disturbance>,
 }
 
 /// Default LQR weights (Bryson's rule, Q_ii = 1/(acceptable deviation)², R_ii = 1/(acceptable
@@ -577,6 +579,30 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
             "\"estimate\" needs an [estimator] section",
         ));
     }
+    let mut disturbances = Vec::new();
+    for (k, d) in raw.disturbance.iter().enumerate() {
+        let key = format!("disturbance[{k}]");
+        let start = ctx.finite(&format!("{key}.start"), d.start)?;
+        let dur = ctx.positive(&format!("{key}.duration"), d.duration)?;
+        if start < 0.0 || start >= duration {
+            return Err(ctx.invalid(
+                &format!("{key}.start"),
+                format!("{start} s is outside the run (0 to {duration} s)"),
+            ));
+        }
+        disturbances.push(crate::sim::closed_loop::Disturbance {
+            start,
+            duration: dur,
+            force: ctx.vec3(
+                &format!("{key}.force"),
+                d.force.as_deref().unwrap_or(&[0.0; 3]),
+            )?,
+            torque: ctx.vec3(
+                &format!("{key}.torque"),
+                d.torque.as_deref().unwrap_or(&[0.0; 3]),
+            )?,
+        });
+    }
     let has_rmse = criteria.max_position_rmse.is_some()
         || criteria.max_attitude_rmse.is_some()
         || criteria.max_joint_rmse.is_some();
@@ -615,6 +641,7 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
         feedback,
         criteria,
         estimator,
+        disturbances,
     })
 }
 

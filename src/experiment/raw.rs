@@ -18,6 +18,17 @@ pub struct RawExperiment {
     #[serde(default)]
     pub criteria: RawCriteria,
     pub estimator: Option<RawEstimator>,
+    #[serde(default)]
+    pub disturbance: Vec<RawDisturbance>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDisturbance {
+    pub start: f64,
+    pub duration: f64,
+    pub force: Option<Vec<f64>>,
+    pub torque: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Deserialize)]

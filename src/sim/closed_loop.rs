@@ -28,6 +28,43 @@ impl LoopPlant for EnginePlant {
     }
 }
 
+/// A world-frame force (N, at the base CoM) and torque (N·m) on the base during
+/// [start, start + duration).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Disturbance {
+    pub start: f64,
+    pub duration: f64,
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+}
+
+/// The engine plant with a schedule of external disturbances (gusts) applied step by step.
+pub struct DisturbedPlant<'a> {
+    pub plant: &'a mut EnginePlant,
+    pub disturbances: &'a [Disturbance],
+}
+
+impl LoopPlant for DisturbedPlant<'_> {
+    fn state(&mut self) -> Vec<f64> {
+        self.plant.state()
+    }
+    fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError> {
+        let t = self.plant.time() + 0.5 * self.plant.config().dt;
+        let (mut f, mut m) = (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
+        for d in self.disturbances {
+            if t >= d.start && t < d.start + d.duration {
+                f += nalgebra::Vector3::from(d.force);
+                m += nalgebra::Vector3::from(d.torque);
+            }
+        }
+        self.plant.set_external_wrench(f, m);
+        EnginePlant::step(self.plant, inputs).map_err(LoopError::Plant)
+    }
+    fn dt(&self) -> f64 {
+        self.plant.config().dt
+    }
+}
+
 /// The analytic model as a plant, integrated by RK4 with the inputs held over each step.
 pub struct ModelPlant {
     model: Model,
