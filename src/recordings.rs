@@ -8,6 +8,7 @@
 //! - `plots/estimation_error/<channel>/{error,plus_3_sigma,minus_3_sigma}` from the filter's
 //!   covariance; `plots/nis`;
 //! - `plots/inputs/<input>/{value,lower,upper}`; `plots/engine_vs_model/<channel>`;
+//! - `plots/clearance/{arm_to_base,ground}` (m);
 //! - `events`: saturation on and off, dropped measurements, each criterion's verdict.
 
 use crate::experiment::Experiment;
@@ -86,6 +87,10 @@ pub fn record_run(
             rec.log_scalar(&format!("plots/inputs/{name}/value"), *u);
             rec.log_scalar(&format!("plots/inputs/{name}/lower"), limits.lower[j]);
             rec.log_scalar(&format!("plots/inputs/{name}/upper"), limits.upper[j]);
+        }
+        if let Some(c) = outcome.clearance.get(k) {
+            rec.log_scalar("plots/clearance/arm_to_base", c.arm_to_base);
+            rec.log_scalar("plots/clearance/ground", c.ground);
         }
         if tr.saturated[k] != was_saturated {
             rec.log_event(

@@ -147,6 +147,12 @@ pub struct RunOutcome {
     pub passed: bool,
     /// The estimator's run, when the experiment has one.
     pub estimation: Option<(EstimatedTrace, EstimationMetrics)>,
+    /// Clearances along the engine run (aligned with `engine.time`), empty without
+    /// collision shapes.
+    pub clearance: Vec<crate::clearance::Clearance>,
+    /// m: smallest arm-to-base and ground clearance over the run.
+    pub min_arm_clearance: f64,
+    pub min_ground_clearance: f64,
 }
 
 /// Flies `exp` on the engine (and, if `shadow`, on the model) with the given feedback.
@@ -296,6 +302,38 @@ pub fn run_experiment(
             deg,
         );
     }
+    let clearance_model = crate::clearance::ClearanceModel::new(&exp.plant_vehicle);
+    let clearance: Vec<crate::clearance::Clearance> = if clearance_model.has_arm_and_base_shapes() {
+        engine.truth.iter().map(|x| clearance_model.at(x)).collect()
+    } else {
+        Vec::new()
+    };
+    let min_arm_clearance = clearance
+        .iter()
+        .map(|c| c.arm_to_base)
+        .fold(f64::INFINITY, f64::min);
+    let min_ground_clearance = clearance
+        .iter()
+        .map(|c| c.ground)
+        .fold(f64::INFINITY, f64::min);
+    for (name, limit, value) in [
+        ("min_arm_clearance", c.min_arm_clearance, min_arm_clearance),
+        (
+            "min_ground_clearance",
+            c.min_ground_clearance,
+            min_ground_clearance,
+        ),
+    ] {
+        if let Some(limit) = limit {
+            criteria.push(CriterionResult {
+                name: name.into(),
+                limit,
+                value,
+                unit: "m".into(),
+                passed: value >= limit,
+            });
+        }
+    }
     let diverged = engine.diverged.clone();
     let estimator_ok = estimation.as_ref().is_none_or(|(_, m)| m.failure.is_none());
     let passed = diverged.is_none() && estimator_ok && criteria.iter().all(|c| c.passed);
@@ -308,5 +346,8 @@ pub fn run_experiment(
         diverged,
         passed,
         estimation,
+        clearance,
+        min_arm_clearance,
+        min_ground_clearance,
     })
 }

@@ -200,3 +200,39 @@ fn gust_and_arm_swing_are_rejected() {
         }
     }
 }
+
+/// An arm that sweeps through a propeller disk fails the experiment on clearance even though
+/// the controller converges; the shipped arm motions keep their 5 mm.
+#[test]
+fn arm_through_a_propeller_fails_on_clearance() {
+    let bad = load_experiment(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/arm_through_propeller.toml"),
+    )
+    .unwrap();
+    let out = run_experiment(&bad, Feedback::Truth, false).unwrap();
+    let clearance = out
+        .criteria
+        .iter()
+        .find(|c| c.name == "min_arm_clearance")
+        .unwrap();
+    println!(
+        "arm through the propeller: min clearance {:.3e} m; other criteria {:?}",
+        out.min_arm_clearance,
+        out.criteria
+            .iter()
+            .filter(|c| c.name != "min_arm_clearance")
+            .map(|c| c.passed)
+            .collect::<Vec<_>>()
+    );
+    assert!(!clearance.passed && out.min_arm_clearance == 0.0);
+    assert!(
+        out.criteria
+            .iter()
+            .filter(|c| c.name != "min_arm_clearance")
+            .all(|c| c.passed),
+        "the controller itself converges"
+    );
+    assert!(!out.passed);
+    let swing = run_experiment(&experiment("arm_swing.toml"), Feedback::Truth, false).unwrap();
+    assert!(swing.min_arm_clearance > 0.005 && swing.passed);
+}

@@ -27,6 +27,9 @@ pub struct RunReport {
     pub engine_vs_model: Vec<ChannelDifference>,
     /// Estimation quality, when the experiment has an estimator
     pub estimation: Option<crate::run::EstimationMetrics>,
+    /// m: smallest arm-to-base (rotor disks included) and ground clearance over the run
+    pub min_arm_clearance: f64,
+    pub min_ground_clearance: f64,
 }
 
 impl RunReport {
@@ -41,6 +44,8 @@ impl RunReport {
             metrics: outcome.metrics.clone(),
             engine_vs_model: outcome.engine_vs_model.clone(),
             estimation: outcome.estimation.as_ref().map(|(_, m)| m.clone()),
+            min_arm_clearance: outcome.min_arm_clearance,
+            min_ground_clearance: outcome.min_ground_clearance,
         }
     }
 

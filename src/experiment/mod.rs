@@ -79,6 +79,10 @@ pub struct Criteria {
     pub max_attitude_rmse: Option<f64>,
     /// rad: bound on the RMS joint estimation error (per channel).
     pub max_joint_rmse: Option<f64>,
+    /// m: the arm must stay at least this far from the base and the rotor disks all run.
+    pub min_arm_clearance: Option<f64>,
+    /// m: the vehicle's lowest point must stay at least this high above Z = 0 all run.
+    pub min_ground_clearance: Option<f64>,
 }
 
 /// The controller part of an experiment.
@@ -561,6 +565,14 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
             deg,
         )?,
         max_joint_rmse: opt_pos("criteria.max_joint_rmse_deg", cr.max_joint_rmse_deg, deg)?,
+        min_arm_clearance: cr
+            .min_arm_clearance
+            .map(|v| ctx.finite("criteria.min_arm_clearance", v))
+            .transpose()?,
+        min_ground_clearance: cr
+            .min_ground_clearance
+            .map(|v| ctx.finite("criteria.min_ground_clearance", v))
+            .transpose()?,
     };
     let estimator = match &raw.estimator {
         None => None,

@@ -154,4 +154,6 @@ pub struct RawCriteria {
     pub max_position_rmse: Option<f64>,
     pub max_attitude_rmse_deg: Option<f64>,
     pub max_joint_rmse_deg: Option<f64>,
+    pub min_arm_clearance: Option<f64>,
+    pub min_ground_clearance: Option<f64>,
 }

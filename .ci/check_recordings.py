@@ -1,0 +1,48 @@
+"""Checks the recordings of the main command with the real rerun SDK (rerun-sdk==0.36.3):
+every expected entity path is present and carries component data."""
+import sys
+from pathlib import Path
+
+import rerun.experimental as rx
+
+EXPECTED = {
+    "hover.rrd": ["/world/engine/base_link", "/plots/position/Z"],
+    "paper_case.rrd": [
+        "/world/engine/base_link",
+        "/world/engine/link_2",
+        "/world/model/base_link",
+        "/world/estimate/base_link",
+        "/world/reference/base_link",
+        "/world/trails/base",
+        "/world/trails/end_effector",
+        "/plots/state/X/truth",
+        "/plots/state/X/estimate",
+        "/plots/state/X/reference",
+        "/plots/estimation_error/psi/plus_3_sigma",
+        "/plots/inputs/rotor_1/value",
+        "/plots/inputs/rotor_1/upper",
+        "/plots/engine_vs_model/q2",
+        "/plots/nis",
+        "/events",
+    ],
+}
+
+def main(directory: str) -> int:
+    failures = []
+    for name, paths in EXPECTED.items():
+        path = Path(directory) / name
+        schema = rx.RrdReader(path).store().schema()
+        present = set(schema.entity_paths())
+        with_data = {c.entity_path for c in schema.component_columns()} if hasattr(schema, "component_columns") else present
+        for p in paths:
+            if p not in present:
+                failures.append(f"{name}: entity {p} missing")
+            elif p not in with_data:
+                failures.append(f"{name}: entity {p} has no component data")
+        print(f"{name}: {len(present)} entity paths, {len(paths)} expected ones checked")
+    for f in failures:
+        print("FAIL", f)
+    return 1 if failures else 0
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1]))

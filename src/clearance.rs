@@ -1,0 +1,200 @@
+//! Clearance on the URDF's collision shapes (parry3d-f64, the only module that touches
+//! parry): the smallest distance between any arm link and the base (hub and rotor disks),
+//! and the height of the lowest point of the vehicle above the ground plane Z = 0. An arm that
+//! sweeps through a propeller disk has zero arm clearance, whatever the controller does.
+
+use crate::sim::world_poses;
+use crate::vehicle::{Geometry, Vehicle};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use parry3d_f64::glamx::{DQuat, DVec3};
+use parry3d_f64::math::Pose;
+use parry3d_f64::shape::{Ball, Capsule, Cuboid, Cylinder, SupportMap};
+
+enum Primitive {
+    Cuboid(Cuboid),
+    Cylinder(Cylinder),
+    Capsule(Capsule),
+    Ball(Ball),
+}
+
+impl Primitive {
+    fn shape(&self) -> &dyn parry3d_f64::shape::Shape {
+        match self {
+            Primitive::Cuboid(s) => s,
+            Primitive::Cylinder(s) => s,
+            Primitive::Capsule(s) => s,
+            Primitive::Ball(s) => s,
+        }
+    }
+    fn support(&self) -> &dyn SupportMap {
+        match self {
+            Primitive::Cuboid(s) => s,
+            Primitive::Cylinder(s) => s,
+            Primitive::Capsule(s) => s,
+            Primitive::Ball(s) => s,
+        }
+    }
+}
+
+struct BodyShape {
+    body: usize,
+    /// Shape pose in the body frame (URDF cylinders and capsules along Z; parry's along Y).
+    local: Isometry3<f64>,
+    primitive: Primitive,
+}
+
+/// The collision shapes of a vehicle, ready for distance queries.
+pub struct ClearanceModel {
+    vehicle: Vehicle,
+    shapes: Vec<BodyShape>,
+}
+
+fn pose(iso: &Isometry3<f64>) -> Pose {
+    let t = iso.translation.vector;
+    let q = iso.rotation;
+    Pose::from_parts(
+        DVec3::new(t.x, t.y, t.z),
+        DQuat::from_xyzw(q.i, q.j, q.k, q.w),
+    )
+}
+
+/// Both clearances at one state (m).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Clearance {
+    /// Smallest distance between an arm link and the base or a rotor disk (0 when touching).
+    pub arm_to_base: f64,
+    /// Height of the vehicle's lowest point above Z = 0.
+    pub ground: f64,
+}
+
+impl ClearanceModel {
+    pub fn new(vehicle: &Vehicle) -> Self {
+        // parry's cylinders and capsules run along Y; the URDF's along Z: turn Y onto Z.
+        let y_to_z = Isometry3::from_parts(
+            nalgebra::Translation3::identity(),
+            UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2),
+        );
+        let mut shapes = Vec::new();
+        for (body, b) in vehicle.bodies.iter().enumerate() {
+            for s in &b.collisions {
+                let (primitive, local) = match &s.geometry {
+                    Geometry::Box { size } => (
+                        Primitive::Cuboid(Cuboid::new(DVec3::new(
+                            size.x / 2.0,
+                            size.y / 2.0,
+                            size.z / 2.0,
+                        ))),
+                        s.origin,
+                    ),
+                    Geometry::Cylinder { radius, length } => (
+                        Primitive::Cylinder(Cylinder::new(length / 2.0, *radius)),
+                        s.origin * y_to_z,
+                    ),
+                    Geometry::Capsule { radius, length } => (
+                        Primitive::Capsule(Capsule::new_y(length / 2.0, *radius)),
+                        s.origin * y_to_z,
+                    ),
+                    Geometry::Sphere { radius } => (Primitive::Ball(Ball::new(*radius)), s.origin),
+                };
+                shapes.push(BodyShape {
+                    body,
+                    local,
+                    primitive,
+                });
+            }
+        }
+        Self {
+            vehicle: vehicle.clone(),
+            shapes,
+        }
+    }
+
+    /// Whether the vehicle has collision shapes on the base and on the arm.
+    pub fn has_arm_and_base_shapes(&self) -> bool {
+        self.shapes.iter().any(|s| s.body == 0) && self.shapes.iter().any(|s| s.body > 0)
+    }
+
+    /// Clearances at state x.
+    pub fn at(&self, x: &[f64]) -> Clearance {
+        let bodies = world_poses(&self.vehicle, x);
+        let placed: Vec<Pose> = self
+            .shapes
+            .iter()
+            .map(|s| pose(&(bodies[s.body] * s.local)))
+            .collect();
+        let mut arm_to_base = f64::INFINITY;
+        for (i, a) in self.shapes.iter().enumerate().filter(|(_, s)| s.body > 0) {
+            for (j, b) in self.shapes.iter().enumerate().filter(|(_, s)| s.body == 0) {
+                if let Ok(d) = parry3d_f64::query::distance(
+                    &placed[i],
+                    a.primitive.shape(),
+                    &placed[j],
+                    b.primitive.shape(),
+                ) {
+                    arm_to_base = arm_to_base.min(d.distance.max(0.0));
+                }
+            }
+        }
+        let ground = self
+            .shapes
+            .iter()
+            .zip(&placed)
+            .map(|(s, p)| {
+                s.primitive
+                    .support()
+                    .support_point(p, DVec3::new(0.0, 0.0, -1.0))
+                    .z
+            })
+            .fold(f64::INFINITY, f64::min);
+        Clearance {
+            arm_to_base,
+            ground,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vehicle::load_urdf;
+
+    fn model() -> ClearanceModel {
+        ClearanceModel::new(
+            &load_urdf(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf"))
+                .unwrap(),
+        )
+    }
+
+    fn state(z: f64, q: [f64; 2]) -> Vec<f64> {
+        let mut x = vec![0.0; 16];
+        x[2] = z;
+        x[6] = q[0];
+        x[7] = q[1];
+        x
+    }
+
+    /// Arm hanging down: link 1's top face (radius 10 mm) sits at the shoulder, 50 mm below the
+    /// CoM, the hub's bottom at −30 mm: 20 mm of clearance; the vehicle's lowest point is
+    /// link 2's tip, 0.45 m below the base (z = 2 − 0.05 − 0.4).
+    #[test]
+    fn arm_down_clearances_are_the_geometric_ones() {
+        let c = model().at(&state(2.0, [0.0, 0.0]));
+        assert!((c.arm_to_base - 0.02).abs() < 1e-9, "{c:?}");
+        assert!((c.ground - 1.55).abs() < 1e-9, "{c:?}");
+    }
+
+    /// Shoulder at 120°, elbow straight: link 2 passes through rotor 3's disk (−0.33 m, 0, 0.03).
+    #[test]
+    fn arm_through_a_propeller_has_zero_clearance() {
+        let m = model();
+        assert_eq!(
+            m.at(&state(2.0, [120f64.to_radians(), 0.0])).arm_to_base,
+            0.0
+        );
+        assert!(
+            m.at(&state(2.0, [60f64.to_radians(), 30f64.to_radians()]))
+                .arm_to_base
+                > 0.01
+        );
+    }
+}
