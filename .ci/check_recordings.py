@@ -39,6 +39,8 @@ def main(directory: str) -> int:
                 failures.append(f"{name}: entity {p} missing")
             elif p not in with_data:
                 failures.append(f"{name}: entity {p} has no component data")
+        if name != "hover.rrd" and not rx.RrdReader(path).blueprints():
+            failures.append(f"{name}: no default blueprint")
         print(f"{name}: {len(present)} entity paths, {len(paths)} expected ones checked")
     for f in failures:
         print("FAIL", f)

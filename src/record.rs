@@ -171,6 +171,48 @@ impl Recording {
         }
     }
 
+    /// Sends the default layout of an experiment recording (a blueprint): the 3D world on the
+    /// left; on the right, tabs of time series (state, estimation error, inputs, clearance and
+    /// NIS, engine versus model) above the event log.
+    pub fn send_default_blueprint(&self) -> Result<(), RecordError> {
+        use rerun::blueprint::{
+            Blueprint, BlueprintActivation, Horizontal, Spatial3DView, Tabs, TextLogView,
+            TimeSeriesView, Vertical,
+        };
+        let plots = Tabs::new([
+            TimeSeriesView::new("state")
+                .with_origin("/plots/state")
+                .into(),
+            TimeSeriesView::new("estimation error ±3σ")
+                .with_origin("/plots/estimation_error")
+                .into(),
+            TimeSeriesView::new("inputs and limits")
+                .with_origin("/plots/inputs")
+                .into(),
+            TimeSeriesView::new("clearance")
+                .with_origin("/plots/clearance")
+                .into(),
+            TimeSeriesView::new("NIS").with_origin("/plots/nis").into(),
+            TimeSeriesView::new("engine − model")
+                .with_origin("/plots/engine_vs_model")
+                .into(),
+        ]);
+        let right = Vertical::new([
+            plots.into(),
+            TextLogView::new("events").with_origin("/events").into(),
+        ]);
+        let root = Horizontal::new([
+            Spatial3DView::new("world").with_origin("/world").into(),
+            right.into(),
+        ]);
+        Blueprint::new(root)
+            .send(&self.stream, BlueprintActivation::default())
+            .map_err(|e| RecordError::Create {
+                path: self.destination.clone(),
+                reason: format!("blueprint: {e}"),
+            })
+    }
+
     /// Logs a 3D polyline (e.g. a trail) at the current time, replacing the previous one.
     pub fn log_line_strip(&self, entity: &str, points: &[[f64; 3]], rgba: [u8; 4]) {
         let strip: Vec<[f32; 3]> = points

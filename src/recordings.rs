@@ -28,6 +28,7 @@ pub fn record_run(
     let vehicle = &exp.plant_vehicle;
     let layout = StateLayout::new(vehicle.n_joints());
     let rec = Recording::create(path, "muav-validate")?;
+    rec.send_default_blueprint()?;
     rec.log_vehicle_shapes("world/engine", vehicle, None);
     rec.log_vehicle_shapes(
         "world/reference",
