@@ -52,11 +52,15 @@ fn control(c: &mut Criterion) {
         b.iter(|| ctl.update(black_box(1.0), black_box(&x), &mut u).unwrap())
     });
 
+    // Truth feedback without the estimator (the paper case's UKF is benchmarked in
+    // benches/estimators.rs).
+    let mut truth = exp.clone();
+    truth.estimator = None;
     let mut group = c.benchmark_group("paper case");
     group.sample_size(10);
     group.bench_function(
         "20 s run, truth feedback, engine 1 kHz, control 100 Hz",
-        |b| b.iter(|| run_experiment(black_box(&exp), Feedback::Truth, false).unwrap()),
+        |b| b.iter(|| run_experiment(black_box(&truth), Feedback::Truth, false).unwrap()),
     );
     group.finish();
 }
