@@ -88,6 +88,13 @@ impl RunReport {
             );
         }
         let m = &self.metrics;
+        if self.min_arm_clearance.is_finite() {
+            let _ = writeln!(
+                s,
+                "  clearance: arm to base and rotor disks ≥ {:.4} m, vehicle above ground ≥ {:.4} m",
+                self.min_arm_clearance, self.min_ground_clearance
+            );
+        }
         let _ = writeln!(
             s,
             "  rotor thrust range [{:.3}, {:.3}] N, saturated for {:.2} s",
