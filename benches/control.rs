@@ -3,11 +3,9 @@
 //! feedback, engine at 1 kHz and control at 100 Hz (≤ 0.3 s).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use muav_validate::control::controller::LqrController;
 use muav_validate::control::linearize::{discretize, linearize};
 use muav_validate::control::lqr::{AugmentedSystems, ControllerKind};
 use muav_validate::control::riccati::{solve_care, solve_dare};
-use muav_validate::control::trim::InputLimits;
 use muav_validate::experiment::{load_experiment, Feedback};
 use muav_validate::model::Model;
 use muav_validate::run::run_experiment;
@@ -20,16 +18,7 @@ fn control(c: &mut Criterion) {
         load_experiment(&Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/paper_case.toml"))
             .unwrap();
     let model = Model::new(&exp.model_vehicle, 9.81);
-    let controller = LqrController::new(
-        &model,
-        InputLimits::from_vehicle(&exp.model_vehicle),
-        exp.reference.clone(),
-        &exp.controller.weights,
-        exp.controller.kind,
-        exp.controller.domain,
-        exp.controller.control_dt,
-    )
-    .unwrap();
+    let controller = exp.controller(&model).unwrap();
     let trim = &controller.trims()[0];
     let lin = linearize(&model, &trim.state, &trim.inputs).unwrap();
     let d = discretize(&lin.a, &lin.b, 0.01).unwrap();

@@ -1,8 +1,7 @@
 //! Running an experiment: the closed loop on the engine plant, its shadow on the analytic
 //! model with the same controller, metrics and pass criteria.
 
-use crate::control::controller::{ControllerError, LqrController};
-use crate::control::trim::InputLimits;
+use crate::control::controller::ControllerError;
 use crate::estimate::sensors::Sensor;
 use crate::estimate::{build_estimator, Estimate, EstimateError};
 use crate::experiment::{Experiment, Feedback};
@@ -163,18 +162,7 @@ pub fn run_experiment(
 ) -> Result<RunOutcome, RunError> {
     let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
     let layout = model.layout();
-    let limits = InputLimits::from_vehicle(&exp.plant_vehicle);
-    let make_controller = || {
-        LqrController::new(
-            &model,
-            limits.clone(),
-            exp.reference.clone(),
-            &exp.controller.weights,
-            exp.controller.kind,
-            exp.controller.domain,
-            exp.controller.control_dt,
-        )
-    };
+    let make_controller = || exp.controller(&model);
     let mut controller = make_controller()?;
     let mut engine_plant = EnginePlant::new(&exp.plant_vehicle, exp.plant)?;
     engine_plant.set_state(&exp.initial_state)?;

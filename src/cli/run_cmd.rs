@@ -1,9 +1,7 @@
 //! `muav-validate run` and `muav-validate linearize`.
 
 use super::{print_json, Failure};
-use crate::control::controller::LqrController;
 use crate::control::lqr::LqrDesign;
-use crate::control::trim::InputLimits;
 use crate::experiment::{load_experiment, Experiment, Feedback};
 use crate::metrics::RunMetrics;
 use crate::model::Model;
@@ -291,16 +289,9 @@ pub fn linearize_report(exp: &Experiment, d: &LqrDesign, trim_residual: f64) -> 
 pub(super) fn linearize(path: &Path, json: bool) -> Result<(), Failure> {
     let exp = load_experiment(path).map_err(|e| Failure::BadInput(e.to_string()))?;
     let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
-    let controller = LqrController::new(
-        &model,
-        InputLimits::from_vehicle(&exp.plant_vehicle),
-        exp.reference.clone(),
-        &exp.controller.weights,
-        exp.controller.kind,
-        exp.controller.domain,
-        exp.controller.control_dt,
-    )
-    .map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
+    let controller = exp
+        .controller(&model)
+        .map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
     let report = linearize_report(
         &exp,
         &controller.designs()[0],

@@ -204,23 +204,30 @@ pub fn linear_update(
         py[(c, c)] += r_diag[r];
     }
     let nu = DVector::from_fn(m, |c, _| y[rows[c].0] - estimate.x[rows[c].1]);
-    let chol = py
-        .clone()
-        .cholesky()
-        .ok_or(EstimateError::NotPositiveDefinite {
-            time,
-            what: "innovation covariance P_y",
-            pivot: 0,
-        })?;
-    let nis = nu.dot(&chol.solve(&nu));
-    // K = P Hᵀ P_y⁻¹ = (P_y⁻¹ H P)ᵀ.
-    let k = chol.solve(&pht.transpose()).transpose();
+    let (k, nis) = kalman_gain(py, &pht, &nu, time)?;
     estimate.x += &k * &nu;
     estimate.p = joseph_covariance(&estimate.p, &k, rows, r_diag);
     if estimate.x.iter().any(|v| !v.is_finite()) {
         return Err(EstimateError::NonFinite { time });
     }
     Ok(UpdateInfo { nis, channels: m })
+}
+
+/// K = P_xy P_y⁻¹ (eq. 44) and the NIS νᵀ P_y⁻¹ ν, by one Cholesky factorization of P_y.
+pub fn kalman_gain(
+    py: DMatrix<f64>,
+    pxy: &DMatrix<f64>,
+    nu: &DVector<f64>,
+    time: f64,
+) -> Result<(DMatrix<f64>, f64), EstimateError> {
+    let chol = py.cholesky().ok_or(EstimateError::NotPositiveDefinite {
+        time,
+        what: "innovation covariance P_y",
+        pivot: 0,
+    })?;
+    let nis = nu.dot(&chol.solve(nu));
+    let k = chol.solve(&pxy.transpose()).transpose();
+    Ok((k, nis))
 }
 
 /// Joseph form P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ for the selection H of `rows`

@@ -3,8 +3,8 @@
 
 use super::sigma::{matrix_sqrt, SigmaSet};
 use super::{
-    available_rows, joseph_covariance, Estimate, EstimateError, Estimator, EstimatorConfig,
-    EstimatorKind, ProcessModel, SqrtMethod, UpdateInfo,
+    available_rows, joseph_covariance, kalman_gain, Estimate, EstimateError, Estimator,
+    EstimatorConfig, EstimatorKind, ProcessModel, SqrtMethod, UpdateInfo,
 };
 use crate::control::lqr::measured_channels;
 use crate::model::Model;
@@ -208,18 +208,9 @@ impl Estimator for Ukf {
         for (c, &(r, _)) in rows.iter().enumerate() {
             py[(c, c)] += self.r[r];
         }
-        let chol = py
-            .clone()
-            .cholesky()
-            .ok_or(EstimateError::NotPositiveDefinite {
-                time,
-                what: "innovation covariance P_y",
-                pivot: 0,
-            })?;
         let nu = DVector::from_fn(m, |c, _| y[rows[c].0] - y_mean[c]);
-        let nis = nu.dot(&chol.solve(&nu));
         // Eq. (44): K = P_xy P_y⁻¹.
-        let k = chol.solve(&pxy.transpose()).transpose();
+        let (k, nis) = kalman_gain(py, &pxy, &nu, time)?;
         let x = &estimate.x + &k * &nu;
         // Joseph form with the linear H (equals eq. 46 here).
         let p = joseph_covariance(&estimate.p, &k, &rows, &self.r);

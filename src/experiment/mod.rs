@@ -117,6 +117,27 @@ pub struct Experiment {
     pub disturbances: Vec<crate::sim::closed_loop::Disturbance>,
 }
 
+impl Experiment {
+    /// The experiment's controller, designed on `model` with the plant's input limits.
+    pub fn controller(
+        &self,
+        model: &crate::model::Model,
+    ) -> Result<
+        crate::control::controller::LqrController,
+        crate::control::controller::ControllerError,
+    > {
+        crate::control::controller::LqrController::new(
+            model,
+            crate::control::trim::InputLimits::from_vehicle(&self.plant_vehicle),
+            self.reference.clone(),
+            &self.controller.weights,
+            self.controller.kind,
+            self.controller.domain,
+            self.controller.control_dt,
+        )
+    }
+}
+
 /// Default LQR weights (Bryson's rule, Q_ii = 1/(acceptable deviation)², R_ii = 1/(acceptable
 /// input deviation)²): 10 cm; 0.1 rad roll and pitch, 0.05 rad yaw; 0.05 rad joints;
 /// 0.5 m/s; 1 rad/s roll and pitch rates, 0.5 rad/s yaw rate; 1 rad/s joint rates; 0.2 m·s
