@@ -307,14 +307,28 @@ impl Model {
     }
 
     /// B(ξ) into `d.mass_matrix`, after [`Self::kinematics`]: Σ m J_vᵀ J_v + J_ωᵀ I^w J_ω.
+    ///
+    /// The translation columns of every body are J_v = e_i, J_ω = 0 (exactly, by
+    /// construction in [`Self::kinematics`]), so the translation block is m_total 1 and the
+    /// translation–rotation block is Σ m_k J_v,k; only the remaining block needs the sums.
     fn assemble_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>) {
         let nq = self.layout.nq();
         d.mass_matrix.fill(T::zero());
+        let total: f64 = self.bodies.iter().map(|b| b.mass).sum();
+        for i in 0..3 {
+            d.mass_matrix[(i, i)] = c(total);
+        }
         for (k, body) in self.bodies.iter().enumerate() {
             let m: T = c(body.mass);
             // Only the base columns and the joints up to k are non-zero for body k.
             let active = 6 + k;
-            for i in 0..active {
+            for j in 3..active {
+                let v = d.jv[k * nq + j] * m;
+                for i in 0..3 {
+                    d.mass_matrix[(i, j)] += v[i];
+                }
+            }
+            for i in 3..active {
                 let jvi = d.jv[k * nq + i] * m;
                 let ijwi = d.inertia[k] * d.jw[k * nq + i];
                 for j in i..active {
@@ -640,45 +654,54 @@ impl<T: Scalar> ModelData<T> {
 /// Returns the failing pivot index if A is not positive definite.
 pub fn cholesky_solve_in_place<T: Scalar>(a: &mut DMatrix<T>, b: &mut [T]) -> Result<(), usize> {
     let n = a.nrows();
+    // The matrix is symmetric, so its column-major buffer read row by row is the same
+    // matrix: L(i, k) is kept at s[i n + k] (contiguous rows, no strided access).
+    let s = a.as_mut_slice();
     for j in 0..n {
-        let mut diag = a[(j, j)];
-        for k in 0..j {
-            diag -= a[(j, k)] * a[(j, k)];
+        let row_j = &mut s[j * n..];
+        let row_j = &mut row_j[..n];
+        let mut diag = row_j[j];
+        for v in &row_j[..j] {
+            diag -= *v * *v;
         }
         if diag.re().is_nan() || diag.re() <= 0.0 {
             return Err(j);
         }
         let l = nalgebra::ComplexField::sqrt(diag);
-        a[(j, j)] = l;
+        row_j[j] = l;
         for i in j + 1..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
+            let (head, tail) = s.split_at_mut(i * n);
+            let row_j = &head[j * n..j * n + j];
+            let row_i = &mut tail[..n];
+            let mut acc = row_i[j];
+            for (x, y) in row_i[..j].iter().zip(row_j) {
+                acc -= *x * *y;
             }
-            a[(i, j)] = s / l;
+            row_i[j] = acc / l;
         }
     }
     cholesky_solve_factored(a, b);
     Ok(())
 }
 
-/// Solves L Lᵀ x = b in place, with L in the lower triangle of `l` (from
-/// [`cholesky_solve_in_place`]).
+/// Solves L Lᵀ x = b in place, with L from [`cholesky_solve_in_place`] (L(i, k) at buffer
+/// index i n + k).
 pub fn cholesky_solve_factored<T: Scalar>(l: &DMatrix<T>, b: &mut [T]) {
-    let a = l;
-    let n = a.nrows();
+    let n = l.nrows();
+    let s = l.as_slice();
     for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[(i, k)] * b[k];
+        let row = &s[i * n..i * n + i];
+        let mut acc = b[i];
+        for (x, y) in row.iter().zip(&b[..i]) {
+            acc -= *x * *y;
         }
-        b[i] = s / a[(i, i)];
+        b[i] = acc / s[i * n + i];
     }
     for i in (0..n).rev() {
-        let mut s = b[i];
+        let mut acc = b[i];
         for k in i + 1..n {
-            s -= a[(k, i)] * b[k];
+            acc -= s[k * n + i] * b[k];
         }
-        b[i] = s / a[(i, i)];
+        b[i] = acc / s[i * n + i];
     }
 }
