@@ -5,6 +5,7 @@
 //! ([`model`]) that drives trim, control and estimation.
 
 pub mod agreement;
+pub mod campaign;
 pub mod clearance;
 pub mod cli;
 pub mod compare;

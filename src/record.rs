@@ -227,6 +227,91 @@ impl Recording {
         );
     }
 
+    /// Logs 2D points with one colour each (a scatter), static.
+    pub fn log_points_2d(&self, entity: &str, points: &[[f64; 2]], rgba: &[[u8; 4]], radius: f32) {
+        let pts: Vec<[f32; 2]> = points.iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
+        let colors: Vec<rerun::Color> = rgba
+            .iter()
+            .map(|c| rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3]))
+            .collect();
+        let _ = self.stream.log_static(
+            entity.to_string(),
+            &rerun::Points2D::new(pts)
+                .with_colors(colors)
+                .with_radii([radius]),
+        );
+    }
+
+    /// Logs 3D points with one colour each (a scatter), static.
+    pub fn log_points_3d(&self, entity: &str, points: &[[f64; 3]], rgba: &[[u8; 4]], radius: f32) {
+        let pts: Vec<[f32; 3]> = points
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+            .collect();
+        let colors: Vec<rerun::Color> = rgba
+            .iter()
+            .map(|c| rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3]))
+            .collect();
+        let _ = self.stream.log_static(
+            entity.to_string(),
+            &rerun::Points3D::new(pts)
+                .with_colors(colors)
+                .with_radii([radius]),
+        );
+    }
+
+    /// Logs a 2D polyline (a curve in a plot plane), static.
+    pub fn log_line_strip_2d(&self, entity: &str, points: &[[f64; 2]], rgba: [u8; 4]) {
+        let strip: Vec<[f32; 2]> = points.iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
+        let _ = self.stream.log_static(
+            entity.to_string(),
+            &rerun::LineStrips2D::new([strip]).with_colors([rerun::Color::from_unmultiplied_rgba(
+                rgba[0], rgba[1], rgba[2], rgba[3],
+            )]),
+        );
+    }
+
+    /// Logs a static text document (e.g. a report) at `entity`.
+    pub fn log_text_document(&self, entity: &str, text: &str) {
+        let _ = self.stream.log_static(
+            entity.to_string(),
+            &rerun::TextDocument::new(text.to_string()),
+        );
+    }
+
+    /// A blueprint of one 2D view per origin in `views` (tabs) beside a 3D view of `world`.
+    pub fn send_plot_blueprint(
+        &self,
+        world: &str,
+        views: &[(String, String)],
+    ) -> Result<(), RecordError> {
+        use rerun::blueprint::{
+            Blueprint, BlueprintActivation, Horizontal, Spatial2DView, Spatial3DView, Tabs,
+        };
+        let tabs = Tabs::new(
+            views
+                .iter()
+                .map(|(name, origin)| {
+                    Spatial2DView::new(name.clone())
+                        .with_origin(origin.clone())
+                        .into()
+                })
+                .collect::<Vec<_>>(),
+        );
+        let root = Horizontal::new([
+            tabs.into(),
+            Spatial3DView::new("initial positions")
+                .with_origin(world.to_string())
+                .into(),
+        ]);
+        Blueprint::new(root)
+            .send(&self.stream, BlueprintActivation::default())
+            .map_err(|e| RecordError::Create {
+                path: self.destination.clone(),
+                reason: format!("blueprint: {e}"),
+            })
+    }
+
     /// Logs one scalar sample of a time series at the current time.
     pub fn log_scalar(&self, entity: &str, value: f64) {
         let _ = self

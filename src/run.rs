@@ -154,21 +154,50 @@ pub struct RunOutcome {
     pub min_ground_clearance: f64,
 }
 
+/// What a run computes besides the engine flight.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunOptions {
+    /// Also fly the analytic model (the engine-versus-model comparison).
+    pub shadow: bool,
+    /// Compute the clearances at every sample even when no criterion asks for them.
+    pub clearance: bool,
+}
+
 /// Flies `exp` on the engine (and, if `shadow`, on the model) with the given feedback.
 pub fn run_experiment(
     exp: &Experiment,
     feedback: Feedback,
     shadow: bool,
 ) -> Result<RunOutcome, RunError> {
+    run_experiment_with(
+        exp,
+        feedback,
+        RunOptions {
+            shadow,
+            clearance: true,
+        },
+    )
+}
+
+/// [`run_experiment`] with explicit options (campaign trials skip what they do not judge).
+pub fn run_experiment_with(
+    exp: &Experiment,
+    feedback: Feedback,
+    options: RunOptions,
+) -> Result<RunOutcome, RunError> {
+    let shadow = options.shadow;
     let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
     let layout = model.layout();
     let make_controller = || exp.controller(&model);
     let mut controller = make_controller()?;
     let mut engine_plant = EnginePlant::new(&exp.plant_vehicle, exp.plant)?;
     engine_plant.set_state(&exp.initial_state)?;
+    let actuator_limits = crate::control::trim::InputLimits::from_vehicle(&exp.plant_vehicle);
     let mut plant = DisturbedPlant {
         plant: &mut engine_plant,
         disturbances: &exp.disturbances,
+        actuator_limits: &actuator_limits,
+        clipped: Vec::with_capacity(actuator_limits.lower.len()),
     };
     let (engine, estimation, sample_dt) = match (&exp.estimator, feedback) {
         (None, Feedback::Estimate) => return Err(RunError::NoEstimator),
@@ -291,11 +320,14 @@ pub fn run_experiment(
         );
     }
     let clearance_model = crate::clearance::ClearanceModel::new(&exp.plant_vehicle);
-    let clearance: Vec<crate::clearance::Clearance> = if clearance_model.has_arm_and_base_shapes() {
-        engine.truth.iter().map(|x| clearance_model.at(x)).collect()
-    } else {
-        Vec::new()
-    };
+    let wanted =
+        options.clearance || c.min_arm_clearance.is_some() || c.min_ground_clearance.is_some();
+    let clearance: Vec<crate::clearance::Clearance> =
+        if wanted && clearance_model.has_arm_and_base_shapes() {
+            engine.truth.iter().map(|x| clearance_model.at(x)).collect()
+        } else {
+            Vec::new()
+        };
     let min_arm_clearance = clearance
         .iter()
         .map(|c| c.arm_to_base)

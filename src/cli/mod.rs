@@ -48,6 +48,7 @@ struct Cli {
 }
 
 mod agree;
+mod campaign_cmd;
 mod model_cmd;
 mod run_cmd;
 mod validate_cmd;
@@ -108,6 +109,46 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Run an experiment's [campaign]: Monte Carlo trials over initial offsets, plant
+    /// mismatches, reference perturbations, noise seeds, controllers and feedbacks, on every
+    /// core; report the outcomes and the region of attraction. Exit 0 when the campaign ran
+    /// (its failures are results), 2 on bad input.
+    Sweep {
+        /// Experiment file with a [campaign] section.
+        #[arg(long, value_name = "FILE")]
+        experiment: PathBuf,
+        /// Directory for the results (created if missing).
+        #[arg(long, value_name = "DIR", default_value = "recordings")]
+        out: PathBuf,
+        /// Worker threads (default: one per core). Results do not depend on it.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+        threads: Option<u32>,
+        /// Run only slice K of N (trials i with i mod N = K − 1) and write a shard file for
+        /// `merge`.
+        #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+        shard: Option<crate::campaign::Shard>,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Merge the shard files of one campaign into the report a single run gives.
+    Merge {
+        /// The experiment file the shards were run from.
+        #[arg(long, value_name = "FILE")]
+        experiment: PathBuf,
+        /// Directory for the results (created if missing).
+        #[arg(long, value_name = "DIR", default_value = "recordings")]
+        out: PathBuf,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Shard files written by `sweep --shard`.
+        #[arg(required = true, value_name = "SHARD.json")]
+        shards: Vec<PathBuf>,
+    },
     /// Print the model terms B, C ξ̇, g, u and ξ̈ at one state.
     Model {
         /// Vehicle URDF file.
@@ -132,6 +173,10 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+}
+
+fn parse_shard(text: &str) -> Result<crate::campaign::Shard, String> {
+    crate::campaign::Shard::parse(text)
 }
 
 /// `--feedback` values.
@@ -206,6 +251,27 @@ where
             seeds,
             json,
         }) => run_cmd::compare(&experiment, seeds, json),
+        Some(Command::Sweep {
+            experiment,
+            out,
+            threads,
+            shard,
+            json,
+            quiet,
+        }) => campaign_cmd::sweep(&campaign_cmd::SweepOptions {
+            experiment,
+            out,
+            threads: threads.map(|n| n as usize),
+            shard,
+            json,
+            quiet,
+        }),
+        Some(Command::Merge {
+            experiment,
+            out,
+            json,
+            shards,
+        }) => campaign_cmd::merge(&experiment, &shards, &out, json),
         None => match cli.urdf {
             Some(urdf) => validate_cmd::validate(&validate_cmd::Options {
                 urdf,

@@ -115,10 +115,13 @@ pub struct Experiment {
     pub estimator: Option<EstimatorSpec>,
     /// External force/torque pulses on the engine base (the model does not know them).
     pub disturbances: Vec<crate::sim::closed_loop::Disturbance>,
+    /// The `[campaign]` table as written; validated by [`crate::campaign::CampaignSpec`].
+    pub campaign: Option<toml::Table>,
 }
 
 impl Experiment {
-    /// The experiment's controller, designed on `model` with the plant's input limits.
+    /// The experiment's controller, designed on `model` with the model vehicle's input limits
+    /// (what the designer knows; the engine plant clips to its own).
     pub fn controller(
         &self,
         model: &crate::model::Model,
@@ -128,7 +131,7 @@ impl Experiment {
     > {
         crate::control::controller::LqrController::new(
             model,
-            crate::control::trim::InputLimits::from_vehicle(&self.plant_vehicle),
+            crate::control::trim::InputLimits::from_vehicle(&self.model_vehicle),
             self.reference.clone(),
             &self.controller.weights,
             self.controller.kind,
@@ -675,6 +678,7 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
         criteria,
         estimator,
         disturbances,
+        campaign: raw.campaign.clone(),
     })
 }
 

@@ -20,6 +20,8 @@ pub struct RawExperiment {
     pub estimator: Option<RawEstimator>,
     #[serde(default)]
     pub disturbance: Vec<RawDisturbance>,
+    /// Validated by the campaign module (strictly, with its own schema).
+    pub campaign: Option<toml::Table>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -38,10 +38,15 @@ pub struct Disturbance {
     pub torque: [f64; 3],
 }
 
-/// The engine plant with a schedule of external disturbances (gusts) applied step by step.
+/// The engine plant with a schedule of external disturbances (gusts) applied step by step,
+/// and its actuators: each input is clipped to the plant vehicle's own limits (which differ
+/// from the controller's when a campaign perturbs the rotors' thrust limits).
 pub struct DisturbedPlant<'a> {
     pub plant: &'a mut EnginePlant,
     pub disturbances: &'a [Disturbance],
+    pub actuator_limits: &'a crate::control::trim::InputLimits,
+    /// Scratch for the clipped inputs (no allocation per step).
+    pub clipped: Vec<f64>,
 }
 
 impl LoopPlant for DisturbedPlant<'_> {
@@ -58,7 +63,15 @@ impl LoopPlant for DisturbedPlant<'_> {
             }
         }
         self.plant.set_external_wrench(f, m);
-        EnginePlant::step(self.plant, inputs).map_err(LoopError::Plant)
+        let limits = self.actuator_limits;
+        self.clipped.clear();
+        self.clipped.extend(
+            inputs
+                .iter()
+                .zip(limits.lower.iter().zip(&limits.upper))
+                .map(|(u, (lo, hi))| u.clamp(*lo, *hi)),
+        );
+        EnginePlant::step(self.plant, &self.clipped).map_err(LoopError::Plant)
     }
     fn dt(&self) -> f64 {
         self.plant.config().dt

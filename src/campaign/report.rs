@@ -1,0 +1,431 @@
+//! Campaign results: the shard file, the report built from all trials, and its CSV files.
+//! Every file is written to a temporary name beside its destination and renamed when
+//! complete, so a crash never leaves a truncated result.
+
+use super::roa::{curve, Curve};
+use super::spec::{CampaignError, CampaignSpec, Study};
+use super::trial::{Outcome, TrialResult};
+use crate::state::StateLayout;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Identifies the file format of shard files.
+pub const SHARD_FORMAT: &str = "muav-validate campaign shard 1";
+
+/// Slice `index` (1-based) of `count`: trials i with i mod count = index − 1.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    /// Parses "K/N" with 1 ≤ K ≤ N.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let (k, n) = text
+            .split_once('/')
+            .ok_or_else(|| format!("--shard {text}: expected K/N, for example 2/8"))?;
+        let k: usize = k
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard {text}: K is not a whole number"))?;
+        let n: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("--shard {text}: N is not a whole number"))?;
+        if n == 0 || k == 0 || k > n {
+            return Err(format!("--shard {text}: needs 1 ≤ K ≤ N"));
+        }
+        Ok(Self { index: k, count: n })
+    }
+
+    /// The trial indices of this shard among `total`.
+    pub fn indices(&self, total: usize) -> impl Iterator<Item = usize> {
+        (self.index - 1..total).step_by(self.count)
+    }
+}
+
+/// One shard's trials (or all of them, as shard 1/1).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShardFile {
+    pub format: String,
+    pub experiment: String,
+    /// FNV-1a hash of the experiment file and the URDFs it names.
+    pub fingerprint: String,
+    pub total_trials: usize,
+    pub shard: Shard,
+    pub trials: Vec<TrialResult>,
+}
+
+/// Outcome counts of one configuration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OutcomeCounts {
+    pub configuration: String,
+    pub trials: usize,
+    pub converged: usize,
+    pub diverged: usize,
+    pub saturated: usize,
+    pub failed: usize,
+}
+
+/// The campaign report: identical whether the trials ran in one process or in shards.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CampaignReport {
+    pub experiment: String,
+    pub fingerprint: String,
+    pub trials: usize,
+    pub samples_per_study: usize,
+    pub sampling: super::sampling::Sampling,
+    pub seed: u64,
+    pub configurations: Vec<String>,
+    pub studies: Vec<String>,
+    pub outcomes: Vec<OutcomeCounts>,
+    pub curves: Vec<Curve>,
+}
+
+/// FNV-1a (64 bit) of a sequence of byte strings.
+pub fn fnv1a(parts: &[&[u8]]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for part in parts {
+        for b in part.iter().chain(&[0xffu8]) {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    format!("{h:016x}")
+}
+
+/// The fingerprint of `exp`: its file and the URDFs of the model and the plant.
+pub fn fingerprint(exp: &crate::experiment::Experiment) -> Result<String, CampaignError> {
+    let read = |p: &Path| {
+        std::fs::read(p).map_err(|e| CampaignError::Io {
+            path: p.to_path_buf(),
+            reason: e.to_string(),
+        })
+    };
+    let a = read(&exp.source)?;
+    let b = read(&exp.model_vehicle.source)?;
+    let c = read(&exp.plant_vehicle.source)?;
+    Ok(fnv1a(&[&a, &b, &c]))
+}
+
+/// Builds the report from every trial of the campaign (in index order).
+pub fn build_report(
+    exp: &crate::experiment::Experiment,
+    spec: &CampaignSpec,
+    fingerprint: &str,
+    trials: &[TrialResult],
+) -> CampaignReport {
+    let layout = StateLayout::new(exp.model_vehicle.n_joints());
+    let studies = spec.flown_studies();
+    let labels: Vec<String> = spec.configurations.iter().map(|c| c.label()).collect();
+    let mut outcomes: Vec<OutcomeCounts> = labels
+        .iter()
+        .map(|l| OutcomeCounts {
+            configuration: l.clone(),
+            ..Default::default()
+        })
+        .collect();
+    for t in trials {
+        let o = &mut outcomes[t.plan.configuration];
+        o.trials += 1;
+        match t.outcome {
+            Outcome::Converged => o.converged += 1,
+            Outcome::Diverged => o.diverged += 1,
+            Outcome::Saturated => o.saturated += 1,
+            Outcome::Failed => o.failed += 1,
+        }
+    }
+    let mut curves = Vec::new();
+    for (c, label) in labels.iter().enumerate() {
+        for (s, study) in studies.iter().enumerate() {
+            let subset: Vec<&TrialResult> = trials
+                .iter()
+                .filter(|t| t.plan.configuration == c && t.plan.study == s)
+                .collect();
+            let (unit, range, angular) = match study {
+                Study::Channel { index, .. } => (
+                    layout.channel_unit(*index),
+                    spec.offset_range[*index],
+                    layout.is_angular(*index),
+                ),
+                Study::Combined => ("-", 1.0, false),
+            };
+            curves.push(curve(
+                label.clone(),
+                study.name(),
+                unit,
+                range,
+                angular,
+                spec.bins,
+                &subset,
+            ));
+        }
+    }
+    CampaignReport {
+        experiment: exp.name.clone(),
+        fingerprint: fingerprint.to_string(),
+        trials: trials.len(),
+        samples_per_study: spec.samples,
+        sampling: spec.sampling,
+        seed: spec.seed,
+        configurations: labels,
+        studies: studies.iter().map(Study::name).collect(),
+        outcomes,
+        curves,
+    }
+}
+
+/// Merges shard files into the full, index-ordered trial list, checking that they belong to
+/// one campaign and cover every trial exactly once.
+pub fn merge_shards(
+    files: &[(PathBuf, ShardFile)],
+) -> Result<(String, String, usize, Vec<TrialResult>), CampaignError> {
+    let merge_err = |path: &Path, reason: String| CampaignError::Merge {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let (first_path, first) = files.first().ok_or_else(|| CampaignError::Merge {
+        path: PathBuf::from("-"),
+        reason: "no shard files given".into(),
+    })?;
+    let total = first.total_trials;
+    let mut slots: Vec<Option<TrialResult>> = vec![None; total];
+    for (path, f) in files {
+        if f.format != SHARD_FORMAT {
+            return Err(merge_err(
+                path,
+                format!("format {:?} is not {SHARD_FORMAT:?}", f.format),
+            ));
+        }
+        if f.fingerprint != first.fingerprint || f.total_trials != total {
+            return Err(merge_err(
+                path,
+                format!(
+                    "belongs to another campaign (fingerprint {}, {} trials) than {} ({}, {} trials)",
+                    f.fingerprint,
+                    f.total_trials,
+                    first_path.display(),
+                    first.fingerprint,
+                    total
+                ),
+            ));
+        }
+        for t in &f.trials {
+            let i = t.plan.index;
+            if i >= total {
+                return Err(merge_err(
+                    path,
+                    format!("trial {i} is beyond the campaign's {total}"),
+                ));
+            }
+            if slots[i].is_some() {
+                return Err(merge_err(path, format!("trial {i} appears in two shards")));
+            }
+            slots[i] = Some(t.clone());
+        }
+    }
+    let missing: Vec<usize> = (0..total).filter(|&i| slots[i].is_none()).collect();
+    if let Some(&i) = missing.first() {
+        return Err(merge_err(
+            first_path,
+            format!(
+                "{} of {total} trials are missing (the first is trial {i}); is a shard absent?",
+                missing.len()
+            ),
+        ));
+    }
+    Ok((
+        first.experiment.clone(),
+        first.fingerprint.clone(),
+        total,
+        slots.into_iter().flatten().collect(),
+    ))
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
+    let io = |e: std::io::Error| CampaignError::Io {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "campaign".into());
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    std::fs::write(&tmp, bytes).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:e}")).unwrap_or_default()
+}
+
+/// One row per trial: plan, outcome and errors (SI units, radians).
+pub fn trials_csv(layout: &StateLayout, trials: &[TrialResult]) -> String {
+    let mut s = String::from("index,study,sample,configuration,offset_size");
+    for i in 0..layout.nx() {
+        let _ = write!(
+            s,
+            ",offset_{} [{}]",
+            layout.channel_name(i),
+            layout.channel_unit(i)
+        );
+    }
+    s.push_str(
+        ",base_mass_factor,link_mass_factor,inertia_factor,yaw_coefficient_factor,thrust_limit_factor,\
+         noise_seed,outcome,diverged_time [s],diverged_channel,simulated [s],final_position_error [m],\
+         final_attitude_error [rad],final_joint_error [rad],peak_position_error [m],\
+         peak_attitude_error [rad],peak_joint_error [rad],settling_time [s],saturation_time [s]\n",
+    );
+    for t in trials {
+        let p = &t.plan;
+        let _ = write!(
+            s,
+            "{},{},{},{},{:e}",
+            p.index, p.study, p.sample, p.configuration, p.offset_size
+        );
+        for v in &p.offset {
+            let _ = write!(s, ",{v:e}");
+        }
+        let m = &p.mismatch;
+        let outcome = serde_json::to_value(t.outcome)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        let _ = writeln!(
+            s,
+            ",{:e},{:e},{:e},{:e},{:e},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e}",
+            m.base_mass,
+            m.link_mass,
+            m.inertia,
+            m.yaw_coefficient,
+            m.thrust_limit,
+            p.noise_seed,
+            outcome,
+            opt(t.diverged_time),
+            t.diverged_channel.clone().unwrap_or_default(),
+            t.simulated,
+            t.final_position_error,
+            t.final_attitude_error,
+            t.final_joint_error,
+            t.peak_position_error,
+            t.peak_attitude_error,
+            t.peak_joint_error,
+            opt(t.settling_time),
+            t.saturation_time,
+        );
+    }
+    s
+}
+
+/// One row per curve bin.
+pub fn curves_csv(report: &CampaignReport) -> String {
+    let mut s = String::from(
+        "configuration,study,unit,offset_lo,offset_hi,trials,converged,rate,ci_low,ci_high\n",
+    );
+    for c in &report.curves {
+        for b in &c.bins {
+            let _ = writeln!(
+                s,
+                "{},{},{},{:e},{:e},{},{},{},{:e},{:e}",
+                c.configuration,
+                c.study,
+                c.unit,
+                b.lo * c.range,
+                b.hi * c.range,
+                b.trials,
+                b.converged,
+                if b.rate.is_nan() {
+                    String::new()
+                } else {
+                    format!("{:e}", b.rate)
+                },
+                b.ci_low,
+                b.ci_high
+            );
+        }
+    }
+    s
+}
+
+/// The text table of the report.
+pub fn report_text(report: &CampaignReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "campaign {}: {} trials ({} samples per study, {:?} sampling, seed {}), fingerprint {}",
+        report.experiment,
+        report.trials,
+        report.samples_per_study,
+        report.sampling,
+        report.seed,
+        report.fingerprint
+    );
+    let _ = writeln!(
+        s,
+        "  {:<18} {:>7} {:>9} {:>8} {:>9} {:>7}",
+        "configuration", "trials", "converged", "diverged", "saturated", "failed"
+    );
+    for o in &report.outcomes {
+        let _ = writeln!(
+            s,
+            "  {:<18} {:>7} {:>9} {:>8} {:>9} {:>7}",
+            o.configuration, o.trials, o.converged, o.diverged, o.saturated, o.failed
+        );
+    }
+    let _ = writeln!(
+        s,
+        "  region of attraction: largest offset with ≥ 95 % convergence in every bin up to it \
+         (pooled rate and 95 % Wilson interval)"
+    );
+    let _ = writeln!(
+        s,
+        "  {:<18} {:<10} {:>14} {:>8} {:>17}   per-bin rate",
+        "configuration", "study", "largest", "of range", "pooled"
+    );
+    for c in &report.curves {
+        let largest = match (c.largest_offset_95, c.largest_offset_95_deg) {
+            (_, Some(d)) => format!("{d:.3} deg"),
+            (Some(v), None) => format!("{v:.3} {}", c.unit),
+            (None, _) => "none".into(),
+        };
+        let pooled = if c.pooled_trials > 0 {
+            format!(
+                "{}/{} [{:.2},{:.2}]",
+                c.pooled_converged, c.pooled_trials, c.pooled_ci_low, c.pooled_ci_high
+            )
+        } else {
+            "-".into()
+        };
+        let rates: Vec<String> = c
+            .bins
+            .iter()
+            .map(|b| {
+                if b.trials == 0 {
+                    "-".into()
+                } else {
+                    format!("{:.2}", b.rate)
+                }
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "  {:<18} {:<10} {:>14} {:>8} {:>17}   {}",
+            c.configuration,
+            c.study,
+            largest,
+            c.largest_offset_95
+                .map(|v| format!("{:.0} %", 100.0 * v / c.range))
+                .unwrap_or_else(|| "-".into()),
+            pooled,
+            rates.join(" ")
+        );
+    }
+    s
+}

@@ -1,0 +1,516 @@
+//! The `[campaign]` section of an experiment file, validated into a [`CampaignSpec`].
+//!
+//! ```toml
+//! [campaign]
+//! samples = 30                      # trials per (study, configuration)
+//! seed = 7
+//! sampling = "latin_hypercube"      # "random", "latin_hypercube" or "sobol"
+//! controllers = ["lqr", "lqr_i"]
+//! feedbacks = ["truth", "estimate"]
+//! estimators = ["ukf"]              # for estimate feedback; default: the experiment's
+//! bins = 5                          # offset bins of the success-rate curves
+//!
+//! [campaign.offset]                 # half-ranges of the initial offsets from the reference hover
+//! position = [1.0, 1.0, 1.0]        # m
+//! attitude_deg = [40.0, 40.0, 90.0]
+//! joints_deg = [45.0, 45.0]
+//! combined = true                   # also a study of all channels at once
+//!
+//! [campaign.mismatch]               # plant factors, each uniform in [1 − a, 1 + a] per trial
+//! base_mass = 0.1
+//!
+//! [campaign.reference]              # reference perturbations, uniform in [−a, a] per trial
+//! joints_deg = [10.0, 10.0]
+//! ```
+
+use crate::control::lqr::ControllerKind;
+use crate::estimate::EstimatorKind;
+use crate::experiment::{Experiment, Feedback};
+use crate::state::StateLayout;
+use serde::Deserialize;
+use std::path::PathBuf;
+
+use super::sampling::Sampling;
+
+/// Why a campaign cannot be run.
+#[derive(Debug, thiserror::Error)]
+pub enum CampaignError {
+    #[error("{}: the experiment has no [campaign] section", path.display())]
+    Missing { path: PathBuf },
+    #[error("{}: campaign: {reason}", path.display())]
+    Parse { path: PathBuf, reason: String },
+    #[error("{}: {key}: {problem}", path.display())]
+    Invalid {
+        path: PathBuf,
+        key: String,
+        problem: String,
+    },
+    #[error("{}: {reason}", path.display())]
+    Io { path: PathBuf, reason: String },
+    #[error("{}: cannot merge: {reason}", path.display())]
+    Merge { path: PathBuf, reason: String },
+    #[error("{}: trial {index}: {reason}", path.display())]
+    Trial {
+        path: PathBuf,
+        index: usize,
+        reason: String,
+    },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCampaign {
+    samples: usize,
+    seed: Option<u64>,
+    sampling: Option<Sampling>,
+    controllers: Option<Vec<ControllerKind>>,
+    feedbacks: Option<Vec<Feedback>>,
+    estimators: Option<Vec<EstimatorKind>>,
+    bins: Option<usize>,
+    duration: Option<f64>,
+    #[serde(default)]
+    offset: RawOffset,
+    #[serde(default)]
+    mismatch: RawMismatch,
+    #[serde(default)]
+    reference: RawReferencePerturbation,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawOffset {
+    position: Option<Vec<f64>>,
+    attitude_deg: Option<Vec<f64>>,
+    joints_deg: Option<Vec<f64>>,
+    velocity: Option<Vec<f64>>,
+    attitude_rate_deg: Option<Vec<f64>>,
+    joint_rates_deg: Option<Vec<f64>>,
+    combined: Option<bool>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawMismatch {
+    base_mass: Option<f64>,
+    link_mass: Option<f64>,
+    inertia: Option<f64>,
+    yaw_coefficient: Option<f64>,
+    thrust_limit: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawReferencePerturbation {
+    position: Option<Vec<f64>>,
+    yaw_deg: Option<f64>,
+    joints_deg: Option<Vec<f64>>,
+}
+
+/// (key, values as written, state indices, scale to SI).
+type OffsetGroup<'a> = (&'a str, &'a Option<Vec<f64>>, Vec<usize>, f64);
+
+/// Relative half-ranges of the plant's parameter factors (0 = not perturbed).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct MismatchRanges {
+    pub base_mass: f64,
+    pub link_mass: f64,
+    pub inertia: f64,
+    pub yaw_coefficient: f64,
+    pub thrust_limit: f64,
+}
+
+impl MismatchRanges {
+    /// The five half-ranges in the order of [`super::trial::MismatchFactors`].
+    pub fn as_array(&self) -> [f64; 5] {
+        [
+            self.base_mass,
+            self.link_mass,
+            self.inertia,
+            self.yaw_coefficient,
+            self.thrust_limit,
+        ]
+    }
+}
+
+/// One closed-loop configuration every sample is flown with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Configuration {
+    pub controller: ControllerKind,
+    pub feedback: Feedback,
+    /// The estimator, for estimate feedback.
+    pub estimator: Option<EstimatorKind>,
+}
+
+impl Configuration {
+    /// "lqr_i / truth", "lqr / ukf", …
+    pub fn label(&self) -> String {
+        let c = match self.controller {
+            ControllerKind::Lqr => "lqr",
+            ControllerKind::LqrI => "lqr_i",
+        };
+        match self.estimator {
+            None => format!("{c} / truth"),
+            Some(e) => format!("{c} / {}", estimator_name(e)),
+        }
+    }
+}
+
+/// The file name of an estimator kind.
+pub fn estimator_name(kind: EstimatorKind) -> &'static str {
+    match kind {
+        EstimatorKind::Ukf => "ukf",
+        EstimatorKind::UkfSimplex => "ukf_simplex",
+        EstimatorKind::SrUkf => "sr_ukf",
+        EstimatorKind::Ekf => "ekf",
+    }
+}
+
+/// What one study varies: a single state channel, or all offset channels at once.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum Study {
+    /// Offset along state channel `index` only: Δx_i = ± s · range_i, s ∈ [0, 1].
+    Channel { index: usize, name: String },
+    /// All channels: Δx = s · range ∘ d with d uniform on the unit sphere, so s is the radius
+    /// in the norm ‖Δx ⊘ range‖₂.
+    Combined,
+}
+
+impl Study {
+    pub fn name(&self) -> String {
+        match self {
+            Study::Channel { name, .. } => name.clone(),
+            Study::Combined => "combined".into(),
+        }
+    }
+}
+
+/// A validated campaign.
+#[derive(Clone, Debug)]
+pub struct CampaignSpec {
+    pub samples: usize,
+    pub seed: u64,
+    pub sampling: Sampling,
+    pub configurations: Vec<Configuration>,
+    pub bins: usize,
+    /// s: each trial's duration (the experiment's unless overridden).
+    pub duration: f64,
+    /// Half-range of the initial offset per state channel (SI, radians); 0 = not varied.
+    pub offset_range: Vec<f64>,
+    pub studies: Vec<Study>,
+    pub mismatch: MismatchRanges,
+    /// Half-ranges of the reference perturbation: position (m), yaw (rad), joints (rad).
+    pub reference_position: [f64; 3],
+    pub reference_yaw: f64,
+    pub reference_joints: Vec<f64>,
+}
+
+/// Unit-cube dimensions a trial draws: offset size, sign, sphere direction (nx), five
+/// mismatch factors, three reference positions, reference yaw, n reference joints.
+pub fn sample_dimensions(layout: &StateLayout) -> usize {
+    2 + layout.nx() + 5 + 4 + layout.joints().len()
+}
+
+impl CampaignSpec {
+    /// Validates `exp`'s `[campaign]` table.
+    pub fn from_experiment(exp: &Experiment) -> Result<Self, CampaignError> {
+        let path = exp.source.clone();
+        let table = exp
+            .campaign
+            .clone()
+            .ok_or(CampaignError::Missing { path: path.clone() })?;
+        let raw: RawCampaign =
+            toml::Value::Table(table)
+                .try_into()
+                .map_err(|e: toml::de::Error| CampaignError::Parse {
+                    path: path.clone(),
+                    reason: e.to_string().trim_end().replace('\n', " "),
+                })?;
+        let invalid = |key: &str, problem: String| CampaignError::Invalid {
+            path: path.clone(),
+            key: format!("campaign.{key}"),
+            problem,
+        };
+        let layout = StateLayout::new(exp.model_vehicle.n_joints());
+        let n = layout.joints().len();
+        if raw.samples == 0 || raw.samples > 1 << 16 {
+            return Err(invalid(
+                "samples",
+                format!("{} must lie in 1..=65536", raw.samples),
+            ));
+        }
+        let bins = raw.bins.unwrap_or(raw.samples.min(5));
+        if bins == 0 || bins > raw.samples {
+            return Err(invalid(
+                "bins",
+                format!("{bins} must lie in 1..=samples ({})", raw.samples),
+            ));
+        }
+        let duration = raw.duration.unwrap_or(exp.duration);
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(invalid("duration", format!("{duration} must be positive")));
+        }
+        if duration <= exp.criteria.from_time {
+            return Err(invalid(
+                "duration",
+                format!(
+                    "{duration} s ends before the criteria window starts (criteria.from_time = {} s)",
+                    exp.criteria.from_time
+                ),
+            ));
+        }
+        let controllers = raw.controllers.unwrap_or(vec![exp.controller.kind]);
+        let feedbacks = raw.feedbacks.unwrap_or(vec![exp.feedback]);
+        let default_estimator = exp.estimator.as_ref().map(|e| e.config.kind);
+        let estimators = match (raw.estimators, default_estimator) {
+            (Some(v), _) => v,
+            (None, Some(k)) => vec![k],
+            (None, None) => Vec::new(),
+        };
+        if controllers.is_empty() || feedbacks.is_empty() {
+            return Err(invalid(
+                "controllers",
+                "controllers and feedbacks need at least one entry each".into(),
+            ));
+        }
+        let mut configurations = Vec::new();
+        for &controller in &controllers {
+            for &feedback in &feedbacks {
+                match feedback {
+                    Feedback::Truth => configurations.push(Configuration {
+                        controller,
+                        feedback,
+                        estimator: None,
+                    }),
+                    Feedback::Estimate => {
+                        if exp.estimator.is_none() {
+                            return Err(invalid(
+                                "feedbacks",
+                                "\"estimate\" needs the experiment's [estimator] section".into(),
+                            ));
+                        }
+                        if estimators.is_empty() {
+                            return Err(invalid(
+                                "estimators",
+                                "estimate feedback needs at least one estimator".into(),
+                            ));
+                        }
+                        for &e in &estimators {
+                            configurations.push(Configuration {
+                                controller,
+                                feedback,
+                                estimator: Some(e),
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        for (i, c) in configurations.iter().enumerate() {
+            if configurations[..i].contains(c) {
+                return Err(invalid(
+                    "controllers",
+                    format!("configuration {} appears twice", c.label()),
+                ));
+            }
+        }
+
+        // Offsets, SI and radians inside.
+        let deg = 1f64.to_radians();
+        let mut offset_range = vec![0.0; layout.nx()];
+        let groups: [OffsetGroup; 6] = [
+            ("offset.position", &raw.offset.position, vec![0, 1, 2], 1.0),
+            (
+                "offset.attitude_deg",
+                &raw.offset.attitude_deg,
+                vec![3, 4, 5],
+                deg,
+            ),
+            (
+                "offset.joints_deg",
+                &raw.offset.joints_deg,
+                layout.joints().collect(),
+                deg,
+            ),
+            (
+                "offset.velocity",
+                &raw.offset.velocity,
+                layout.linear_velocity().collect(),
+                1.0,
+            ),
+            (
+                "offset.attitude_rate_deg",
+                &raw.offset.attitude_rate_deg,
+                layout.attitude_rate().collect(),
+                deg,
+            ),
+            (
+                "offset.joint_rates_deg",
+                &raw.offset.joint_rates_deg,
+                layout.joint_rates().collect(),
+                deg,
+            ),
+        ];
+        for (key, values, indices, scale) in groups {
+            let Some(values) = values else { continue };
+            if values.len() != indices.len() {
+                return Err(invalid(
+                    key,
+                    format!("needs {} values, got {}", indices.len(), values.len()),
+                ));
+            }
+            for (&i, &v) in indices.iter().zip(values) {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(invalid(key, format!("{v} must be finite and ≥ 0")));
+                }
+                offset_range[i] = v * scale;
+            }
+        }
+        if offset_range[..3].iter().any(|r| *r >= 500.0) {
+            return Err(invalid(
+                "offset.position",
+                "position offsets must stay below 500 m (the divergence bound is 1 km)".into(),
+            ));
+        }
+        if offset_range[3].max(offset_range[4]) >= 80f64.to_radians() {
+            return Err(invalid(
+                "offset.attitude_deg",
+                "roll and pitch offsets must stay below 80° (the divergence bound)".into(),
+            ));
+        }
+        let mut studies: Vec<Study> = offset_range
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| **r > 0.0)
+            .map(|(index, _)| Study::Channel {
+                index,
+                name: layout.channel_name(index),
+            })
+            .collect();
+        if raw.offset.combined.unwrap_or(false) {
+            if studies.len() < 2 {
+                return Err(invalid(
+                    "offset.combined",
+                    "a combined study needs offsets on at least two channels".into(),
+                ));
+            }
+            studies.push(Study::Combined);
+        }
+        // A campaign without offsets still makes sense (mismatch or noise only): one study at
+        // the experiment's own initial state.
+        let m = &raw.mismatch;
+        let mismatch = MismatchRanges {
+            base_mass: m.base_mass.unwrap_or(0.0),
+            link_mass: m.link_mass.unwrap_or(0.0),
+            inertia: m.inertia.unwrap_or(0.0),
+            yaw_coefficient: m.yaw_coefficient.unwrap_or(0.0),
+            thrust_limit: m.thrust_limit.unwrap_or(0.0),
+        };
+        for (key, a) in [
+            ("mismatch.base_mass", mismatch.base_mass),
+            ("mismatch.link_mass", mismatch.link_mass),
+            ("mismatch.inertia", mismatch.inertia),
+            ("mismatch.yaw_coefficient", mismatch.yaw_coefficient),
+            ("mismatch.thrust_limit", mismatch.thrust_limit),
+        ] {
+            if !(a.is_finite() && (0.0..0.9).contains(&a)) {
+                return Err(invalid(
+                    key,
+                    format!(
+                        "{a} must lie in [0, 0.9) (a relative half-range; factors stay positive)"
+                    ),
+                ));
+            }
+        }
+        let r = &raw.reference;
+        let reference_position = match &r.position {
+            None => [0.0; 3],
+            Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite() && *x >= 0.0) => {
+                [v[0], v[1], v[2]]
+            }
+            Some(v) => {
+                return Err(invalid(
+                    "reference.position",
+                    format!("needs 3 finite values ≥ 0, got {v:?}"),
+                ))
+            }
+        };
+        let reference_yaw = match r.yaw_deg {
+            None => 0.0,
+            Some(v) if v.is_finite() && v >= 0.0 => v * deg,
+            Some(v) => {
+                return Err(invalid(
+                    "reference.yaw_deg",
+                    format!("{v} must be finite and ≥ 0"),
+                ))
+            }
+        };
+        let reference_joints = match &r.joints_deg {
+            None => vec![0.0; n],
+            Some(v) if v.len() == n && v.iter().all(|x| x.is_finite() && *x >= 0.0) => {
+                v.iter().map(|x| x * deg).collect()
+            }
+            Some(v) => {
+                return Err(invalid(
+                    "reference.joints_deg",
+                    format!("needs {n} finite values ≥ 0 (one per joint), got {v:?}"),
+                ))
+            }
+        };
+        // Joint offsets and reference perturbations must keep the arm inside its limits.
+        let reference = &exp.reference.waypoints;
+        for (j, joint) in exp.model_vehicle.joints.iter().enumerate() {
+            let lim = &joint.limits;
+            let reach = offset_range[layout.joints().nth(j).unwrap_or(0)] + reference_joints[j];
+            for w in reference {
+                let q = w.pose.joints[j];
+                if q - reach < lim.lower || q + reach > lim.upper {
+                    return Err(invalid(
+                        "offset.joints_deg",
+                        format!(
+                            "joint {} ({}): reference {:.1}° ± {:.1}° leaves its limits [{:.1}°, {:.1}°]",
+                            j + 1,
+                            joint.name,
+                            q.to_degrees(),
+                            reach.to_degrees(),
+                            lim.lower.to_degrees(),
+                            lim.upper.to_degrees()
+                        ),
+                    ));
+                }
+            }
+        }
+        let sampling = raw.sampling.unwrap_or(Sampling::LatinHypercube);
+        let dims = sample_dimensions(&layout);
+        sampling
+            .check(raw.samples, dims)
+            .map_err(|problem| invalid("sampling", problem))?;
+        Ok(Self {
+            samples: raw.samples,
+            seed: raw.seed.unwrap_or(1),
+            sampling,
+            configurations,
+            bins,
+            duration,
+            offset_range,
+            studies,
+            mismatch,
+            reference_position,
+            reference_yaw,
+            reference_joints,
+        })
+    }
+
+    /// Studies actually flown: the offset studies, or one "nominal" study without offsets.
+    pub fn flown_studies(&self) -> Vec<Study> {
+        if self.studies.is_empty() {
+            vec![Study::Combined]
+        } else {
+            self.studies.clone()
+        }
+    }
+
+    /// Total number of trials.
+    pub fn trial_count(&self) -> usize {
+        self.flown_studies().len() * self.samples * self.configurations.len()
+    }
+}

@@ -1,0 +1,170 @@
+//! `muav-validate sweep` (run a campaign or one shard of it) and `muav-validate merge`.
+//!
+//! A whole campaign writes, into `--out`: `<name>.campaign.json` (report and trials),
+//! `<name>.trials.csv`, `<name>.curves.csv` and `<name>.campaign.rrd`. A shard writes only
+//! `<name>.shard-K-of-N.json`; `merge` turns the shard files into the same four files.
+
+use super::{print_json, Failure};
+use crate::campaign::report::{
+    curves_csv, merge_shards, report_text, trials_csv, write_atomically, ShardFile,
+};
+use crate::campaign::{
+    build_report, run_campaign, shard_file, CampaignResults, CampaignSpec, Shard, TrialResult,
+};
+use crate::experiment::{load_experiment, Experiment};
+use std::path::{Path, PathBuf};
+
+/// What `sweep` was asked to do.
+pub struct SweepOptions {
+    pub experiment: PathBuf,
+    pub out: PathBuf,
+    pub threads: Option<usize>,
+    pub shard: Option<Shard>,
+    pub json: bool,
+    pub quiet: bool,
+}
+
+fn bad<E: std::fmt::Display>(e: E) -> Failure {
+    Failure::BadInput(e.to_string())
+}
+
+fn prepare(out: &Path) -> Result<(), Failure> {
+    std::fs::create_dir_all(out)
+        .map_err(|e| Failure::BadInput(format!("{}: cannot create: {e}", out.display())))?;
+    super::check_writable_file(&out.join("probe"))
+}
+
+/// Runs `sweep`.
+pub fn sweep(o: &SweepOptions) -> Result<(), Failure> {
+    let exp = load_experiment(&o.experiment).map_err(bad)?;
+    let spec = CampaignSpec::from_experiment(&exp).map_err(bad)?;
+    let fingerprint = crate::campaign::report::fingerprint(&exp).map_err(bad)?;
+    prepare(&o.out)?;
+    let count = match o.shard {
+        Some(s) => s.indices(spec.trial_count()).count(),
+        None => spec.trial_count(),
+    };
+    let bar = if o.quiet || o.json {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(count as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{msg} [{bar:30}] {pos}/{len} trials, {per_sec}, ETA {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        b.set_message(exp.name.clone());
+        b
+    };
+    let progress = || bar.inc(1);
+    let trials = run_campaign(&exp, &spec, o.shard, o.threads, &progress).map_err(bad)?;
+    bar.finish_and_clear();
+    match o.shard {
+        Some(s) => {
+            let file = shard_file(&exp, &spec, &fingerprint, s, trials);
+            let path = o.out.join(format!(
+                "{}.shard-{}-of-{}.json",
+                exp.name, s.index, s.count
+            ));
+            let text = serde_json::to_string_pretty(&file).map_err(bad)?;
+            write_atomically(&path, text.as_bytes()).map_err(bad)?;
+            if o.json {
+                print_json(
+                    &serde_json::json!({ "shard_file": path.display().to_string(),
+                    "trials": file.trials.len() }),
+                )
+            } else {
+                println!(
+                    "shard {}/{} of campaign {}: {} of {} trials written to {}",
+                    s.index,
+                    s.count,
+                    exp.name,
+                    file.trials.len(),
+                    file.total_trials,
+                    path.display()
+                );
+                Ok(())
+            }
+        }
+        None => finish(&exp, &spec, &fingerprint, trials, &o.out, o.json),
+    }
+}
+
+/// Writes the four result files and prints the report.
+fn finish(
+    exp: &Experiment,
+    spec: &CampaignSpec,
+    fingerprint: &str,
+    trials: Vec<TrialResult>,
+    out: &Path,
+    json: bool,
+) -> Result<(), Failure> {
+    let report = build_report(exp, spec, fingerprint, &trials);
+    let layout = crate::state::StateLayout::new(exp.model_vehicle.n_joints());
+    let stem = out.join(&exp.name);
+    let with = |ext: &str| PathBuf::from(format!("{}.{ext}", stem.display()));
+    let results = CampaignResults {
+        report: report.clone(),
+        trials,
+    };
+    let text = serde_json::to_string_pretty(&results).map_err(bad)?;
+    write_atomically(&with("campaign.json"), text.as_bytes()).map_err(bad)?;
+    write_atomically(
+        &with("trials.csv"),
+        trials_csv(&layout, &results.trials).as_bytes(),
+    )
+    .map_err(bad)?;
+    write_atomically(&with("curves.csv"), curves_csv(&report).as_bytes()).map_err(bad)?;
+    let initial: Vec<[f64; 3]> = results
+        .trials
+        .iter()
+        .map(|t| crate::campaign::trial::initial_position(exp, &t.plan))
+        .collect();
+    crate::campaign::recording::record_campaign(
+        &with("campaign.rrd"),
+        &report,
+        &results.trials,
+        &initial,
+    )
+    .map_err(bad)?;
+    if json {
+        print_json(&report)
+    } else {
+        print!("{}", report_text(&report));
+        println!(
+            "  written: {}.{{campaign.json,trials.csv,curves.csv,campaign.rrd}}",
+            stem.display()
+        );
+        Ok(())
+    }
+}
+
+/// Runs `merge`: the experiment file is needed again to rebuild the report (its fingerprint
+/// must match the shards').
+pub fn merge(experiment: &Path, shards: &[PathBuf], out: &Path, json: bool) -> Result<(), Failure> {
+    let exp = load_experiment(experiment).map_err(bad)?;
+    let spec = CampaignSpec::from_experiment(&exp).map_err(bad)?;
+    let fingerprint = crate::campaign::report::fingerprint(&exp).map_err(bad)?;
+    let mut files = Vec::new();
+    for p in shards {
+        let text = std::fs::read_to_string(p)
+            .map_err(|e| Failure::BadInput(format!("{}: cannot read: {e}", p.display())))?;
+        let f: ShardFile = serde_json::from_str(&text).map_err(|e| {
+            Failure::BadInput(format!("{}: not a campaign shard file: {e}", p.display()))
+        })?;
+        files.push((p.clone(), f));
+    }
+    let (_, fp, total, trials) = merge_shards(&files).map_err(bad)?;
+    if fp != fingerprint || total != spec.trial_count() {
+        return Err(Failure::BadInput(format!(
+            "{}: the shards (fingerprint {fp}, {total} trials) were not run from this experiment \
+             and its URDFs as they are now (fingerprint {fingerprint}, {} trials)",
+            experiment.display(),
+            spec.trial_count()
+        )));
+    }
+    prepare(out)?;
+    finish(&exp, &spec, &fingerprint, trials, out, json)
+}

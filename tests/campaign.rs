@@ -1,0 +1,361 @@
+//! Campaigns: results independent of threads and shards, the region's edges, monotone
+//! success curves, and the command line (sweep, shards, merge, bad input).
+
+use muav_validate::campaign::report::{merge_shards, ShardFile};
+use muav_validate::campaign::roa::monotone_within_band;
+use muav_validate::campaign::{
+    build_report, run_campaign, shard_file, CampaignSpec, Outcome, Shard, TrialResult,
+};
+use muav_validate::experiment::{load_experiment, Experiment};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn manifest() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The paper case with `criteria` and `campaign` tables, shortened to `duration`, written
+/// into `dir` (URDF path made absolute).
+fn campaign_file(dir: &Path, name: &str, duration: f64, criteria: &str, campaign: &str) -> PathBuf {
+    let text = std::fs::read_to_string(manifest().join("experiments/paper_case.toml")).unwrap();
+    let urdf = manifest().join("urdf/muav.urdf");
+    let body = text[..text.find("[criteria]").unwrap()]
+        .replace(
+            "\"../urdf/muav.urdf\"",
+            &format!("{:?}", urdf.display().to_string()),
+        )
+        .replace("duration = 20.0 ", &format!("duration = {duration} "))
+        .replace("name = \"paper_case\"", &format!("name = \"{name}\""));
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &path,
+        format!("{body}\n[criteria]\n{criteria}\n\n[campaign]\n{campaign}\n"),
+    )
+    .unwrap();
+    path
+}
+
+fn load(path: &Path) -> (Experiment, CampaignSpec) {
+    let exp = load_experiment(path).unwrap();
+    let spec = CampaignSpec::from_experiment(&exp).unwrap();
+    (exp, spec)
+}
+
+const LOOSE: &str = "from_time = 3.0\nmax_position_error = 0.5\nmax_attitude_error_deg = 10.0\nmax_joint_error_deg = 5.0";
+
+/// Truth and UKF feedback, two channel studies and the combined one, 4 s trials.
+fn small_campaign(dir: &Path) -> PathBuf {
+    campaign_file(
+        dir,
+        "small",
+        4.0,
+        LOOSE,
+        "samples = 4\nseed = 11\nbins = 2\ncontrollers = [\"lqr_i\"]\nfeedbacks = [\"truth\", \"estimate\"]\n\
+         [campaign.offset]\nposition = [0.3, 0.0, 0.0]\nattitude_deg = [10.0, 0.0, 0.0]\ncombined = true\n\
+         [campaign.mismatch]\ninertia = 0.05\n[campaign.reference]\njoints_deg = [5.0, 5.0]",
+    )
+}
+
+#[test]
+fn campaign_results_do_not_depend_on_threads_or_shards() {
+    let dir = tempfile::tempdir().unwrap();
+    let (exp, spec) = load(&small_campaign(dir.path()));
+    assert_eq!(spec.trial_count(), 3 * 4 * 2);
+    let one = run_campaign(&exp, &spec, None, Some(1), &|| {}).unwrap();
+    let two = run_campaign(&exp, &spec, None, Some(2), &|| {}).unwrap();
+    assert_eq!(one, two, "1 and 2 threads differ");
+    // Three shards, each through its JSON file, merged.
+    let files: Vec<(PathBuf, ShardFile)> = (1..=3)
+        .map(|k| {
+            let s = Shard { index: k, count: 3 };
+            let trials = run_campaign(&exp, &spec, Some(s), Some(2), &|| {}).unwrap();
+            let f = shard_file(&exp, &spec, "fp", s, trials);
+            let text = serde_json::to_string(&f).unwrap();
+            (
+                PathBuf::from(format!("shard{k}")),
+                serde_json::from_str(&text).unwrap(),
+            )
+        })
+        .collect();
+    let (_, _, total, merged) = merge_shards(&files).unwrap();
+    assert_eq!(total, one.len());
+    assert_eq!(merged, one, "3 shards merged differ from one run");
+    let a = serde_json::to_string(&build_report(&exp, &spec, "fp", &one)).unwrap();
+    let b = serde_json::to_string(&build_report(&exp, &spec, "fp", &merged)).unwrap();
+    assert_eq!(a, b);
+    // Common random numbers: both configurations fly the same samples.
+    for pair in one.chunks(2) {
+        assert_eq!(pair[0].plan.offset, pair[1].plan.offset);
+        assert_eq!(pair[0].plan.mismatch, pair[1].plan.mismatch);
+    }
+    // A missing shard is named, not silently dropped.
+    let err = merge_shards(&files[..2]).unwrap_err().to_string();
+    assert!(err.contains("missing"), "{err}");
+}
+
+fn all_finite(t: &TrialResult) -> bool {
+    let mut v = vec![
+        t.simulated,
+        t.final_position_error,
+        t.final_attitude_error,
+        t.final_joint_error,
+        t.peak_position_error,
+        t.peak_attitude_error,
+        t.peak_joint_error,
+        t.saturation_time,
+        t.plan.offset_size,
+    ];
+    v.extend(&t.plan.offset);
+    v.extend(t.diverged_time);
+    v.extend(t.settling_time);
+    v.iter().all(|x| x.is_finite())
+}
+
+#[test]
+fn offsets_inside_the_region_all_converge() {
+    // 0.3 m, 10° and 20° offsets are well inside what LQR-I recovers from with the true state
+    // (it flies the paper's 1.2 m and 35° in 7 s): every trial must meet 5 cm / 1° / 1° over
+    // the last second of 10 s.
+    let dir = tempfile::tempdir().unwrap();
+    let path = campaign_file(
+        dir.path(),
+        "inside",
+        10.0,
+        "from_time = 9.0\nmax_position_error = 0.05\nmax_attitude_error_deg = 1.0\nmax_joint_error_deg = 1.0",
+        "samples = 8\nseed = 3\nbins = 2\ncontrollers = [\"lqr_i\"]\nfeedbacks = [\"truth\"]\n\
+         [campaign.offset]\nposition = [0.3, 0.3, 0.3]\nattitude_deg = [10.0, 10.0, 10.0]\njoints_deg = [20.0, 20.0]\ncombined = true",
+    );
+    let (exp, spec) = load(&path);
+    let trials = run_campaign(&exp, &spec, None, None, &|| {}).unwrap();
+    assert_eq!(trials.len(), 9 * 8);
+    for t in &trials {
+        assert_eq!(
+            t.outcome,
+            Outcome::Converged,
+            "trial {}: {t:?}",
+            t.plan.index
+        );
+        assert!(all_finite(t));
+        assert!(t.settling_time.is_some());
+    }
+}
+
+#[test]
+fn offsets_far_outside_are_reported_diverged_without_nan() {
+    // Rolled 70° and spinning at 1500°/s about the roll axis: no thrust limit can catch it
+    // before it passes the 80° divergence bound.
+    let dir = tempfile::tempdir().unwrap();
+    let path = campaign_file(
+        dir.path(),
+        "outside",
+        4.0,
+        LOOSE,
+        "samples = 6\nseed = 5\nbins = 1\ncontrollers = [\"lqr\", \"lqr_i\"]\nfeedbacks = [\"truth\", \"estimate\"]\n\
+         [campaign.offset]\nattitude_deg = [70.0, 0.0, 0.0]\nattitude_rate_deg = [1500.0, 0.0, 0.0]\ncombined = true",
+    );
+    let (exp, spec) = load(&path);
+    let trials = run_campaign(&exp, &spec, None, None, &|| {}).unwrap();
+    let combined: Vec<&TrialResult> = trials.iter().filter(|t| t.plan.study == 2).collect();
+    let big: Vec<&&TrialResult> = combined
+        .iter()
+        .filter(|t| t.plan.offset_size > 0.9)
+        .collect();
+    assert!(!big.is_empty());
+    for t in big {
+        assert_eq!(
+            t.outcome,
+            Outcome::Diverged,
+            "trial {}: {t:?}",
+            t.plan.index
+        );
+        assert!(t.diverged_time.unwrap() < 4.0);
+        assert!(t
+            .diverged_channel
+            .as_deref()
+            .is_some_and(|c| c == "phi" || c == "theta" || c == "-"));
+    }
+    for t in &trials {
+        assert!(
+            all_finite(t),
+            "trial {} has a non-finite number: {t:?}",
+            t.plan.index
+        );
+    }
+    let json = serde_json::to_string(&trials).unwrap();
+    assert!(!json.contains("NaN") && !json.contains("inf"));
+}
+
+#[test]
+fn success_rate_falls_with_yaw_offset_within_its_band() {
+    // Reference campaign: LQR-I with the true state from yaw offsets up to 180°. Yaw's only
+    // actuator is the rotors' drag torque, so small offsets settle and large ones saturate
+    // the rotors; the curve must fall within its 95 % band.
+    let dir = tempfile::tempdir().unwrap();
+    let path = campaign_file(
+        dir.path(),
+        "yaw_sweep",
+        20.0,
+        "from_time = 15.0\nmax_position_error = 0.10\nmax_attitude_error_deg = 3.0\nmax_joint_error_deg = 2.0",
+        "samples = 20\nseed = 2017\nbins = 4\ncontrollers = [\"lqr_i\"]\nfeedbacks = [\"truth\"]\n\
+         [campaign.offset]\nattitude_deg = [0.0, 0.0, 180.0]",
+    );
+    let (exp, spec) = load(&path);
+    let trials = run_campaign(&exp, &spec, None, None, &|| {}).unwrap();
+    let report = build_report(&exp, &spec, "fp", &trials);
+    let curve = &report.curves[0];
+    let rates: Vec<f64> = curve.bins.iter().map(|b| b.rate).collect();
+    assert_eq!(
+        rates[0], 1.0,
+        "small yaw offsets must all converge: {rates:?}"
+    );
+    assert!(
+        *rates.last().unwrap() < 1.0,
+        "the sweep never leaves the region: {rates:?}"
+    );
+    assert!(monotone_within_band(curve), "{rates:?}");
+    assert!(curve
+        .largest_offset_95
+        .is_some_and(|r| r > 0.0 && r < std::f64::consts::PI));
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_muav-validate"))
+}
+
+#[test]
+fn sweep_shards_and_merge_on_the_command_line_give_the_single_run_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = small_campaign(dir.path());
+    let single = dir.path().join("single");
+    let out = bin()
+        .args(["sweep", "--quiet", "--threads", "2", "--experiment"])
+        .arg(&path)
+        .arg("--out")
+        .arg(&single)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for ext in ["campaign.json", "trials.csv", "curves.csv", "campaign.rrd"] {
+        let f = single.join(format!("small.{ext}"));
+        assert!(
+            std::fs::metadata(&f).map(|m| m.len() > 0).unwrap_or(false),
+            "{f:?}"
+        );
+    }
+    let shards = dir.path().join("shards");
+    for k in 1..=3 {
+        let out = bin()
+            .args([
+                "sweep",
+                "--quiet",
+                "--threads",
+                "1",
+                "--shard",
+                &format!("{k}/3"),
+                "--experiment",
+            ])
+            .arg(&path)
+            .arg("--out")
+            .arg(&shards)
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let merged = dir.path().join("merged");
+    let mut cmd = bin();
+    cmd.args(["merge", "--experiment"])
+        .arg(&path)
+        .arg("--out")
+        .arg(&merged);
+    for k in 1..=3 {
+        cmd.arg(shards.join(format!("small.shard-{k}-of-3.json")));
+    }
+    let out = cmd.output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let a = std::fs::read(single.join("small.campaign.json")).unwrap();
+    let b = std::fs::read(merged.join("small.campaign.json")).unwrap();
+    assert!(a == b, "merged results differ from the single run");
+    assert_eq!(
+        std::fs::read(single.join("small.trials.csv")).unwrap(),
+        std::fs::read(merged.join("small.trials.csv")).unwrap()
+    );
+    // Merging two of three shards names what is missing and exits 2.
+    let out = bin()
+        .args(["merge", "--experiment"])
+        .arg(&path)
+        .arg("--out")
+        .arg(&merged)
+        .arg(shards.join("small.shard-1-of-3.json"))
+        .arg(shards.join("small.shard-2-of-3.json"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
+}
+
+#[test]
+fn bad_campaign_input_exits_2_and_names_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("samples = 4\nbogus = 1", "bogus"),
+        ("samples = 0", "campaign.samples"),
+        (
+            "samples = 4\n[campaign.offset]\nattitude_deg = [85.0, 0.0, 0.0]",
+            "campaign.offset.attitude_deg",
+        ),
+        (
+            "samples = 4\n[campaign.offset]\njoints_deg = [0.0, 80.0]",
+            "campaign.offset.joints_deg",
+        ),
+        (
+            "samples = 4\n[campaign.mismatch]\nbase_mass = 1.5",
+            "campaign.mismatch.base_mass",
+        ),
+        ("samples = 4\nsampling = \"halton\"", "halton"),
+    ];
+    for (i, (table, needle)) in cases.iter().enumerate() {
+        let path = campaign_file(dir.path(), &format!("bad{i}"), 4.0, LOOSE, table);
+        let out = bin()
+            .args(["sweep", "--quiet", "--experiment"])
+            .arg(&path)
+            .arg("--out")
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{table}: {err}");
+        assert!(err.contains(needle), "{table}: {err}");
+        assert!(err.contains(&format!("bad{i}.toml")), "{err}");
+    }
+    // An experiment without [campaign], and a bad shard.
+    let out = bin()
+        .args(["sweep", "--experiment"])
+        .arg(manifest().join("experiments/paper_case.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no [campaign] section"));
+    let path = small_campaign(dir.path());
+    let out = bin()
+        .args(["sweep", "--shard", "4/3", "--experiment"])
+        .arg(&path)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("1 ≤ K ≤ N"));
+}
