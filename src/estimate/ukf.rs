@@ -93,7 +93,7 @@ impl Ukf {
             matrix_sqrt(&estimate.p, self.sqrt)
                 .map_err(|pivot| EstimateError::NotPositiveDefinite { time, what, pivot })?
         };
-        self.chi = &s * &self.set.points;
+        self.chi.gemm(1.0, &s, &self.set.points, 0.0);
         for mut c in self.chi.column_iter_mut() {
             c += &estimate.x;
         }
@@ -157,10 +157,17 @@ impl Estimator for Ukf {
         let x = self.mean(&self.chi);
         let mut p = DMatrix::from_diagonal(&DVector::from_column_slice(&self.q));
         for (i, w) in self.set.wc.iter().enumerate() {
-            let d = self.chi.column(i) - &x;
-            p.syger(*w, &d, &d, 1.0);
+            for (r, d) in self.column.iter_mut().enumerate() {
+                *d = self.chi[(r, i)] - x[r];
+            }
+            // Lower triangle of Wᶜ d dᵀ, column by column.
+            for c in 0..n {
+                let wd = *w * self.column[c];
+                for r in c..n {
+                    p[(r, c)] += self.column[r] * wd;
+                }
+            }
         }
-        // syger fills the lower triangle only.
         for r in 0..n {
             for c in r + 1..n {
                 p[(r, c)] = p[(c, r)];
@@ -197,13 +204,23 @@ impl Estimator for Ukf {
         let y_mean = self.mean(&ys);
         let x_mean = self.mean(&self.chi);
         let n = x_mean.len();
+        // P_y = Σ Wᶜ (ŷᵢ − ȳ)(ŷᵢ − ȳ)ᵀ, P_xy = Σ Wᶜ (χᵢ − x̄)(ŷᵢ − ȳ)ᵀ (no temporaries).
         let mut py = DMatrix::zeros(m, m);
         let mut pxy = DMatrix::zeros(n, m);
+        let mut dy = vec![0.0; m];
         for (i, w) in self.set.wc.iter().enumerate() {
-            let dy = ys.column(i) - &y_mean;
-            let dx = self.chi.column(i) - &x_mean;
-            py += &dy * dy.transpose() * *w;
-            pxy += &dx * dy.transpose() * *w;
+            for (a, v) in dy.iter_mut().enumerate() {
+                *v = ys[(a, i)] - y_mean[a];
+            }
+            for (b, &db) in dy.iter().enumerate() {
+                let wb = *w * db;
+                for (a, &da) in dy.iter().enumerate() {
+                    py[(a, b)] += da * wb;
+                }
+                for r in 0..n {
+                    pxy[(r, b)] += (self.chi[(r, i)] - x_mean[r]) * wb;
+                }
+            }
         }
         for (c, &(r, _)) in rows.iter().enumerate() {
             py[(c, c)] += self.r[r];

@@ -123,6 +123,8 @@ pub struct ModelData<T: Scalar> {
     jv_origin_next: Vec<Vector3<T>>,
     /// B(ξ).
     pub mass_matrix: DMatrix<T>,
+    /// Schur complement of the translation block of B (scratch of the acceleration solve).
+    schur: DMatrix<T>,
 }
 
 impl Model {
@@ -198,6 +200,17 @@ impl Model {
         let nb = self.bodies.len();
         let nq = self.layout.nq();
         let z3 = Vector3::zeros();
+        // Constant columns (see `kinematics`): translations e_i with J_ω = 0, the rest zero.
+        let mut jv = vec![z3; nb * nq];
+        let mut jv_origin = vec![z3; nq];
+        for k in 0..nb {
+            for i in 0..3 {
+                jv[k * nq + i][i] = T::one();
+            }
+        }
+        for (i, v) in jv_origin.iter_mut().enumerate().take(3) {
+            v[i] = T::one();
+        }
         ModelData {
             nq,
             rot: vec![Matrix3::identity(); nb],
@@ -208,11 +221,12 @@ impl Model {
             v_com: vec![z3; nb],
             alpha_bias: vec![z3; nb],
             a_com_bias: vec![z3; nb],
-            jv: vec![z3; nb * nq],
+            jv,
             jw: vec![z3; nb * nq],
-            jv_origin: vec![z3; nq],
-            jv_origin_next: vec![z3; nq],
+            jv_origin_next: jv_origin.clone(),
+            jv_origin,
             mass_matrix: DMatrix::zeros(nq, nq),
+            schur: DMatrix::zeros(nq - 3, nq - 3),
         }
     }
 
@@ -243,14 +257,12 @@ impl Model {
         let mut v_origin = Vector3::new(xi_dot[0], xi_dot[1], xi_dot[2]);
         let mut a_origin = zero3;
 
-        // Base columns.
-        for i in 0..nq {
+        // Base columns. The translation columns are J_v = e_i, J_ω = 0 for every body and the
+        // columns of joints beyond body k are zero for it: both are set once in
+        // [`Self::data`] and never written here, so only columns 3 .. 6 + k are computed.
+        for i in 3..nq {
             d.jv_origin[i] = zero3;
-            d.jw[i] = zero3;
         }
-        d.jv_origin[0] = Vector3::x();
-        d.jv_origin[1] = Vector3::y();
-        d.jv_origin[2] = Vector3::z();
         d.jw[3] = a1;
         d.jw[4] = a2;
         d.jw[5] = a3;
@@ -273,11 +285,12 @@ impl Model {
                 rot = joint_frame * axis_angle(&j.axis, qj);
                 // Jacobian columns: origin moves with the parent; the child's ω gains z.
                 let (prev, next) = (k - 1, k);
-                for i in 0..nq {
+                for i in 3..5 + k {
                     let jw_prev = d.jw[prev * nq + i];
                     d.jv_origin_next[i] = d.jv_origin[i] + jw_prev.cross(&r);
                     d.jw[next * nq + i] = jw_prev;
                 }
+                d.jv_origin_next[5 + k] = zero3;
                 d.jw[next * nq + 5 + k] = z;
                 std::mem::swap(&mut d.jv_origin, &mut d.jv_origin_next);
             }
@@ -300,7 +313,7 @@ impl Model {
             d.v_com[k] = v_origin + omega.cross(&dcom);
             d.alpha_bias[k] = alpha;
             d.a_com_bias[k] = a_origin + alpha.cross(&dcom) + omega.cross(&omega.cross(&dcom));
-            for i in 0..nq {
+            for i in 3..6 + k {
                 d.jv[k * nq + i] = d.jv_origin[i] + d.jw[k * nq + i].cross(&dcom);
             }
         }
@@ -308,9 +321,12 @@ impl Model {
 
     /// B(ξ) into `d.mass_matrix`, after [`Self::kinematics`]: Σ m J_vᵀ J_v + J_ωᵀ I^w J_ω.
     ///
-    /// The translation columns of every body are J_v = e_i, J_ω = 0 (exactly, by
-    /// construction in [`Self::kinematics`]), so the translation block is m_total 1 and the
-    /// translation–rotation block is Σ m_k J_v,k; only the remaining block needs the sums.
+    /// Structure used (exact): every body's translation columns are J_v = e_i, J_ω = 0, and
+    /// its base-rotation columns are J_ω = a_i, J_v = a_i × ρ_k with ρ_k = c_k − o the CoM
+    /// relative to the base origin. Hence the translation block is m_total 1, the
+    /// translation–rotation block has columns a_i × Σ m_k ρ_k, and the rotation block is
+    /// a_iᵀ J a_j with the composite inertia about o, J = Σ (I_k + m_k (|ρ_k|² 1 − ρ_k ρ_kᵀ)).
+    /// Only the joint columns need per-body sums.
     fn assemble_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>) {
         let nq = self.layout.nq();
         d.mass_matrix.fill(T::zero());
@@ -318,11 +334,18 @@ impl Model {
         for i in 0..3 {
             d.mass_matrix[(i, i)] = c(total);
         }
+        let o = d.origin[0];
+        let mut composite = Matrix3::<T>::zeros();
+        let mut first_moment = Vector3::<T>::zeros();
         for (k, body) in self.bodies.iter().enumerate() {
             let m: T = c(body.mass);
-            // Only the base columns and the joints up to k are non-zero for body k.
+            let rho = d.com[k] - o;
+            composite +=
+                d.inertia[k] + (Matrix3::identity() * rho.dot(&rho) - rho * rho.transpose()) * m;
+            first_moment += rho * m;
+            // Joint columns of body k: the joints up to k.
             let active = 6 + k;
-            for j in 3..active {
+            for j in 6..active {
                 let v = d.jv[k * nq + j] * m;
                 for i in 0..3 {
                     d.mass_matrix[(i, j)] += v[i];
@@ -331,10 +354,21 @@ impl Model {
             for i in 3..active {
                 let jvi = d.jv[k * nq + i] * m;
                 let ijwi = d.inertia[k] * d.jw[k * nq + i];
-                for j in i..active {
+                for j in i.max(6)..active {
                     let v = jvi.dot(&d.jv[k * nq + j]) + ijwi.dot(&d.jw[k * nq + j]);
                     d.mass_matrix[(i, j)] += v;
                 }
+            }
+        }
+        for i in 0..3 {
+            let ai = d.jw[3 + i];
+            let col = ai.cross(&first_moment);
+            for l in 0..3 {
+                d.mass_matrix[(l, 3 + i)] = col[l];
+            }
+            let jai = composite * ai;
+            for j in i..3 {
+                d.mass_matrix[(3 + i, 3 + j)] = jai.dot(&d.jw[3 + j]);
             }
         }
         for i in 0..nq {
@@ -379,7 +413,11 @@ impl Model {
             } else {
                 Vector3::zeros()
             };
-            for (i, o) in out.iter_mut().enumerate().take(6 + k) {
+            // Translation columns: J_v = e_i, J_ω = 0.
+            for (o, f) in out.iter_mut().zip(force.iter()) {
+                *o += *f;
+            }
+            for (i, o) in out.iter_mut().enumerate().take(6 + k).skip(3) {
                 *o += d.jv[k * nq + i].dot(&force) + d.jw[k * nq + i].dot(&torque);
             }
         }
@@ -417,17 +455,24 @@ impl Model {
     }
 
     /// Generalized input u(ξ, F) = R̄ N F, added into `out` (after kinematics at ξ).
+    ///
+    /// The rotor forces f_r act at o + a_r and the drag torques τ_r on the base, so with the
+    /// resultant F = Σ f_r and its moment about the base origin τ = Σ (a_r × f_r + τ_r),
+    /// u_i = J_v,o,iᵀ F + J_ω,iᵀ τ (since (J_ω × a)·f = J_ω·(a × f)).
     fn add_generalized_input<T: Scalar>(&self, d: &ModelData<T>, inputs: &[T], out: &mut [T]) {
         let nq = self.layout.nq();
         let rot = d.rot[0];
+        let mut force = Vector3::zeros();
+        let mut moment = Vector3::zeros();
         for (r, &thrust) in self.rotors.iter().zip(inputs) {
-            let arm = rot * r.position.map(c::<T>);
-            let force = rot * r.axis.map(c::<T>) * thrust;
-            let torque = rot * r.torque_per_thrust.map(c::<T>) * thrust;
-            for (i, o) in out.iter_mut().enumerate().take(6) {
-                let jv_point = d.jv_origin_base(i, nq) + d.jw[i].cross(&arm);
-                *o += jv_point.dot(&force) + d.jw[i].dot(&torque);
-            }
+            let f = r.axis.map(c::<T>) * thrust;
+            moment += r.position.map(c::<T>).cross(&f) + r.torque_per_thrust.map(c::<T>) * thrust;
+            force += f;
+        }
+        let force = rot * force;
+        let moment = rot * moment;
+        for (i, o) in out.iter_mut().enumerate().take(6) {
+            *o += d.jv_origin_base(i, nq).dot(&force) + d.jw[i].dot(&moment);
         }
         for (j, &tau) in inputs[4..].iter().enumerate() {
             out[6 + j] += tau;
@@ -466,12 +511,51 @@ impl Model {
             *v = -*v;
         }
         self.add_generalized_input(d, inputs, xi_ddot);
-        cholesky_solve_in_place(&mut d.mass_matrix, xi_ddot).map_err(|pivot| {
-            ModelError::SingularMassMatrix {
+        self.solve_mass_matrix(d, xi_ddot)
+            .map_err(|pivot| ModelError::SingularMassMatrix {
                 pivot,
                 theta: xi[4].re(),
+            })
+    }
+
+    /// Solves B x = b in place (after [`Self::assemble_mass_matrix`]) by the block structure
+    /// B = [m 1₃, A; Aᵀ, D] (m the total mass):
+    /// (D − AᵀA/m) x₂ = b₂ − Aᵀ b₁/m by Cholesky, then x₁ = (b₁ − A x₂)/m.
+    /// The Schur complement of an SPD matrix is SPD; a failed pivot is reported in B's rows.
+    fn solve_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>, b: &mut [T]) -> Result<(), usize> {
+        let nq = self.layout.nq();
+        let nr = nq - 3;
+        let inv_m: T = c(1.0 / self.bodies.iter().map(|b| b.mass).sum::<f64>());
+        let ModelData {
+            mass_matrix: bm,
+            schur,
+            ..
+        } = d;
+        for i in 0..nr {
+            for j in i..nr {
+                let mut s = bm[(3 + i, 3 + j)];
+                for k in 0..3 {
+                    s -= bm[(k, 3 + i)] * bm[(k, 3 + j)] * inv_m;
+                }
+                schur[(i, j)] = s;
+                schur[(j, i)] = s;
             }
-        })
+        }
+        let (b1, b2) = b.split_at_mut(3);
+        for (i, v) in b2.iter_mut().enumerate() {
+            for (k, bk) in b1.iter().enumerate() {
+                *v -= bm[(k, 3 + i)] * *bk * inv_m;
+            }
+        }
+        cholesky_solve_in_place(schur, b2).map_err(|pivot| pivot + 3)?;
+        for (k, v) in b1.iter_mut().enumerate() {
+            let mut s = *v;
+            for (i, x2) in b2.iter().enumerate() {
+                s -= bm[(k, 3 + i)] * *x2;
+            }
+            *v = s * inv_m;
+        }
+        Ok(())
     }
 
     /// ẋ = f(x, F) = [ξ̇; B⁻¹(u − C ξ̇ − g)] into `x_dot`.

@@ -360,8 +360,11 @@ pub fn fly_estimated<P: LoopPlant>(
                 .cholesky()
                 .map(|c| err.dot(&c.solve(&err)))
                 .unwrap_or(f64::INFINITY);
-        // Definiteness and symmetry, checked every 10th update (an eigen-decomposition).
-        if k % 10 == 0 || k == ticks {
+        // Definiteness is checked at every update by the NEES Cholesky above (a failure gives
+        // an infinite NEES, and the filter itself fails at its next factorization); the
+        // smallest eigenvalue and the asymmetry are sampled every
+        // 100th update (an eigen-decomposition costs as much as a fifth of a filter step).
+        if k % 100 == 0 || k == ticks {
             let eig = e.p.clone().symmetric_eigen().eigenvalues.min();
             out.min_eigenvalue = out.min_eigenvalue.min(eig);
             out.max_asymmetry = out.max_asymmetry.max((&e.p - e.p.transpose()).amax());
