@@ -1,4 +1,4 @@
-"""Checks the recordings of the main command with the real rerun SDK (rerun-sdk==0.36.3):
+"""Checks the recordings of the main command and of a small campaign with the real rerun SDK (rerun-sdk==0.36.3):
 every expected entity path is present and carries component data."""
 import sys
 from pathlib import Path
@@ -6,6 +6,14 @@ from pathlib import Path
 import rerun.experimental as rx
 
 EXPECTED = {
+    "ci_campaign.campaign.rrd": [
+        "/campaign/lqr_i_truth/trials",
+        "/campaign/lqr_i_ukf/trials",
+        "/curves/lqr_i_truth/X/rate",
+        "/curves/lqr_i_ukf/combined/ci_low",
+        "/initial/lqr_i_truth",
+        "/report",
+    ],
     "hover.rrd": ["/world/engine/base_link", "/plots/position/Z"],
     "paper_case.rrd": [
         "/world/engine/base_link",
