@@ -190,14 +190,18 @@ fn a_lost_covariance_is_reported_with_its_time() {
 }
 
 /// Consistency: over ten seeds the mean NIS of the "consistent" tuning (the paper's Q* scaled
-/// by 0.01: the paper's is larger than the engine's actual process noise, which is only
+/// by 1e-3: the paper's is larger than the engine's actual process noise, which is only
 /// model and integration error) lies inside the 95 % chi-square band of that many samples;
-/// the paper's own Q* is reported beside it (slightly below the band: P⁻ too large).
+/// the paper's own Q* is reported beside it (slightly below the band: P⁻ too large). With
+/// the consistent tuning the estimation bounds all hold on every seed (RMSE from
+/// 2 s: position < 1 cm, attitude < 0.3°, joints < 0.1°), and so does its closed-loop joint
+/// bound (< 0.2° from 15 s); its closed-loop position and attitude bounds do not.
 #[test]
 fn nis_is_inside_its_95_percent_band_for_the_consistent_tuning() {
-    for (label, scale) in [("paper Q*", 1.0), ("consistent tuning, 0.01 Q*", 0.01)] {
+    for (label, scale) in [("paper Q*", 1.0), ("consistent tuning, 1e-3 Q*", 1e-3)] {
         let (mut sum, mut count, mut dof) = (0.0, 0.0, 0.0);
         let mut nees = 0.0;
+        let (mut pos, mut att, mut joints, mut cj) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for seed in 1..=10 {
             let mut exp = with(EstimatorKind::Ukf, SqrtMethod::Cholesky, seed);
             let spec = exp.estimator.as_mut().unwrap();
@@ -215,6 +219,10 @@ fn nis_is_inside_its_95_percent_band_for_the_consistent_tuning() {
                 }
             }
             nees += m.mean_nees / 10.0;
+            pos = pos.max(worst_rmse(&out, &[0, 1, 2]));
+            att = att.max(worst_rmse(&out, &[3, 4, 5]));
+            joints = joints.max(worst_rmse(&out, &[6, 7]));
+            cj = cj.max(out.metrics.max_joint_error_in_window);
         }
         let mean = sum / count;
         let band = (
@@ -222,7 +230,25 @@ fn nis_is_inside_its_95_percent_band_for_the_consistent_tuning() {
             chi_square_quantile(dof, 1.959_964) / count,
         );
         println!("{label}: mean NIS {mean:.4} over {count} updates, 95 % band [{:.4}, {:.4}]; mean NEES {nees:.2} (dof 16)", band.0, band.1);
+        println!(
+            "{label}: worst RMSE over seeds pos {pos:.3e} m, att {:.3} deg, joints {:.3} deg; closed-loop joints {:.3} deg",
+            att.to_degrees(),
+            joints.to_degrees(),
+            cj.to_degrees()
+        );
         if scale < 1.0 {
+            assert!(pos < 0.01, "position estimation {pos}");
+            assert!(att < 0.3f64.to_radians(), "attitude {}", att.to_degrees());
+            assert!(
+                joints < 0.1f64.to_radians(),
+                "joints {}",
+                joints.to_degrees()
+            );
+            assert!(
+                cj < 0.2f64.to_radians(),
+                "closed-loop joints {}",
+                cj.to_degrees()
+            );
             assert!(
                 mean >= band.0 && mean <= band.1,
                 "NIS {mean} outside [{}, {}]",
