@@ -10,14 +10,20 @@
 //!   the matrix of paper eq. (2). (Erratum: eq. 2 calls [p q r] body rates while eq. 5 uses ω_b
 //!   as a world-frame vector; here ω is world-frame and Q gives body rates.)
 
-use crate::scalar::{c, cos, sin, Scalar};
+use crate::scalar::{c, cos, sin, sin_cos, Scalar};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 /// R_b = Rz(ψ) Ry(θ) Rx(φ).
 pub fn rotation_zyx<T: Scalar>(phi: T, theta: T, psi: T) -> Matrix3<T> {
-    let (sf, cf) = (sin(phi), cos(phi));
-    let (st, ct) = (sin(theta), cos(theta));
-    let (sp, cp) = (sin(psi), cos(psi));
+    rotation_zyx_from(sin_cos(phi), sin_cos(theta), sin_cos(psi))
+}
+
+/// [`rotation_zyx`] from the (sin, cos) pairs of φ, θ, ψ.
+pub fn rotation_zyx_from<T: Scalar>(
+    (sf, cf): (T, T),
+    (st, ct): (T, T),
+    (sp, cp): (T, T),
+) -> Matrix3<T> {
     Matrix3::new(
         cp * ct,
         cp * st * sf - sp * cf,
@@ -53,8 +59,11 @@ pub fn rotation_zyx_as_printed<T: Scalar>(phi: T, theta: T, psi: T) -> Matrix3<T
 /// Columns of T(Φ): the world-frame axes about which φ̇, θ̇, ψ̇ rotate.
 /// a₁ = (c_ψ c_θ, s_ψ c_θ, −s_θ), a₂ = (−s_ψ, c_ψ, 0), a₃ = (0, 0, 1).
 pub fn euler_rate_axes<T: Scalar>(theta: T, psi: T) -> [Vector3<T>; 3] {
-    let (st, ct) = (sin(theta), cos(theta));
-    let (sp, cp) = (sin(psi), cos(psi));
+    euler_rate_axes_from(sin_cos(theta), sin_cos(psi))
+}
+
+/// [`euler_rate_axes`] from the (sin, cos) pairs of θ and ψ.
+pub fn euler_rate_axes_from<T: Scalar>((st, ct): (T, T), (sp, cp): (T, T)) -> [Vector3<T>; 3] {
     let zero = T::zero();
     [
         Vector3::new(cp * ct, sp * ct, -st),
@@ -86,8 +95,47 @@ pub fn unwrap_near(angle: f64, reference: f64) -> f64 {
 /// Rotation by `angle` about the unit vector `axis` (Rodrigues):
 /// R = I + sin q K + (1 − cos q) K², K = [axis]×.
 pub fn axis_angle<T: Scalar>(axis: &Vector3<f64>, angle: T) -> Matrix3<T> {
-    let k = axis.map(c::<T>).cross_matrix();
-    Matrix3::identity() + k * sin(angle) + (k * k) * (T::one() - cos(angle))
+    let k = axis.cross_matrix();
+    axis_angle_from(&k, &(k * k), sin_cos(angle))
+}
+
+/// Rodrigues' formula from K = [a]ₓ, K², and (sin q, cos q): 1 + sin q K + (1 − cos q) K².
+pub fn axis_angle_from<T: Scalar>(
+    k: &Matrix3<f64>,
+    k2: &Matrix3<f64>,
+    (s, co): (T, T),
+) -> Matrix3<T> {
+    let v = T::one() - co;
+    Matrix3::from_fn(|r, col| {
+        let i = if r == col { T::one() } else { T::zero() };
+        i + s * c::<T>(k[(r, col)]) + v * c::<T>(k2[(r, col)])
+    })
+}
+
+/// a b for 3×3 matrices, written out so that it inlines (nalgebra's generic product is an
+/// out-of-line call here, as costly as the rest of the kinematics).
+#[inline(always)]
+pub fn mul3<T: Scalar>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
+    Matrix3::from_fn(|r, k| a[(r, 0)] * b[(0, k)] + a[(r, 1)] * b[(1, k)] + a[(r, 2)] * b[(2, k)])
+}
+
+/// a b with a constant (f64) b.
+#[inline(always)]
+pub fn mul3_const<T: Scalar>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
+    Matrix3::from_fn(|r, k| {
+        a[(r, 0)] * c::<T>(b[(0, k)])
+            + a[(r, 1)] * c::<T>(b[(1, k)])
+            + a[(r, 2)] * c::<T>(b[(2, k)])
+    })
+}
+
+/// R I Rᵀ (a body inertia I, constant, expressed in the world frame by R).
+#[inline(always)]
+pub fn congruence3<T: Scalar>(r: &Matrix3<T>, i: &Matrix3<f64>) -> Matrix3<T> {
+    let ri = mul3_const(r, i);
+    Matrix3::from_fn(|a, b| {
+        ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)]
+    })
 }
 
 /// f64 matrix as a generic-scalar matrix.

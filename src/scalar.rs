@@ -20,6 +20,12 @@ pub fn sin<T: Scalar>(x: T) -> T {
     ComplexField::sin(x)
 }
 
+/// (sin, cos) in one call.
+#[inline]
+pub fn sin_cos<T: Scalar>(x: T) -> (T, T) {
+    ComplexField::sin_cos(x)
+}
+
 /// cos.
 #[inline(always)]
 pub fn cos<T: Scalar>(x: T) -> T {

@@ -22,7 +22,11 @@
 pub mod christoffel;
 pub mod jacobian;
 
-use crate::rotation::{axis_angle, euler_rate_axes, lift3, rotation_zyx, rotation_zyx_as_printed};
+use crate::rotation::{
+    axis_angle_from, congruence3, euler_rate_axes_from, lift3, mul3, mul3_const,
+    rotation_zyx_as_printed, rotation_zyx_from,
+};
+use crate::scalar::sin_cos;
 use crate::scalar::{c, Scalar};
 use crate::state::StateLayout;
 use crate::vehicle::Vehicle;
@@ -53,6 +57,9 @@ struct JointParams {
     translation: Vector3<f64>,
     rotation: Matrix3<f64>,
     axis: Vector3<f64>,
+    /// [a]ₓ and [a]ₓ² of the axis (Rodrigues' formula, precomputed).
+    axis_cross: Matrix3<f64>,
+    axis_cross2: Matrix3<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -146,6 +153,8 @@ impl Model {
                 translation: j.origin.translation.vector,
                 rotation: *j.origin.rotation.to_rotation_matrix().matrix(),
                 axis: j.axis,
+                axis_cross: j.axis.cross_matrix(),
+                axis_cross2: j.axis.cross_matrix() * j.axis.cross_matrix(),
             })
             .collect();
         let rotors = vehicle
@@ -241,13 +250,14 @@ impl Model {
         let nq = self.layout.nq();
         let (phi, theta, psi) = (xi[3], xi[4], xi[5]);
         let (dphi, dtheta, dpsi) = (xi_dot[3], xi_dot[4], xi_dot[5]);
-        let [a1, a2, a3] = euler_rate_axes(theta, psi);
+        let (sc_phi, sc_theta, sc_psi) = (sin_cos(phi), sin_cos(theta), sin_cos(psi));
+        let [a1, a2, a3] = euler_rate_axes_from(sc_theta, sc_psi);
         let zero3 = Vector3::zeros();
 
         let mut rot = if self.defects.printed_rotation {
             rotation_zyx_as_printed(phi, theta, psi)
         } else {
-            rotation_zyx(phi, theta, psi)
+            rotation_zyx_from(sc_phi, sc_theta, sc_psi)
         };
         let base_rot = rot;
         let mut origin = Vector3::new(xi[0], xi[1], xi[2]);
@@ -273,7 +283,7 @@ impl Model {
                 let qj = xi[5 + k];
                 let dqj = xi_dot[5 + k];
                 let r = rot * j.translation.map(c::<T>);
-                let joint_frame = rot * lift3::<T>(&j.rotation);
+                let joint_frame = mul3_const(&rot, &j.rotation);
                 let z = joint_frame * j.axis.map(c::<T>);
                 // Velocity-level quantities of the child, from the parent's (still in locals).
                 let new_alpha = alpha + omega.cross(&z) * dqj;
@@ -282,7 +292,10 @@ impl Model {
                 omega += z * dqj;
                 alpha = new_alpha;
                 origin += r;
-                rot = joint_frame * axis_angle(&j.axis, qj);
+                rot = mul3(
+                    &joint_frame,
+                    &axis_angle_from(&j.axis_cross, &j.axis_cross2, sin_cos(qj)),
+                );
                 // Jacobian columns: origin moves with the parent; the child's ω gains z.
                 let (prev, next) = (k - 1, k);
                 for i in 3..5 + k {
@@ -300,14 +313,14 @@ impl Model {
             d.origin[k] = origin;
             d.com[k] = origin + dcom;
             d.inertia[k] = if k == 0 {
-                rot * lift3::<T>(&body.inertia) * rot.transpose()
+                congruence3(&rot, &body.inertia)
             } else if self.defects.no_link_rotational_inertia {
                 Matrix3::zeros()
             } else if self.defects.inertia_without_transpose {
                 let rel = base_rot.transpose() * rot;
                 base_rot * rel * lift3::<T>(&body.inertia) * rel * base_rot.transpose()
             } else {
-                rot * lift3::<T>(&body.inertia) * rot.transpose()
+                congruence3(&rot, &body.inertia)
             };
             d.omega[k] = omega;
             d.v_com[k] = v_origin + omega.cross(&dcom);
@@ -340,8 +353,15 @@ impl Model {
         for (k, body) in self.bodies.iter().enumerate() {
             let m: T = c(body.mass);
             let rho = d.com[k] - o;
-            composite +=
-                d.inertia[k] + (Matrix3::identity() * rho.dot(&rho) - rho * rho.transpose()) * m;
+            let rr = rho.dot(&rho);
+            let ik = &d.inertia[k];
+            // Written out: nalgebra's outer product and temporaries cost more than the sums.
+            for a in 0..3 {
+                for b in 0..3 {
+                    let diagonal = if a == b { rr } else { T::zero() };
+                    composite[(a, b)] += ik[(a, b)] + m * (diagonal - rho[a] * rho[b]);
+                }
+            }
             first_moment += rho * m;
             // Joint columns of body k: the joints up to k.
             let active = 6 + k;
@@ -352,6 +372,9 @@ impl Model {
                 }
             }
             for i in 3..active {
+                if i.max(6) >= active {
+                    continue;
+                }
                 let jvi = d.jv[k * nq + i] * m;
                 let ijwi = d.inertia[k] * d.jw[k * nq + i];
                 for j in i.max(6)..active {
