@@ -391,7 +391,8 @@ pub fn report_text(report: &CampaignReport) -> String {
     );
     for c in &report.curves {
         let largest = match (c.largest_offset_95, c.largest_offset_95_deg) {
-            (_, Some(d)) => format!("{d:.3} deg"),
+            (_, Some(d)) if c.unit == "rad/s" => format!("{d:.1} deg/s"),
+            (_, Some(d)) => format!("{d:.1} deg"),
             (Some(v), None) => format!("{v:.3} {}", c.unit),
             (None, _) => "none".into(),
         };

@@ -52,7 +52,7 @@ pub struct Curve {
     /// the upper edge of the last bin of the run of such bins that starts at zero. None when
     /// even the smallest offsets fall short.
     pub largest_offset_95: Option<f64>,
-    /// The same in degrees, for angular studies.
+    /// The same in degrees (degrees per second for rate channels), for angular studies.
     pub largest_offset_95_deg: Option<f64>,
     /// All trials with offsets up to `largest_offset_95` pooled: converged / trials and the
     /// 95 % Wilson interval.
