@@ -82,7 +82,12 @@ pub fn estimation_metrics(
             (layout.channel_name(i), (ss / count).sqrt())
         })
         .collect();
-    let mean_nees = window.iter().map(|&k| tr.nees[k]).sum::<f64>() / count;
+    // NaN when the run did not record consistency figures.
+    let mean_nees = if tr.nees.len() == tr.loop_trace.time.len() {
+        window.iter().map(|&k| tr.nees[k]).sum::<f64>() / count
+    } else {
+        f64::NAN
+    };
     let nis: Vec<(f64, usize)> = window
         .iter()
         .filter_map(|&k| tr.nis.get(k).copied())
@@ -161,6 +166,8 @@ pub struct RunOptions {
     pub shadow: bool,
     /// Compute the clearances at every sample even when no criterion asks for them.
     pub clearance: bool,
+    /// Record the estimator's consistency figures (NEES, covariance eigenvalues).
+    pub consistency: bool,
 }
 
 /// Flies `exp` on the engine (and, if `shadow`, on the model) with the given feedback.
@@ -175,6 +182,7 @@ pub fn run_experiment(
         RunOptions {
             shadow,
             clearance: true,
+            consistency: true,
         },
     )
 }
@@ -226,6 +234,7 @@ pub fn run_experiment_with(
                 initial,
                 dt: spec.config.dt,
                 feedback_estimate: feedback == Feedback::Estimate,
+                consistency: options.consistency,
             };
             let tr = fly_estimated(&mut plant, &mut controller, setup, layout, exp.duration)?;
             let metrics = estimation_metrics(&layout, &tr, spec.rmse_from_time);

@@ -278,6 +278,7 @@ pub fn run_trial(
         RunOptions {
             shadow: false,
             clearance: false,
+            consistency: false,
         },
     )?;
     let trace = &out.engine;

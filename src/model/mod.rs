@@ -762,53 +762,96 @@ impl<T: Scalar> ModelData<T> {
 pub fn cholesky_solve_in_place<T: Scalar>(a: &mut DMatrix<T>, b: &mut [T]) -> Result<(), usize> {
     let n = a.nrows();
     // The matrix is symmetric, so its column-major buffer read row by row is the same
-    // matrix: L(i, k) is kept at s[i n + k] (contiguous rows, no strided access).
+    // matrix: L(i, k) is kept at s[i n + k]. Row by row (Cholesky–Banachiewicz), every inner
+    // product runs over contiguous row slices.
     let s = a.as_mut_slice();
-    for j in 0..n {
-        let row_j = &mut s[j * n..];
-        let row_j = &mut row_j[..n];
-        let mut diag = row_j[j];
-        for v in &row_j[..j] {
+    for i in 0..n {
+        let (done, rest) = s.split_at_mut(i * n);
+        let row_i = &mut rest[..n];
+        for j in 0..i {
+            let row_j = &done[j * n..j * n + j + 1];
+            let mut acc = row_i[j];
+            for (x, y) in row_i[..j].iter().zip(&row_j[..j]) {
+                acc -= *x * *y;
+            }
+            row_i[j] = acc / row_j[j];
+        }
+        let mut diag = row_i[i];
+        for v in &row_i[..i] {
             diag -= *v * *v;
         }
         if diag.re().is_nan() || diag.re() <= 0.0 {
-            return Err(j);
+            return Err(i);
         }
-        let l = nalgebra::ComplexField::sqrt(diag);
-        row_j[j] = l;
-        for i in j + 1..n {
-            let (head, tail) = s.split_at_mut(i * n);
-            let row_j = &head[j * n..j * n + j];
-            let row_i = &mut tail[..n];
-            let mut acc = row_i[j];
-            for (x, y) in row_i[..j].iter().zip(row_j) {
-                acc -= *x * *y;
-            }
-            row_i[j] = acc / l;
-        }
+        row_i[i] = nalgebra::ComplexField::sqrt(diag);
     }
     cholesky_solve_factored(a, b);
     Ok(())
 }
 
 /// Solves L Lᵀ x = b in place, with L from [`cholesky_solve_in_place`] (L(i, k) at buffer
-/// index i n + k).
+/// index i n + k): forward along the rows of L, backward along them too (column sweeps of Lᵀ).
 pub fn cholesky_solve_factored<T: Scalar>(l: &DMatrix<T>, b: &mut [T]) {
     let n = l.nrows();
     let s = l.as_slice();
     for i in 0..n {
-        let row = &s[i * n..i * n + i];
+        let row = &s[i * n..i * n + i + 1];
         let mut acc = b[i];
-        for (x, y) in row.iter().zip(&b[..i]) {
+        for (x, y) in row[..i].iter().zip(&b[..i]) {
             acc -= *x * *y;
         }
-        b[i] = acc / s[i * n + i];
+        b[i] = acc / row[i];
     }
     for i in (0..n).rev() {
-        let mut acc = b[i];
-        for k in i + 1..n {
-            acc -= s[k * n + i] * b[k];
+        let row = &s[i * n..i * n + i + 1];
+        let xi = b[i] / row[i];
+        b[i] = xi;
+        for (bk, lik) in b[..i].iter_mut().zip(&row[..i]) {
+            *bk -= *lik * xi;
         }
-        b[i] = acc / s[i * n + i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DVector;
+
+    /// The hand-written factorization solves an SPD system like nalgebra's own Cholesky, and
+    /// reports the first non-positive pivot of an indefinite one.
+    #[test]
+    fn cholesky_solve_matches_nalgebra_and_names_the_failing_pivot() {
+        for n in [1usize, 2, 5, 8] {
+            let g = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j * 3) % 7) as f64 - 3.0);
+            let a = &g * g.transpose() + DMatrix::<f64>::identity(n, n) * 0.5;
+            let b: Vec<f64> = (0..n).map(|i| i as f64 - 1.5).collect();
+            let expected = a
+                .clone()
+                .cholesky()
+                .unwrap()
+                .solve(&DVector::from_vec(b.clone()));
+            let mut x = b.clone();
+            let mut f = a.clone();
+            cholesky_solve_in_place(&mut f, &mut x).unwrap();
+            for i in 0..n {
+                assert!(
+                    (x[i] - expected[i]).abs() < 1e-12 * (1.0 + expected[i].abs()),
+                    "n = {n}"
+                );
+            }
+            // The factor solves further right-hand sides.
+            let mut y = vec![1.0; n];
+            cholesky_solve_factored(&f, &mut y);
+            let e2 = a
+                .clone()
+                .cholesky()
+                .unwrap()
+                .solve(&DVector::from_element(n, 1.0));
+            assert!((DVector::from_vec(y) - e2).amax() < 1e-12);
+        }
+        let mut indefinite =
+            DMatrix::from_row_slice(3, 3, &[4.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
+        let mut b = vec![1.0; 3];
+        assert_eq!(cholesky_solve_in_place(&mut indefinite, &mut b), Err(1));
     }
 }

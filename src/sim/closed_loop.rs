@@ -247,6 +247,9 @@ pub struct EstimationSetup {
     pub dt: f64,
     /// Feed the controller the estimate (true) or the true state (false).
     pub feedback_estimate: bool,
+    /// Record the consistency figures (NEES at every update, the covariance's smallest
+    /// eigenvalue and asymmetry every 100th); campaigns that do not report them skip them.
+    pub consistency: bool,
 }
 
 /// A run with a state estimator, sampled at the estimator rate.
@@ -353,23 +356,25 @@ pub fn fly_estimated<P: LoopPlant>(
             });
             break;
         };
-        // Consistency bookkeeping.
-        let err = DVectorF::from_fn(x.len(), |i, _| e.x[i] - x[i]);
-        let nees =
-            e.p.clone()
-                .cholesky()
-                .map(|c| err.dot(&c.solve(&err)))
-                .unwrap_or(f64::INFINITY);
-        // Definiteness is checked at every update by the NEES Cholesky above (a failure gives
-        // an infinite NEES, and the filter itself fails at its next factorization); the
-        // smallest eigenvalue and the asymmetry are sampled every
-        // 100th update (an eigen-decomposition costs as much as a fifth of a filter step).
-        if k % 100 == 0 || k == ticks {
-            let eig = e.p.clone().symmetric_eigen().eigenvalues.min();
-            out.min_eigenvalue = out.min_eigenvalue.min(eig);
-            out.max_asymmetry = out.max_asymmetry.max((&e.p - e.p.transpose()).amax());
+        if setup.consistency {
+            // Consistency bookkeeping.
+            let err = DVectorF::from_fn(x.len(), |i, _| e.x[i] - x[i]);
+            let nees =
+                e.p.clone()
+                    .cholesky()
+                    .map(|c| err.dot(&c.solve(&err)))
+                    .unwrap_or(f64::INFINITY);
+            // Definiteness is checked at every update by the NEES Cholesky above (a failure gives
+            // an infinite NEES, and the filter itself fails at its next factorization); the
+            // smallest eigenvalue and the asymmetry are sampled every
+            // 100th update (an eigen-decomposition costs as much as a fifth of a filter step).
+            if k % 100 == 0 || k == ticks {
+                let eig = e.p.clone().symmetric_eigen().eigenvalues.min();
+                out.min_eigenvalue = out.min_eigenvalue.min(eig);
+                out.max_asymmetry = out.max_asymmetry.max((&e.p - e.p.transpose()).amax());
+            }
+            out.nees.push(nees);
         }
-        out.nees.push(nees);
         out.estimate.push(e.x.iter().copied().collect());
         out.variance.push(e.p.diagonal().iter().copied().collect());
         out.measurement.push(y.clone());
