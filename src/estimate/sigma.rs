@@ -10,6 +10,9 @@ pub struct SigmaSet {
     pub points: DMatrix<f64>,
     pub wm: Vec<f64>,
     pub wc: Vec<f64>,
+    /// γ of the scaled symmetric set, whose points are 0, +γ e_i, −γ e_i: the sigma points
+    /// are then x and x ± γ S_i, with no product by `points` needed.
+    pub symmetric_gamma: Option<f64>,
 }
 
 impl SigmaSet {
@@ -35,7 +38,12 @@ impl SigmaSet {
         let mut wc = wm.clone();
         wm[0] = lambda / (nf + lambda);
         wc[0] = wm[0] + 1.0 - alpha * alpha + beta;
-        Ok(Self { points, wm, wc })
+        Ok(Self {
+            points,
+            wm,
+            wc,
+            symmetric_gamma: Some(gamma),
+        })
     }
 
     /// Spherical simplex set (Julier 2003): n + 2 points, W₀ free in [0, 1),
@@ -61,7 +69,12 @@ impl SigmaSet {
         let mut wm = vec![w; n + 2];
         wm[0] = w0;
         let wc = wm.clone();
-        Ok(Self { points, wm, wc })
+        Ok(Self {
+            points,
+            wm,
+            wc,
+            symmetric_gamma: None,
+        })
     }
 
     pub fn len(&self) -> usize {

@@ -93,9 +93,25 @@ impl Ukf {
             matrix_sqrt(&estimate.p, self.sqrt)
                 .map_err(|pivot| EstimateError::NotPositiveDefinite { time, what, pivot })?
         };
-        self.chi.gemm(1.0, &s, &self.set.points, 0.0);
-        for mut c in self.chi.column_iter_mut() {
-            c += &estimate.x;
+        let n = estimate.x.len();
+        match self.set.symmetric_gamma {
+            // χ₀ = x, χ_{1+j} = x + γ S_j, χ_{1+n+j} = x − γ S_j.
+            Some(gamma) if self.chi.ncols() == 2 * n + 1 => {
+                self.chi.column_mut(0).copy_from(&estimate.x);
+                for j in 0..n {
+                    for r in 0..n {
+                        let d = gamma * s[(r, j)];
+                        self.chi[(r, 1 + j)] = estimate.x[r] + d;
+                        self.chi[(r, 1 + n + j)] = estimate.x[r] - d;
+                    }
+                }
+            }
+            _ => {
+                self.chi.gemm(1.0, &s, &self.set.points, 0.0);
+                for mut c in self.chi.column_iter_mut() {
+                    c += &estimate.x;
+                }
+            }
         }
         Ok(())
     }
