@@ -359,3 +359,27 @@ fn bad_campaign_input_exits_2_and_names_the_key() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("1 ≤ K ≤ N"));
 }
+
+#[test]
+fn a_campaign_without_offsets_is_one_nominal_study_from_the_reference_hover() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = campaign_file(
+        dir.path(),
+        "nominal",
+        4.0,
+        LOOSE,
+        "samples = 3\nseed = 9\nbins = 1\ncontrollers = [\"lqr_i\"]\nfeedbacks = [\"truth\"]\n\
+         [campaign.mismatch]\nbase_mass = 0.02\nyaw_coefficient = 0.1",
+    );
+    let (exp, spec) = load(&path);
+    let trials = run_campaign(&exp, &spec, None, Some(1), &|| {}).unwrap();
+    let report = build_report(&exp, &spec, "fp", &trials);
+    assert_eq!(report.studies, vec!["nominal".to_string()]);
+    for t in &trials {
+        assert!(t.plan.offset.iter().all(|v| *v == 0.0) && t.plan.offset_size == 0.0);
+        assert!(t.plan.mismatch.base_mass != 1.0 && t.plan.mismatch.link_mass == 1.0);
+    }
+    let c = &report.curves[0];
+    assert_eq!(c.largest_offset_95, None);
+    assert_eq!(c.pooled_trials, 3, "the nominal study pools every trial");
+}

@@ -151,6 +151,7 @@ pub fn build_report(
                     layout.is_angular(*index),
                 ),
                 Study::Combined => ("-", 1.0, false),
+                Study::Nominal => ("-", 0.0, false),
             };
             curves.push(curve(
                 label.clone(),
@@ -394,6 +395,7 @@ pub fn report_text(report: &CampaignReport) -> String {
             (_, Some(d)) if c.unit == "rad/s" => format!("{d:.1} deg/s"),
             (_, Some(d)) => format!("{d:.1} deg"),
             (Some(v), None) => format!("{v:.3} {}", c.unit),
+            (None, _) if c.range == 0.0 => "-".into(),
             (None, _) => "none".into(),
         };
         let pooled = if c.pooled_trials > 0 {

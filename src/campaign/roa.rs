@@ -50,12 +50,12 @@ pub struct Curve {
     pub bins: Vec<Bin>,
     /// Largest offset (in `unit`) up to which every bin converged in ≥ 95 % of its trials:
     /// the upper edge of the last bin of the run of such bins that starts at zero. None when
-    /// even the smallest offsets fall short.
+    /// even the smallest offsets fall short, and for the nominal study (no offsets).
     pub largest_offset_95: Option<f64>,
     /// The same in degrees (degrees per second for rate channels), for angular studies.
     pub largest_offset_95_deg: Option<f64>,
-    /// All trials with offsets up to `largest_offset_95` pooled: converged / trials and the
-    /// 95 % Wilson interval.
+    /// All trials with offsets up to `largest_offset_95` (every trial of the nominal study)
+    /// pooled: converged / trials and the 95 % Wilson interval.
     pub pooled_converged: usize,
     pub pooled_trials: usize,
     pub pooled_ci_low: f64,
@@ -103,11 +103,14 @@ pub fn curve(
         .iter()
         .take_while(|b| b.trials > 0 && b.rate >= 0.95)
         .count();
-    let (pk, pn) = counts[..good]
+    // The pooled rate covers the region found, or every trial of a study without offsets.
+    let pooled_bins = if range > 0.0 { good } else { bins };
+    let (pk, pn) = counts[..pooled_bins]
         .iter()
         .fold((0, 0), |(k, n), c| (k + c.1, n + c.0));
     let (plo, phi) = wilson_interval(pk, pn, Z95);
-    let largest = (good > 0).then(|| bins_out[good - 1].hi * range);
+    // A study without offsets (range 0) has a success rate but no region to report.
+    let largest = (good > 0 && range > 0.0).then(|| bins_out[good - 1].hi * range);
     Curve {
         configuration,
         study,

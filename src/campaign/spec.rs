@@ -173,6 +173,9 @@ pub enum Study {
     /// All channels: Δx = s · range ∘ d with d uniform on the unit sphere, so s is the radius
     /// in the norm ‖Δx ⊘ range‖₂.
     Combined,
+    /// No offsets (a campaign over mismatches, references or noise only): every trial starts
+    /// at the reference hover.
+    Nominal,
 }
 
 impl Study {
@@ -180,6 +183,7 @@ impl Study {
         match self {
             Study::Channel { name, .. } => name.clone(),
             Study::Combined => "combined".into(),
+            Study::Nominal => "nominal".into(),
         }
     }
 }
@@ -395,8 +399,8 @@ impl CampaignSpec {
             }
             studies.push(Study::Combined);
         }
-        // A campaign without offsets still makes sense (mismatch or noise only): one study at
-        // the experiment's own initial state.
+        // A campaign without offsets still makes sense (mismatch or noise only): one nominal
+        // study from the reference hover (see `flown_studies`).
         let m = &raw.mismatch;
         let mismatch = MismatchRanges {
             base_mass: m.base_mass.unwrap_or(0.0),
@@ -500,10 +504,10 @@ impl CampaignSpec {
         })
     }
 
-    /// Studies actually flown: the offset studies, or one "nominal" study without offsets.
+    /// Studies actually flown: the offset studies, or one nominal study without offsets.
     pub fn flown_studies(&self) -> Vec<Study> {
         if self.studies.is_empty() {
-            vec![Study::Combined]
+            vec![Study::Nominal]
         } else {
             self.studies.clone()
         }

@@ -126,9 +126,14 @@ pub fn plan(
     let u = &points[study][sample * dims..(sample + 1) * dims];
     let nx = layout.nx();
     let n = layout.joints().len();
-    let s = u[0];
+    let study_kind = &spec.flown_studies()[study];
+    let s = if *study_kind == Study::Nominal {
+        0.0
+    } else {
+        u[0]
+    };
     let mut offset = vec![0.0; nx];
-    match &spec.flown_studies()[study] {
+    match study_kind {
         Study::Channel { index: i, .. } => {
             let sign = if u[1] < 0.5 { -1.0 } else { 1.0 };
             offset[*i] = sign * s * spec.offset_range[*i];
@@ -143,6 +148,7 @@ pub fn plan(
                 }
             }
         }
+        Study::Nominal => {}
     }
     let m = spec.mismatch.as_array();
     let f = |k: usize| 1.0 + m[k] * (2.0 * u[2 + nx + k] - 1.0);
