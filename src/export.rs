@@ -1,6 +1,7 @@
 //! CSV export of a run: one row per recorded sample with time, true state, estimate,
-//! reference, inputs and measurements, named with units in the header. Written to a
-//! temporary file and renamed when complete.
+//! reference, inputs and measurements, named with units in the header; and the atomic file
+//! writing every result file goes through (a temporary file beside the destination, renamed
+//! when complete).
 
 use crate::control::trim::InputLimits;
 use crate::experiment::Experiment;
@@ -15,9 +16,7 @@ pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io
     let limits = InputLimits::from_vehicle(&exp.plant_vehicle);
     let measured = crate::control::lqr::measured_channels(&layout);
     let est = outcome.estimation.as_ref().map(|(t, _)| t);
-    let tmp = path.with_extension(format!("csv.{}.tmp", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+    write_atomically(path, |w| {
         let mut header = vec!["time [s]".to_string()];
         let col = |prefix: &str, i: usize| {
             format!(
@@ -74,8 +73,25 @@ pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io
             }
             writeln!(w, "{}", row.join(","))?;
         }
-        w.flush()?;
         Ok(())
+    })
+}
+
+/// Writes `path` completely or not at all: `write` fills a buffered temporary file beside
+/// it, which is flushed and renamed over `path` only if every write succeeded.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "output".into());
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        write(&mut w)?;
+        w.flush()
     })();
     match result.and_then(|()| std::fs::rename(&tmp, path)) {
         Ok(()) => Ok(()),

@@ -245,21 +245,11 @@ pub fn merge_shards(
     ))
 }
 
-/// Writes `bytes` to `path` through a temporary file and a rename.
+/// Writes `bytes` to `path` completely or not at all ([`crate::export::write_atomically`]).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
-    let io = |e: std::io::Error| CampaignError::Io {
+    crate::export::write_atomically(path, |w| w.write_all(bytes)).map_err(|e| CampaignError::Io {
         path: path.to_path_buf(),
         reason: e.to_string(),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_else(|| "campaign".into());
-    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
     })
 }
 
