@@ -328,15 +328,18 @@ pub fn run_experiment_with(
             deg,
         );
     }
-    let clearance_model = crate::clearance::ClearanceModel::new(&exp.plant_vehicle);
     let wanted =
         options.clearance || c.min_arm_clearance.is_some() || c.min_ground_clearance.is_some();
-    let clearance: Vec<crate::clearance::Clearance> =
-        if wanted && clearance_model.has_arm_and_base_shapes() {
+    let clearance: Vec<crate::clearance::Clearance> = if wanted {
+        let clearance_model = crate::clearance::ClearanceModel::new(&exp.plant_vehicle);
+        if clearance_model.has_arm_and_base_shapes() {
             engine.truth.iter().map(|x| clearance_model.at(x)).collect()
         } else {
             Vec::new()
-        };
+        }
+    } else {
+        Vec::new()
+    };
     let min_arm_clearance = clearance
         .iter()
         .map(|c| c.arm_to_base)

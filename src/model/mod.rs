@@ -98,6 +98,8 @@ pub struct Model {
     bodies: Vec<BodyParams>,
     joints: Vec<JointParams>,
     rotors: Vec<RotorParams>,
+    /// kg: Σ m_k (the translation block of B).
+    total_mass: f64,
 }
 
 /// Scratch space for one model evaluation with scalar `T`. Create once with
@@ -137,7 +139,7 @@ pub struct ModelData<T: Scalar> {
 impl Model {
     /// Builds the model from the validated vehicle; `gravity` in m/s² along −Z.
     pub fn new(vehicle: &Vehicle, gravity: f64) -> Self {
-        let bodies = vehicle
+        let bodies: Vec<BodyParams> = vehicle
             .bodies
             .iter()
             .map(|b| BodyParams {
@@ -166,6 +168,7 @@ impl Model {
                 torque_per_thrust: r.torque_per_thrust(),
             })
             .collect();
+        let total_mass: f64 = bodies.iter().map(|b| b.mass).sum();
         Self {
             zeros: vec![0.0; 6 + vehicle.n_joints()],
             defects: PlantedDefects::default(),
@@ -174,6 +177,7 @@ impl Model {
             bodies,
             joints,
             rotors,
+            total_mass,
         }
     }
 
@@ -343,9 +347,8 @@ impl Model {
     fn assemble_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>) {
         let nq = self.layout.nq();
         d.mass_matrix.fill(T::zero());
-        let total: f64 = self.bodies.iter().map(|b| b.mass).sum();
         for i in 0..3 {
-            d.mass_matrix[(i, i)] = c(total);
+            d.mass_matrix[(i, i)] = c(self.total_mass);
         }
         let o = d.origin[0];
         let mut composite = Matrix3::<T>::zeros();
@@ -548,7 +551,7 @@ impl Model {
     fn solve_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>, b: &mut [T]) -> Result<(), usize> {
         let nq = self.layout.nq();
         let nr = nq - 3;
-        let inv_m: T = c(1.0 / self.bodies.iter().map(|b| b.mass).sum::<f64>());
+        let inv_m: T = c(1.0 / self.total_mass);
         let ModelData {
             mass_matrix: bm,
             schur,
@@ -637,7 +640,7 @@ impl Model {
 
     /// Linear momentum Σ m_k v_k and angular momentum about the system CoM (world frame).
     pub fn momenta(&self, d: &ModelData<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        let mass: f64 = self.bodies.iter().map(|b| b.mass).sum();
+        let mass = self.total_mass;
         let com = self
             .bodies
             .iter()
