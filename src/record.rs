@@ -31,6 +31,10 @@ fn quat(iso: &Isometry3<f64>) -> rerun::Quaternion {
     rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32])
 }
 
+fn color(c: &[u8; 4]) -> rerun::Color {
+    rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3])
+}
+
 fn translation(iso: &Isometry3<f64>) -> [f32; 3] {
     let t = iso.translation.vector;
     [t.x as f32, t.y as f32, t.z as f32]
@@ -230,10 +234,7 @@ impl Recording {
     /// Logs 2D points with one colour each (a scatter), static.
     pub fn log_points_2d(&self, entity: &str, points: &[[f64; 2]], rgba: &[[u8; 4]], radius: f32) {
         let pts: Vec<[f32; 2]> = points.iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
-        let colors: Vec<rerun::Color> = rgba
-            .iter()
-            .map(|c| rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3]))
-            .collect();
+        let colors: Vec<rerun::Color> = rgba.iter().map(color).collect();
         let _ = self.stream.log_static(
             entity.to_string(),
             &rerun::Points2D::new(pts)
@@ -248,10 +249,7 @@ impl Recording {
             .iter()
             .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
             .collect();
-        let colors: Vec<rerun::Color> = rgba
-            .iter()
-            .map(|c| rerun::Color::from_unmultiplied_rgba(c[0], c[1], c[2], c[3]))
-            .collect();
+        let colors: Vec<rerun::Color> = rgba.iter().map(color).collect();
         let _ = self.stream.log_static(
             entity.to_string(),
             &rerun::Points3D::new(pts)
@@ -265,9 +263,7 @@ impl Recording {
         let strip: Vec<[f32; 2]> = points.iter().map(|p| [p[0] as f32, p[1] as f32]).collect();
         let _ = self.stream.log_static(
             entity.to_string(),
-            &rerun::LineStrips2D::new([strip]).with_colors([rerun::Color::from_unmultiplied_rgba(
-                rgba[0], rgba[1], rgba[2], rgba[3],
-            )]),
+            &rerun::LineStrips2D::new([strip]).with_colors([color(&rgba)]),
         );
     }
 

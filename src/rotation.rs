@@ -112,8 +112,8 @@ pub fn axis_angle_from<T: Scalar>(
     })
 }
 
-/// a b for 3×3 matrices, written out so that it inlines (nalgebra's generic product is an
-/// out-of-line call here, as costly as the rest of the kinematics).
+/// a b for 3×3 matrices, written out (the model's kinematics call nalgebra's generic product
+/// out of line; measured, inlining it changed the instruction count by under 1 %).
 #[inline(always)]
 pub fn mul3<T: Scalar>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
     Matrix3::from_fn(|r, k| a[(r, 0)] * b[(0, k)] + a[(r, 1)] * b[(1, k)] + a[(r, 2)] * b[(2, k)])

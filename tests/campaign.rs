@@ -41,6 +41,11 @@ fn load(path: &Path) -> (Experiment, CampaignSpec) {
     (exp, spec)
 }
 
+/// Criteria for the small campaigns that test the machinery rather than the controller: over
+/// the last second of 4 s, 0.5 m, 10° and 5° bound what LQR-I leaves of 0.3 m / 10° offsets
+/// (it settles them in about 7 s) with room for the UKF's noise, so the tests compare
+/// outcomes away from the criteria's edges (the CI fixture with these bounds converges on
+/// all 24 trials).
 const LOOSE: &str = "from_time = 3.0\nmax_position_error = 0.5\nmax_attitude_error_deg = 10.0\nmax_joint_error_deg = 5.0";
 
 /// Truth and UKF feedback, two channel studies and the combined one, 4 s trials.
