@@ -192,7 +192,8 @@ pub fn trial_experiment(
     e.campaign = None;
     // LQR flies the experiment's weights without the integral ones; LQR-I from an LQR
     // experiment adds the default integral weights.
-    let nx = 2 * (6 + e.model_vehicle.n_joints());
+    let layout = StateLayout::new(e.model_vehicle.n_joints());
+    let nx = layout.nx();
     let q = &mut e.controller.weights.q;
     match (base.controller.kind, configuration.controller) {
         (ControllerKind::LqrI, ControllerKind::Lqr) => q.truncate(nx),
@@ -215,7 +216,6 @@ pub fn trial_experiment(
         }
     }
     // Initial state: the hover at the first reference pose (level, at rest) plus the offset.
-    let layout = StateLayout::new(e.model_vehicle.n_joints());
     let pose = &e.reference.waypoints[0].pose;
     let mut x0 = vec![0.0; layout.nx()];
     x0[..3].copy_from_slice(&pose.position);
