@@ -1,0 +1,59 @@
+//! Helpers shared by the integration tests (each test binary includes this module).
+#![allow(dead_code)]
+
+use muav_validate::experiment::{load_experiment, Experiment};
+use std::path::{Path, PathBuf};
+
+/// A path inside the crate.
+pub fn manifest(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
+}
+
+/// An experiment of `experiments/` by file name.
+pub fn experiment(name: &str) -> Experiment {
+    load_experiment(&manifest("experiments").join(name)).unwrap()
+}
+
+/// FNV-1a over 64-bit words: a digest of exact floating-point results (bit patterns), so
+/// that any change of any bit of any value changes it.
+#[derive(Clone, Copy, Debug)]
+pub struct Digest(pub u64);
+
+impl Default for Digest {
+    fn default() -> Self {
+        Self(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Digest {
+    pub fn word(&mut self, w: u64) {
+        for b in w.to_le_bytes() {
+            self.0 ^= u64::from(b);
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    pub fn f64(&mut self, v: f64) {
+        self.word(v.to_bits());
+    }
+    pub fn slice(&mut self, v: &[f64]) {
+        self.word(v.len() as u64);
+        for x in v {
+            self.f64(*x);
+        }
+    }
+    pub fn rows(&mut self, rows: &[Vec<f64>]) {
+        self.word(rows.len() as u64);
+        for r in rows {
+            self.slice(r);
+        }
+    }
+    pub fn text(&mut self, s: &str) {
+        self.word(s.len() as u64);
+        for b in s.bytes() {
+            self.word(u64::from(b));
+        }
+    }
+    pub fn hex(&self) -> String {
+        format!("{:016x}", self.0)
+    }
+}
