@@ -4,8 +4,9 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use muav_validate::control::linearize::{discretize, linearize};
-use muav_validate::control::lqr::{AugmentedSystems, ControllerKind};
+use muav_validate::control::lqr::{integrated_outputs, AugmentedSystems, ControllerKind};
 use muav_validate::control::riccati::{solve_care, solve_dare};
+use muav_validate::control::{ControlInput, Controller};
 use muav_validate::experiment::{load_experiment, Feedback};
 use muav_validate::model::Model;
 use muav_validate::run::run_experiment;
@@ -22,7 +23,7 @@ fn control(c: &mut Criterion) {
     let trim = &controller.trims()[0];
     let lin = linearize(&model, &trim.state, &trim.inputs).unwrap();
     let d = discretize(&lin.a, &lin.b, 0.01).unwrap();
-    let measured = [0usize, 1, 2, 5, 6, 7];
+    let measured = integrated_outputs(&model.layout());
     let aug = AugmentedSystems::new(&lin, &d, &measured, ControllerKind::LqrI);
     let (ac, bc, ad, bd) = (&aug.a_c, &aug.b_c, &aug.a_d, &aug.b_d);
     let q = DMatrix::from_diagonal(&DVector::from_vec(exp.controller.weights.q.clone()));
@@ -36,9 +37,18 @@ fn control(c: &mut Criterion) {
 
     let mut ctl = controller;
     let x = exp.initial_state.clone();
-    let mut u = vec![0.0; 6];
+    let reference = exp.reference.setpoint(&model.layout(), 1.0);
+    let mut u = vec![0.0; model.layout().nu()];
     c.bench_function("LQR-I controller update", |b| {
-        b.iter(|| ctl.update(black_box(1.0), black_box(&x), &mut u).unwrap())
+        b.iter(|| {
+            let input = ControlInput {
+                time: black_box(1.0),
+                state: black_box(&x),
+                disturbance: None,
+                reference: &reference,
+            };
+            ctl.update(&input, &mut u).unwrap()
+        })
     });
 
     // Truth feedback without the estimator (the paper case's UKF is benchmarked in

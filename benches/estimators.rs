@@ -3,10 +3,11 @@
 //! (≤ 0.5 s).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use muav_validate::estimate::{build_estimator, Estimate};
+use muav_validate::estimate::{build_estimator, Estimate, Measurement};
 use muav_validate::experiment::{load_experiment, Feedback};
 use muav_validate::model::Model;
 use muav_validate::run::run_experiment;
+use muav_validate::sensor::{pose::pose_channels, Sensor};
 use nalgebra::{DMatrix, DVector};
 use std::hint::black_box;
 use std::path::Path;
@@ -19,16 +20,18 @@ fn estimators(c: &mut Criterion) {
     let spec = exp.estimator.clone().unwrap();
     let x0 = DVector::from_vec(exp.initial_state.clone());
     let p0 = DMatrix::from_diagonal(&DVector::from_vec(spec.initial_variance.clone()));
-    let y: Vec<f64> = [0usize, 1, 2, 5, 6, 7]
+    let y: Vec<f64> = pose_channels(&model.layout())
         .iter()
         .map(|&i| exp.initial_state[i] + 0.01)
         .collect();
+    let mut sensors = muav_validate::run::file_sensors(&exp, &model).unwrap();
     let u = [11.0, 12.0, 11.5, 12.2, 0.1, 0.2];
     for (kind, sqrt) in muav_validate::compare::variants() {
         let mut cfg = spec.config.clone();
         cfg.kind = kind;
         cfg.sqrt = sqrt;
-        let mut f = build_estimator(&model, &cfg).unwrap();
+        let views: Vec<&dyn Sensor> = sensors.iter().map(|s| s.as_ref()).collect();
+        let mut f = build_estimator(&model, &cfg, &views).unwrap();
         let name = format!("{} predict + update (n = 16, RK4)", f.name());
         c.bench_function(&name, |b| {
             b.iter(|| {
@@ -37,7 +40,13 @@ fn estimators(c: &mut Criterion) {
                     p: p0.clone(),
                 };
                 let e = f.predict(black_box(e), &u, 0.01).unwrap();
-                f.update(e, black_box(&y), 0.01).unwrap()
+                let m = Measurement {
+                    index: 0,
+                    sensor: sensors[0].as_mut(),
+                    y: black_box(&y),
+                    inputs: &u,
+                };
+                f.update(e, m, 0.01).unwrap()
             })
         });
     }

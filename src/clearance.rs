@@ -3,7 +3,7 @@
 //! and the height of the lowest point of the vehicle above the ground plane Z = 0. An arm that
 //! sweeps through a propeller disk has zero arm clearance, whatever the controller does.
 
-use crate::sim::world_poses;
+use crate::vehicle::world_poses;
 use crate::vehicle::{Geometry, Vehicle};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 use parry3d_f64::glamx::{DQuat, DVec3};

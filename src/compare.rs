@@ -5,6 +5,7 @@
 use crate::estimate::{EstimatorKind, SqrtMethod};
 use crate::experiment::{Experiment, Feedback};
 use crate::run::{run_experiment, RunError};
+use crate::state::Group;
 use serde::Serialize;
 
 /// One estimator's results, averaged over the seeds.
@@ -65,7 +66,7 @@ pub fn compare_estimators(
             spec.seed = seed;
             e.estimator = Some(spec.clone());
             let out = run_experiment(&e, Feedback::Estimate, false)?;
-            let Some((_, m)) = &out.estimation else {
+            let Some(m) = &out.estimation else {
                 continue;
             };
             name = m.estimator.clone();
@@ -74,17 +75,13 @@ pub fn compare_estimators(
                 acc.failures += 1;
                 continue;
             }
-            let worst = |idx: &[usize]| idx.iter().map(|&i| m.rmse[i].1).fold(0.0f64, f64::max);
-            let nq = layout.nq();
-            let joints: Vec<usize> = layout.joints().collect();
-            let joint_rates: Vec<usize> = layout.joint_rates().collect();
-            let mut rates: Vec<usize> = vec![nq + 3, nq + 4, nq + 5];
-            rates.extend(joint_rates);
-            acc.sq[0] += worst(&[0, 1, 2]).powi(2);
-            acc.sq[1] += worst(&[3, 4, 5]).powi(2);
-            acc.sq[2] += worst(&joints).powi(2);
-            acc.sq[3] += worst(&[nq, nq + 1, nq + 2]).powi(2);
-            acc.sq[4] += worst(&rates).powi(2);
+            let worst = |g: Group| m.worst_rmse(&layout, g);
+            let rates = worst(Group::AttitudeRate).max(worst(Group::JointRates));
+            acc.sq[0] += worst(Group::Position).powi(2);
+            acc.sq[1] += worst(Group::Attitude).powi(2);
+            acc.sq[2] += worst(Group::Joints).powi(2);
+            acc.sq[3] += worst(Group::Velocity).powi(2);
+            acc.sq[4] += rates.powi(2);
             acc.nees += m.mean_nees;
             acc.nis += m.mean_nis;
             acc.nis_dof = m.nis_dof;

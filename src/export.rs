@@ -14,8 +14,14 @@ use std::path::Path;
 pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io::Result<()> {
     let layout = StateLayout::new(exp.plant_vehicle.n_joints());
     let limits = InputLimits::from_vehicle(&exp.plant_vehicle);
-    let measured = crate::control::lqr::measured_channels(&layout);
-    let est = outcome.estimation.as_ref().map(|(t, _)| t);
+    let est = outcome.engine.estimation.as_ref();
+    // Measurements taken at every sample (sensors at the sample rate), one column each.
+    let sensors: Vec<&crate::sim::trace::SensorTrace> = outcome
+        .engine
+        .measurements
+        .iter()
+        .filter(|m| m.time.len() == outcome.engine.time.len())
+        .collect();
     write_atomically(path, |w| {
         let mut header = vec!["time [s]".to_string()];
         let col = |prefix: &str, i: usize| {
@@ -44,8 +50,12 @@ pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io
                 .enumerate()
                 .map(|(j, n)| format!("input_{n} [{}]", if j < 4 { "N" } else { "N m" })),
         );
-        if est.is_some() {
-            header.extend(measured.iter().map(|&i| col("measured", i)));
+        for m in &sensors {
+            header.extend(
+                m.channels
+                    .iter()
+                    .map(|c| format!("measured_{} [{}]", c.name, c.unit)),
+            );
         }
         writeln!(w, "{}", header.join(","))?;
         let tr = &outcome.engine;
@@ -62,8 +72,8 @@ pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io
             }
             row.extend(tr.setpoint[k].iter().map(|v| format!("{v:e}")));
             row.extend(tr.inputs[k].iter().map(|v| format!("{v:e}")));
-            if let Some(e) = est {
-                row.extend(e.measurement[k].iter().map(|v| {
+            for m in &sensors {
+                row.extend(m.values[k].iter().map(|v| {
                     if v.is_nan() {
                         String::new()
                     } else {

@@ -1,8 +1,9 @@
-//! Closed-loop performance metrics from a [`LoopTrace`].
+//! What a run measured: closed-loop performance from a [`Trace`], estimation quality from its
+//! estimator's side, and engine-versus-model differences.
 
 use crate::control::controller::wrap_angle;
-use crate::sim::closed_loop::LoopTrace;
-use crate::state::StateLayout;
+use crate::sim::trace::Trace;
+use crate::state::{Group, StateLayout};
 use serde::Serialize;
 
 /// Per-channel tracking metrics of e(t) = x(t) − x*(t) (yaw wrapped).
@@ -40,7 +41,7 @@ pub struct RunMetrics {
 }
 
 /// Tracking error of channel `i` at sample `k`.
-pub fn tracking_error(layout: &StateLayout, trace: &LoopTrace, k: usize, i: usize) -> f64 {
+pub fn tracking_error(layout: &StateLayout, trace: &Trace, k: usize, i: usize) -> f64 {
     let e = trace.truth[k][i] - trace.setpoint[k][i];
     if i == layout.yaw() {
         wrap_angle(e)
@@ -50,12 +51,7 @@ pub fn tracking_error(layout: &StateLayout, trace: &LoopTrace, k: usize, i: usiz
 }
 
 /// Metrics of the pose channels (p, Φ, q) with the window starting at `from_time`.
-pub fn run_metrics(
-    layout: &StateLayout,
-    trace: &LoopTrace,
-    from_time: f64,
-    control_dt: f64,
-) -> RunMetrics {
+pub fn run_metrics(layout: &StateLayout, trace: &Trace, from_time: f64) -> RunMetrics {
     let nq = layout.nq();
     let n = trace.time.len();
     let mut channels = Vec::with_capacity(nq);
@@ -99,11 +95,15 @@ pub fn run_metrics(
             overshoot_percent,
         });
     }
-    let thrusts = trace.inputs.iter().flat_map(|u| u[..4].iter().copied());
+    let thrusts = trace
+        .inputs
+        .iter()
+        .flat_map(|u| u[..crate::vehicle::ROTORS].iter().copied());
     let (min_t, max_t) = thrusts.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
         (a.min(v), b.max(v))
     });
-    let saturation_time = trace.saturated.iter().filter(|s| **s).count() as f64 * control_dt;
+    let saturation_time =
+        trace.saturated.iter().filter(|s| **s).count() as f64 * trace.sample_period;
     let window: Vec<usize> = (0..n)
         .filter(|&k| trace.time[k] >= from_time - 1e-12)
         .collect();
@@ -123,20 +123,20 @@ pub fn run_metrics(
             })
             .fold(0.0f64, f64::max)
     };
-    let joints: Vec<usize> = layout.joints().collect();
+    let group = |g: Group| -> Vec<usize> { layout.group(g).collect() };
     RunMetrics {
         channels,
         peak_rotor_thrust: max_t,
         min_rotor_thrust: min_t,
         saturation_time,
-        max_position_error_in_window: max_over(&[0, 1, 2], true),
-        max_attitude_error_in_window: max_over(&[3, 4, 5], false),
-        max_joint_error_in_window: max_over(&joints, false),
+        max_position_error_in_window: max_over(&group(Group::Position), true),
+        max_attitude_error_in_window: max_over(&group(Group::Attitude), false),
+        max_joint_error_in_window: max_over(&group(Group::Joints), false),
     }
 }
 
 /// max_t |x_a − x_b| per state channel over the common length of two runs.
-pub fn max_difference(layout: &StateLayout, a: &LoopTrace, b: &LoopTrace) -> Vec<(String, f64)> {
+pub fn max_difference(layout: &StateLayout, a: &Trace, b: &Trace) -> Vec<(String, f64)> {
     (0..layout.nx())
         .map(|i| {
             let d = a
@@ -148,4 +148,107 @@ pub fn max_difference(layout: &StateLayout, a: &LoopTrace, b: &LoopTrace) -> Vec
             (layout.channel_name(i), d)
         })
         .collect()
+}
+
+/// Estimation quality of a run.
+#[derive(Clone, Debug, Serialize)]
+pub struct EstimationMetrics {
+    pub estimator: String,
+    /// s: RMSE window start
+    pub from_time: f64,
+    /// RMS of x̂ − x per state channel over the window (SI, rad)
+    pub rmse: Vec<(String, f64)>,
+    /// Mean NEES over the window and its degrees of freedom (nx)
+    pub mean_nees: f64,
+    pub nees_dof: usize,
+    /// Mean NIS over the window, mean channels per update, and the 95 % band of the mean of
+    /// that many chi-square samples (Wilson–Hilferty)
+    pub mean_nis: f64,
+    pub nis_dof: f64,
+    pub nis_band_95: (f64, f64),
+    pub nis_in_band: bool,
+    /// Smallest eigenvalue of P and largest |P − Pᵀ| over the run
+    pub min_covariance_eigenvalue: f64,
+    pub max_covariance_asymmetry: f64,
+    /// µs per predict + update (wall time, informative only)
+    pub step_micros: f64,
+    pub failure: Option<String>,
+}
+
+impl EstimationMetrics {
+    /// The largest RMSE over the channels of group `g`.
+    pub fn worst_rmse(&self, layout: &StateLayout, g: Group) -> f64 {
+        layout
+            .group(g)
+            .map(|i| self.rmse[i].1)
+            .fold(0.0f64, f64::max)
+    }
+}
+
+/// Wilson–Hilferty approximation of the chi-square quantile with k degrees of freedom at the
+/// standard-normal quantile z: k (1 − 2/(9k) + z √(2/(9k)))³ (relative error < 1e-3 for k ≥ 10).
+pub fn chi_square_quantile(k: f64, z: f64) -> f64 {
+    let a = 2.0 / (9.0 * k);
+    k * (1.0 - a + z * a.sqrt()).powi(3)
+}
+
+/// Estimation metrics of a run with a filter, window from `from_time`.
+pub fn estimation_metrics(
+    layout: &StateLayout,
+    trace: &Trace,
+    from_time: f64,
+) -> Option<EstimationMetrics> {
+    let tr = trace.estimation.as_ref()?;
+    let n = tr.estimate.len().min(trace.time.len());
+    let window: Vec<usize> = (0..n)
+        .filter(|&k| trace.time[k] >= from_time - 1e-12)
+        .collect();
+    let count = window.len().max(1) as f64;
+    let rmse = (0..layout.nx())
+        .map(|i| {
+            let ss: f64 = window
+                .iter()
+                .map(|&k| (tr.estimate[k][i] - trace.truth[k][i]).powi(2))
+                .sum();
+            (layout.channel_name(i), (ss / count).sqrt())
+        })
+        .collect();
+    // NaN when the run did not record consistency figures.
+    let mean_nees = if tr.nees.len() == trace.time.len() {
+        window.iter().map(|&k| tr.nees[k]).sum::<f64>() / count
+    } else {
+        f64::NAN
+    };
+    let nis: Vec<(f64, usize)> = window
+        .iter()
+        .filter_map(|&k| tr.nis.get(k).copied())
+        .filter(|(_, c)| *c > 0)
+        .collect();
+    let samples = nis.len().max(1) as f64;
+    let mean_nis = nis.iter().map(|(v, _)| v).sum::<f64>() / samples;
+    let total_dof: f64 = nis.iter().map(|(_, c)| *c as f64).sum();
+    let nis_dof = total_dof / samples;
+    let band = if total_dof > 0.0 {
+        (
+            chi_square_quantile(total_dof, -1.959_964) / samples,
+            chi_square_quantile(total_dof, 1.959_964) / samples,
+        )
+    } else {
+        (0.0, 0.0)
+    };
+    Some(EstimationMetrics {
+        estimator: tr.estimator.clone(),
+        from_time,
+        rmse,
+        mean_nees,
+        nees_dof: layout.nx(),
+        mean_nis,
+        nis_dof,
+        nis_band_95: band,
+        nis_in_band: mean_nis >= band.0 && mean_nis <= band.1,
+        min_covariance_eigenvalue: tr.min_eigenvalue,
+        max_covariance_asymmetry: tr.max_asymmetry,
+        step_micros: tr.step_micros,
+        failure: tr.failure.clone(),
+    })
 }

@@ -108,6 +108,8 @@ pub struct EnginePlant {
     last_yaw: f64,
     /// Extra world-frame force and torque on the base (e.g. a gust), held until changed.
     external_wrench: (Vector3<f64>, Vector3<f64>),
+    /// World-frame acceleration of the base origin over the last step.
+    base_acceleration: Vector3<f64>,
 }
 
 fn v(x: &Vector3<f64>) -> DVec3 {
@@ -263,6 +265,7 @@ impl EnginePlant {
             time: 0.0,
             last_yaw: 0.0,
             external_wrench: (Vector3::zeros(), Vector3::zeros()),
+            base_acceleration: Vector3::zeros(),
         };
         {
             let mb = plant.multibody_mut();
@@ -376,7 +379,34 @@ impl EnginePlant {
         }
         self.refresh_kinematics();
         self.last_yaw = x[5];
+        self.base_acceleration = Vector3::zeros();
         Ok(())
+    }
+
+    /// World-frame velocity of the base origin, v_com − ω × (R c_b), for base rotation `rot`.
+    fn base_origin_velocity(&self, rot: &Matrix3<f64>) -> Vector3<f64> {
+        let vel = self.multibody().generalized_velocity();
+        let v_com = Vector3::new(vel[0], vel[1], vel[2]);
+        let omega = Vector3::new(vel[3], vel[4], vel[5]);
+        v_com - omega.cross(&(rot * self.base_com))
+    }
+
+    fn base_rotation(&self) -> Matrix3<f64> {
+        let rq = self.world.bodies[self.bodies[0]].rotation();
+        let rot =
+            UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(rq.w, rq.x, rq.y, rq.z));
+        *rot.to_rotation_matrix().matrix()
+    }
+
+    /// World-frame acceleration of the base origin over the last step (m/s²): the engine's
+    /// own velocity change divided by the step, what an accelerometer at the base origin
+    /// responds to (with gravity). Zero before the first step after a [`Self::set_state`].
+    pub fn base_acceleration(&self) -> [f64; 3] {
+        [
+            self.base_acceleration.x,
+            self.base_acceleration.y,
+            self.base_acceleration.z,
+        ]
     }
 
     fn joint_angles(&self) -> Vec<f64> {
@@ -482,12 +512,16 @@ impl EnginePlant {
             self.world.bodies[child].add_torque(v(&(z * tau)), true);
             self.world.bodies[parent].add_torque(v(&(-z * tau)), true);
         }
+        let v_before = self.base_origin_velocity(&rot);
         self.world.step();
         self.time += self.config.dt;
         let mb = self.multibody();
         if mb.generalized_velocity().iter().any(|x| !x.is_finite()) {
             return Err(PlantError::Diverged { time: self.time });
         }
+        let rot_after = self.base_rotation();
+        self.base_acceleration =
+            (self.base_origin_velocity(&rot_after) - v_before) / self.config.dt;
         Ok(())
     }
 

@@ -17,6 +17,8 @@ pub enum RecordError {
     Create { path: PathBuf, reason: String },
     #[error("{}: cannot finish the recording: {reason}", path.display())]
     Finish { path: PathBuf, reason: String },
+    #[error("{}: cannot read the recording back: {reason}", path.display())]
+    Read { path: PathBuf, reason: String },
 }
 
 /// An open recording with one `sim_time` timeline.
@@ -357,4 +359,41 @@ impl Recording {
         drop(stream);
         let _ = std::fs::remove_file(&temporary);
     }
+}
+
+/// What a recording file holds, read back with rerun's own decoder.
+#[derive(Clone, Debug, Default)]
+pub struct RecordingContents {
+    /// Entity paths with data in the recording (not the blueprint), e.g. "/plots/nis".
+    pub entity_paths: std::collections::BTreeSet<String>,
+    /// Entity paths of the blueprint (the default layout), when one was sent.
+    pub blueprint_paths: std::collections::BTreeSet<String>,
+    /// Messages decoded.
+    pub messages: usize,
+}
+
+/// Decodes the recording at `path` completely (every message must decode).
+pub fn read_recording(path: &Path) -> Result<RecordingContents, RecordError> {
+    use rerun::external::re_log_encoding::rrd::Decoder;
+    use rerun::log::{Chunk, LogMsg};
+    let bad = |reason: String| RecordError::Read {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let file = std::fs::File::open(path).map_err(|e| bad(e.to_string()))?;
+    let mut out = RecordingContents::default();
+    for msg in Decoder::<LogMsg>::decode_lazy(std::io::BufReader::new(file)) {
+        let msg = msg.map_err(|e| bad(e.to_string()))?;
+        out.messages += 1;
+        if let LogMsg::ArrowMsg(store, arrow) = &msg {
+            let chunk = Chunk::from_arrow_msg(arrow).map_err(|e| bad(e.to_string()))?;
+            let entity = chunk.entity_path().to_string();
+            if store.is_blueprint() {
+                out.blueprint_paths.insert(entity);
+            } else {
+                out.entity_paths.insert(entity);
+            }
+        }
+    }
+    Ok(out)
 }

@@ -14,8 +14,8 @@
 use crate::experiment::Experiment;
 use crate::record::{RecordError, Recording};
 use crate::run::RunOutcome;
-use crate::sim::world_poses;
 use crate::state::StateLayout;
+use crate::vehicle::world_poses;
 use std::path::{Path, PathBuf};
 
 /// Writes the recording of one run to `path`, sampling every `every` recorded samples.
@@ -38,7 +38,7 @@ pub fn record_run(
     if outcome.shadow.is_some() {
         rec.log_vehicle_shapes("world/model", &exp.model_vehicle, Some([80, 220, 120, 90]));
     }
-    let estimation = outcome.estimation.as_ref().map(|(t, _)| t);
+    let estimation = outcome.engine.estimation.as_ref();
     if estimation.is_some() {
         rec.log_vehicle_shapes(
             "world/estimate",
@@ -148,7 +148,15 @@ pub fn record_run(
             if let Some((nis, _)) = est.nis.get(k) {
                 rec.log_scalar("plots/nis", *nis);
             }
-            let dropped = est.measurement[k].iter().filter(|v| v.is_nan()).count();
+            let dropped = outcome
+                .engine
+                .measurements
+                .iter()
+                .filter_map(|m| {
+                    let i = m.time.iter().position(|s| (s - t).abs() < 1e-12)?;
+                    Some(m.values[i].iter().filter(|v| v.is_nan()).count())
+                })
+                .sum::<usize>();
             if dropped > 0 {
                 rec.log_event(
                     "events",
@@ -178,7 +186,9 @@ pub fn record_run(
             "events",
             &format!(
                 "DIVERGED at t = {:.3} s: {} ({})",
-                d.time, d.channel, d.reason
+                d.time,
+                d.channel.as_deref().unwrap_or("-"),
+                d.reason
             ),
         );
     }

@@ -4,6 +4,33 @@
 
 use std::ops::Range;
 
+/// The named groups of the state, in the paper's order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Group {
+    Position,
+    Attitude,
+    Joints,
+    Velocity,
+    AttitudeRate,
+    JointRates,
+}
+
+impl Group {
+    pub const ALL: [Group; 6] = [
+        Group::Position,
+        Group::Attitude,
+        Group::Joints,
+        Group::Velocity,
+        Group::AttitudeRate,
+        Group::JointRates,
+    ];
+    /// Whether the group's channels are angles or angular rates.
+    pub fn is_angular(self) -> bool {
+        !matches!(self, Group::Position | Group::Velocity)
+    }
+}
+
 /// Index layout of the state for a vehicle with `n_joints` arm joints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StateLayout {
@@ -24,7 +51,11 @@ impl StateLayout {
     }
     /// Inputs F = [T₁ T₂ T₃ T₄ τ₁ … τ_n]: 4 + n.
     pub fn nu(&self) -> usize {
-        4 + self.n_joints
+        crate::vehicle::ROTORS + self.n_joints
+    }
+    /// Index of the input of arm joint `j` in F.
+    pub fn joint_input(&self, j: usize) -> usize {
+        crate::vehicle::ROTORS + j
     }
     pub fn position(&self) -> Range<usize> {
         0..3
@@ -50,9 +81,57 @@ impl StateLayout {
     pub fn joint_rates(&self) -> Range<usize> {
         self.nq() + 6..self.nx()
     }
+    /// Index of the roll angle φ.
+    pub fn roll(&self) -> usize {
+        3
+    }
+    /// Index of the pitch angle θ.
+    pub fn pitch(&self) -> usize {
+        4
+    }
     /// Index of the yaw angle ψ.
     pub fn yaw(&self) -> usize {
         5
+    }
+    /// Roll and pitch, the angles the divergence bound and the tilt limits act on.
+    pub fn tilt(&self) -> [usize; 2] {
+        [self.roll(), self.pitch()]
+    }
+    /// Index of arm joint `j` (0-based).
+    pub fn joint(&self, j: usize) -> usize {
+        6 + j
+    }
+    /// Index of the rate of coordinate `i` (i < nq).
+    pub fn rate_of(&self, i: usize) -> usize {
+        self.nq() + i
+    }
+    /// Index of the yaw rate ψ̇.
+    pub fn yaw_rate(&self) -> usize {
+        self.rate_of(self.yaw())
+    }
+    /// The group channel `i` belongs to.
+    pub fn group_of(&self, i: usize) -> Group {
+        let rate = i >= self.nq();
+        let k = i % self.nq();
+        match (k, rate) {
+            (0..=2, false) => Group::Position,
+            (3..=5, false) => Group::Attitude,
+            (_, false) => Group::Joints,
+            (0..=2, true) => Group::Velocity,
+            (3..=5, true) => Group::AttitudeRate,
+            (_, true) => Group::JointRates,
+        }
+    }
+    /// The indices of group `g`.
+    pub fn group(&self, g: Group) -> Range<usize> {
+        match g {
+            Group::Position => self.position(),
+            Group::Attitude => self.attitude(),
+            Group::Joints => self.joints(),
+            Group::Velocity => self.linear_velocity(),
+            Group::AttitudeRate => self.attitude_rate(),
+            Group::JointRates => self.joint_rates(),
+        }
     }
     /// Whether channel `i` is an angle or angular rate (rad, rad/s) rather than m, m/s.
     pub fn is_angular(&self, i: usize) -> bool {

@@ -2,11 +2,14 @@
 //! and determinism, dropouts, a long run, factorization failures, NIS consistency, and the
 //! paper's estimation claims over ten seeds.
 
-use muav_validate::estimate::sensors::Sensor;
 use muav_validate::estimate::{build_estimator, Estimate, EstimatorKind, SqrtMethod};
 use muav_validate::experiment::{load_experiment, Experiment, Feedback};
+use muav_validate::metrics::chi_square_quantile;
 use muav_validate::model::Model;
-use muav_validate::run::{chi_square_quantile, run_experiment, RunOutcome};
+use muav_validate::run::{run_experiment, RunOutcome};
+use muav_validate::sensor::pose::{pose_channels, PoseSensor};
+use muav_validate::sensor::{PlantSample, Sensor};
+use muav_validate::state::{Group, StateLayout};
 use nalgebra::{DMatrix, DVector};
 use std::path::Path;
 
@@ -24,28 +27,27 @@ fn with(kind: EstimatorKind, sqrt: SqrtMethod, seed: u64) -> Experiment {
     e
 }
 
-fn worst_rmse(out: &RunOutcome, idx: &[usize]) -> f64 {
-    let m = &out.estimation.as_ref().unwrap().1;
-    idx.iter().map(|&i| m.rmse[i].1).fold(0.0, f64::max)
+fn worst_rmse(out: &RunOutcome, group: Group) -> f64 {
+    let m = out.estimation.as_ref().unwrap();
+    m.worst_rmse(&StateLayout::new(2), group)
 }
 
 #[test]
 fn sensor_noise_is_seeded_and_dropouts_read_nan() {
-    let x: Vec<f64> = (0..16).map(|i| i as f64).collect();
-    let measured = vec![0, 1, 2, 5, 6, 7];
+    let layout = StateLayout::new(2);
+    let x: Vec<f64> = (0..layout.nx()).map(|i| i as f64).collect();
+    let truth = PlantSample::at_rest(0.0, &x, 9.81);
+    let measured = pose_channels(&layout);
     let noise = [1e-3, 1e-3, 1e-3, 1e-3, 1e-4, 1e-4];
-    let (mut a, mut b, mut c) = (
-        Sensor::new(measured.clone(), &noise, 0.0, 7),
-        Sensor::new(measured.clone(), &noise, 0.0, 7),
-        Sensor::new(measured.clone(), &noise, 0.0, 8),
-    );
+    let sensor = |dropout, seed| PoseSensor::new(&layout, 0.01, &noise, dropout, seed);
+    let (mut a, mut b, mut c) = (sensor(0.0, 7), sensor(0.0, 7), sensor(0.0, 8));
     let (mut ya, mut yb, mut yc) = ([0.0; 6], [0.0; 6], [0.0; 6]);
     let mut sum = [0.0; 6];
     let n = 20_000;
     for _ in 0..n {
-        a.measure(&x, &mut ya);
-        b.measure(&x, &mut yb);
-        c.measure(&x, &mut yc);
+        a.sample(&truth, &mut ya);
+        b.sample(&truth, &mut yb);
+        c.sample(&truth, &mut yc);
         assert_eq!(ya, yb, "same seed, same noise");
         assert_ne!(ya, yc, "another seed, other noise");
         for (s, (y, &i)) in sum.iter_mut().zip(ya.iter().zip(&measured)) {
@@ -60,10 +62,10 @@ fn sensor_noise_is_seeded_and_dropouts_read_nan() {
             s / n as f64
         );
     }
-    let mut d = Sensor::new(measured, &noise, 0.3, 1);
+    let mut d = sensor(0.3, 1);
     let mut lost = 0;
     for _ in 0..n {
-        d.measure(&x, &mut ya);
+        d.sample(&truth, &mut ya);
         lost += ya.iter().filter(|v| v.is_nan()).count();
     }
     let rate = lost as f64 / (6 * n) as f64;
@@ -77,15 +79,18 @@ fn sensor_noise_is_seeded_and_dropouts_read_nan() {
 fn every_estimator_tracks_the_paper_case() {
     for (kind, sqrt) in muav_validate::compare::variants() {
         let out = run_experiment(&with(kind, sqrt, 1), Feedback::Truth, false).unwrap();
-        let (tr, m) = out.estimation.as_ref().unwrap();
-        println!("{}: RMSE pos {:.3e} m, att {:.3} deg, joints {:.3} deg, NEES {:.2}, NIS {:.3}, min eig P {:.2e}", m.estimator, worst_rmse(&out, &[0, 1, 2]), worst_rmse(&out, &[3, 4, 5]).to_degrees(), worst_rmse(&out, &[6, 7]).to_degrees(), m.mean_nees, m.mean_nis, m.min_covariance_eigenvalue);
+        let (tr, m) = (
+            out.engine.estimation.as_ref().unwrap(),
+            out.estimation.as_ref().unwrap(),
+        );
+        println!("{}: RMSE pos {:.3e} m, att {:.3} deg, joints {:.3} deg, NEES {:.2}, NIS {:.3}, min eig P {:.2e}", m.estimator, worst_rmse(&out, Group::Position), worst_rmse(&out, Group::Attitude).to_degrees(), worst_rmse(&out, Group::Joints).to_degrees(), m.mean_nees, m.mean_nis, m.min_covariance_eigenvalue);
         assert!(m.failure.is_none(), "{:?}", m.failure);
-        assert!(worst_rmse(&out, &[0, 1, 2]) < 0.01);
-        assert!(worst_rmse(&out, &[3, 4, 5]) < 0.35f64.to_radians());
-        assert!(worst_rmse(&out, &[6, 7]) < 0.2f64.to_radians());
+        assert!(worst_rmse(&out, Group::Position) < 0.01);
+        assert!(worst_rmse(&out, Group::Attitude) < 0.35f64.to_radians());
+        assert!(worst_rmse(&out, Group::Joints) < 0.2f64.to_radians());
         assert!(m.min_covariance_eigenvalue > 0.0);
         assert!((4.0..8.0).contains(&m.mean_nis), "NIS {}", m.mean_nis);
-        assert_eq!(tr.estimate.len(), tr.loop_trace.time.len());
+        assert_eq!(tr.estimate.len(), out.engine.time.len());
     }
 }
 
@@ -100,19 +105,17 @@ fn same_seed_gives_identical_results_and_another_seed_other_noise() {
         .unwrap()
     };
     let (a, b, c) = (run(3), run(3), run(4));
-    let (ta, tb, tc) = (
-        &a.estimation.as_ref().unwrap().0,
-        &b.estimation.as_ref().unwrap().0,
-        &c.estimation.as_ref().unwrap().0,
+    let (ta, tb) = (
+        a.engine.estimation.as_ref().unwrap(),
+        b.engine.estimation.as_ref().unwrap(),
     );
+    let measured = |o: &RunOutcome| o.engine.measurements[0].values.clone();
     assert_eq!(ta.estimate, tb.estimate, "bit-identical estimates");
-    assert_eq!(
-        ta.loop_trace.truth, tb.loop_trace.truth,
-        "bit-identical plant"
-    );
-    assert_eq!(ta.measurement, tb.measurement);
+    assert_eq!(a.engine.truth, b.engine.truth, "bit-identical plant");
+    assert_eq!(measured(&a), measured(&b));
     assert_ne!(
-        ta.measurement[10], tc.measurement[10],
+        measured(&a)[10],
+        measured(&c)[10],
         "other seed, other noise"
     );
 }
@@ -124,16 +127,23 @@ fn dropouts_skip_channels_without_corrupting_the_estimate() {
     let mut exp = with(EstimatorKind::Ukf, SqrtMethod::Cholesky, 2);
     exp.estimator.as_mut().unwrap().dropout = 0.3;
     let out = run_experiment(&exp, Feedback::Estimate, false).unwrap();
-    let (tr, m) = out.estimation.as_ref().unwrap();
+    let (tr, m) = (
+        out.engine.estimation.as_ref().unwrap(),
+        out.estimation.as_ref().unwrap(),
+    );
     assert!(out.diverged.is_none() && m.failure.is_none());
     let partial = tr.nis.iter().filter(|(_, c)| *c < 6).count();
     let none = tr.nis.iter().filter(|(_, c)| *c == 0).count();
-    println!("dropout 30 %: {partial} partial updates, {none} with no channel; RMSE pos {:.3e} m, att {:.3} deg", worst_rmse(&out, &[0, 1, 2]), worst_rmse(&out, &[3, 4, 5]).to_degrees());
+    println!("dropout 30 %: {partial} partial updates, {none} with no channel; RMSE pos {:.3e} m, att {:.3} deg", worst_rmse(&out, Group::Position), worst_rmse(&out, Group::Attitude).to_degrees());
     assert!(partial > tr.nis.len() / 2);
-    assert!(tr.measurement.iter().flatten().any(|v| v.is_nan()));
+    assert!(out.engine.measurements[0]
+        .values
+        .iter()
+        .flatten()
+        .any(|v| v.is_nan()));
     assert!(tr.estimate.iter().flatten().all(|v| v.is_finite()));
-    assert!(worst_rmse(&out, &[0, 1, 2]) < 0.02);
-    assert!(worst_rmse(&out, &[3, 4, 5]) < 0.7f64.to_radians());
+    assert!(worst_rmse(&out, Group::Position) < 0.02);
+    assert!(worst_rmse(&out, Group::Attitude) < 0.7f64.to_radians());
 }
 
 /// 120 s with estimate feedback: P stays symmetric positive definite and the errors bounded.
@@ -143,7 +153,7 @@ fn long_run_keeps_the_covariance_positive_definite() {
     exp.duration = 120.0;
     exp.criteria.from_time = 20.0;
     let out = run_experiment(&exp, Feedback::Estimate, false).unwrap();
-    let (tr, m) = out.estimation.as_ref().unwrap();
+    let m = out.estimation.as_ref().unwrap();
     println!(
         "120 s: min eig P {:.3e}, max asymmetry {:.3e}, control window pos {:.3e} m, att {:.3} deg",
         m.min_covariance_eigenvalue,
@@ -157,7 +167,7 @@ fn long_run_keeps_the_covariance_positive_definite() {
         m.max_covariance_asymmetry == 0.0,
         "Joseph form is symmetrized every step"
     );
-    assert_eq!(tr.loop_trace.time.len(), 12_001);
+    assert_eq!(out.engine.time.len(), 12_001);
     assert!(out.metrics.max_position_error_in_window < 0.1);
     assert!(out.metrics.max_attitude_error_in_window < 5f64.to_radians());
 }
@@ -174,7 +184,9 @@ fn a_lost_covariance_is_reported_with_its_time() {
     ] {
         let mut cfg = exp.estimator.clone().unwrap().config;
         cfg.kind = kind;
-        let mut f = build_estimator(&model, &cfg).unwrap();
+        let sensors = muav_validate::run::file_sensors(&exp, &model).unwrap();
+        let views: Vec<&dyn Sensor> = sensors.iter().map(|s| s.as_ref()).collect();
+        let mut f = build_estimator(&model, &cfg, &views).unwrap();
         let mut p = DMatrix::<f64>::identity(16, 16) * 1e-4;
         p[(4, 4)] = -1e-4;
         let bad = Estimate {
@@ -210,18 +222,21 @@ fn nis_is_inside_its_95_percent_band_for_the_consistent_tuning() {
                 .iter_mut()
                 .for_each(|q| *q *= scale);
             let out = run_experiment(&exp, Feedback::Estimate, false).unwrap();
-            let (tr, m) = out.estimation.as_ref().unwrap();
+            let (tr, m) = (
+                out.engine.estimation.as_ref().unwrap(),
+                out.estimation.as_ref().unwrap(),
+            );
             for (k, (v, c)) in tr.nis.iter().enumerate() {
-                if tr.loop_trace.time[k] >= 2.0 && *c > 0 {
+                if out.engine.time[k] >= 2.0 && *c > 0 {
                     sum += v;
                     count += 1.0;
                     dof += *c as f64;
                 }
             }
             nees += m.mean_nees / 10.0;
-            pos = pos.max(worst_rmse(&out, &[0, 1, 2]));
-            att = att.max(worst_rmse(&out, &[3, 4, 5]));
-            joints = joints.max(worst_rmse(&out, &[6, 7]));
+            pos = pos.max(worst_rmse(&out, Group::Position));
+            att = att.max(worst_rmse(&out, Group::Attitude));
+            joints = joints.max(worst_rmse(&out, Group::Joints));
             cj = cj.max(out.metrics.max_joint_error_in_window);
         }
         let mean = sum / count;
@@ -276,9 +291,9 @@ fn paper_claims_hold_over_ten_seeds() {
         )
         .unwrap();
         assert!(out.diverged.is_none());
-        pos = pos.max(worst_rmse(&out, &[0, 1, 2]));
-        att = att.max(worst_rmse(&out, &[3, 4, 5]));
-        joints = joints.max(worst_rmse(&out, &[6, 7]));
+        pos = pos.max(worst_rmse(&out, Group::Position));
+        att = att.max(worst_rmse(&out, Group::Attitude));
+        joints = joints.max(worst_rmse(&out, Group::Joints));
         cpos = cpos.max(out.metrics.max_position_error_in_window);
         catt = catt.max(out.metrics.max_attitude_error_in_window);
         cj = cj.max(out.metrics.max_joint_error_in_window);

@@ -23,10 +23,12 @@ fn outcome_digest(out: &RunOutcome) -> Digest {
         d.rows(&s.truth);
         d.rows(&s.inputs);
     }
-    if let Some((tr, m)) = &out.estimation {
+    if let (Some(tr), Some(m)) = (&out.engine.estimation, &out.estimation) {
         d.rows(&tr.estimate);
         d.rows(&tr.variance);
-        d.rows(&tr.measurement);
+        for sensor in &out.engine.measurements {
+            d.rows(&sensor.values);
+        }
         for (nis, c) in &tr.nis {
             d.f64(*nis);
             d.word(*c as u64);
@@ -54,7 +56,11 @@ fn runs() -> Vec<(String, Experiment, Feedback)> {
     for f in files {
         let exp = load_experiment(&f).unwrap();
         let name = exp.name.clone();
-        out.push((format!("{name}/{:?}", exp.feedback), exp.clone(), exp.feedback));
+        out.push((
+            format!("{name}/{:?}", exp.feedback),
+            exp.clone(),
+            exp.feedback,
+        ));
         if exp.feedback == Feedback::Estimate {
             out.push((format!("{name}/Truth"), exp, Feedback::Truth));
         }
@@ -90,8 +96,16 @@ fn shipped_experiments_and_the_ci_campaign_give_the_stored_results() {
     let changed: Vec<String> = now
         .iter()
         .filter(|(k, v)| stored.get(*k) != Some(v))
-        .map(|(k, v)| format!("{k}: {} -> {v}", stored.get(k).map_or("(none)", |s| s.as_str())))
+        .map(|(k, v)| {
+            format!(
+                "{k}: {} -> {v}",
+                stored.get(k).map_or("(none)", |s| s.as_str())
+            )
+        })
         .collect();
     let missing: Vec<&String> = stored.keys().filter(|k| !now.contains_key(*k)).collect();
-    assert!(changed.is_empty() && missing.is_empty(), "results changed: {changed:?}; missing: {missing:?}");
+    assert!(
+        changed.is_empty() && missing.is_empty(),
+        "results changed: {changed:?}; missing: {missing:?}"
+    );
 }

@@ -28,6 +28,19 @@ pub fn run_campaign(
     threads: Option<usize>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<TrialResult>, CampaignError> {
+    run_campaign_with(exp, spec, &crate::run::FromFile, shard, threads, progress)
+}
+
+/// [`run_campaign`] with the caller's components (every trial builds its own from the
+/// trial's experiment).
+pub fn run_campaign_with(
+    exp: &Experiment,
+    spec: &CampaignSpec,
+    components: &dyn crate::run::Components,
+    shard: Option<Shard>,
+    threads: Option<usize>,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<TrialResult>, CampaignError> {
     let layout = crate::state::StateLayout::new(exp.model_vehicle.n_joints());
     let points = trial::study_points(spec, &layout);
     let total = spec.trial_count();
@@ -47,10 +60,12 @@ pub fn run_campaign(
         indices
             .par_iter()
             .map(|&i| {
-                let r = trial::run_trial(exp, spec, &points, i).map_err(|e| CampaignError::Trial {
-                    path: exp.source.clone(),
-                    index: i,
-                    reason: e.to_string(),
+                let r = trial::run_trial(exp, spec, &points, i, components).map_err(|e| {
+                    CampaignError::Trial {
+                        path: exp.source.clone(),
+                        index: i,
+                        reason: e.to_string(),
+                    }
                 });
                 progress();
                 r

@@ -12,8 +12,8 @@ use crate::control::controller::wrap_angle;
 use crate::control::lqr::ControllerKind;
 use crate::experiment::{Experiment, Feedback};
 use crate::metrics::tracking_error;
-use crate::run::{run_experiment_with, RunError, RunOptions};
-use crate::sim::closed_loop::LoopTrace;
+use crate::run::{run_experiment_with, Components, RunError, RunOptions};
+use crate::sim::trace::Trace;
 use crate::state::StateLayout;
 use serde::{Deserialize, Serialize};
 
@@ -252,7 +252,7 @@ pub fn trial_experiment(
 }
 
 /// Pose errors at sample `k`: |p − p*|, max |Φ − Φ*| (yaw wrapped), max |q − q*|.
-fn pose_errors(layout: &StateLayout, trace: &LoopTrace, k: usize) -> (f64, f64, f64) {
+fn pose_errors(layout: &StateLayout, trace: &Trace, k: usize) -> (f64, f64, f64) {
     let p = (0..3)
         .map(|i| tracking_error(layout, trace, k, i).powi(2))
         .sum::<f64>()
@@ -267,12 +267,13 @@ fn pose_errors(layout: &StateLayout, trace: &LoopTrace, k: usize) -> (f64, f64, 
     (p, a, q)
 }
 
-/// Flies trial `index`.
+/// Flies trial `index` with the components `components` builds.
 pub fn run_trial(
     base: &Experiment,
     spec: &CampaignSpec,
     points: &[Vec<f64>],
     index: usize,
+    components: &dyn Components,
 ) -> Result<TrialResult, RunError> {
     let layout = StateLayout::new(base.model_vehicle.n_joints());
     let plan = plan(spec, &layout, points, index);
@@ -280,8 +281,9 @@ pub fn run_trial(
     let exp = trial_experiment(base, spec, &configuration, &plan);
     let out = run_experiment_with(
         &exp,
-        configuration.feedback,
+        components,
         RunOptions {
+            feedback: configuration.feedback,
             shadow: false,
             clearance: false,
             consistency: false,
@@ -330,8 +332,8 @@ pub fn run_trial(
     Ok(TrialResult {
         outcome,
         diverged_time: out.diverged.as_ref().map(|d| d.time),
-        diverged_channel: out.diverged.as_ref().map(|d| d.channel.clone()),
-        diverged_reason: out.diverged.as_ref().map(|d| d.reason.clone()),
+        diverged_channel: out.diverged.as_ref().and_then(|d| d.channel.clone()),
+        diverged_reason: out.diverged.as_ref().map(|d| d.reason.to_string()),
         simulated: trace.time.last().copied().unwrap_or(0.0),
         final_position_error: last.0,
         final_attitude_error: last.1,

@@ -2,11 +2,12 @@
 
 use super::{print_json, Failure};
 use crate::control::lqr::LqrDesign;
+use crate::criteria::CriterionResult;
 use crate::experiment::{load_experiment, Experiment, Feedback};
 use crate::metrics::RunMetrics;
 use crate::model::Model;
-use crate::run::{run_experiment, ChannelDifference, CriterionResult, RunOutcome};
-use crate::sim::closed_loop::Divergence;
+use crate::run::{run_experiment, ChannelDifference, RunOutcome};
+use crate::sim::trace::Divergence;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
@@ -24,7 +25,7 @@ pub struct RunReport {
     /// max_t |x_engine − x_model| of the two closed loops, per state channel
     pub engine_vs_model: Vec<ChannelDifference>,
     /// Estimation quality, when the experiment has an estimator
-    pub estimation: Option<crate::run::EstimationMetrics>,
+    pub estimation: Option<crate::metrics::EstimationMetrics>,
     /// m: smallest arm-to-base (rotor disks included) and ground clearance over the run
     pub min_arm_clearance: f64,
     pub min_ground_clearance: f64,
@@ -41,7 +42,7 @@ impl RunReport {
             diverged: outcome.diverged.clone(),
             metrics: outcome.metrics.clone(),
             engine_vs_model: outcome.engine_vs_model.clone(),
-            estimation: outcome.estimation.as_ref().map(|(_, m)| m.clone()),
+            estimation: outcome.estimation.clone(),
             min_arm_clearance: outcome.min_arm_clearance,
             min_ground_clearance: outcome.min_ground_clearance,
         }
@@ -153,7 +154,10 @@ impl RunReport {
             let _ = writeln!(
                 s,
                 "  DIVERGED at t = {:.3} s: {} = {:.4} ({})",
-                d.time, d.channel, d.value, d.reason
+                d.time,
+                d.channel.as_deref().unwrap_or("-"),
+                d.value.unwrap_or(f64::NAN),
+                d.reason
             );
         }
         for c in &self.criteria {
@@ -195,7 +199,10 @@ pub(super) fn run(path: &Path, feedback: Option<Feedback>, json: bool) -> Result
         Err(Failure::Validation(match &report.diverged {
             Some(d) => format!(
                 "{}: the run diverged at t = {:.3} s ({} {})",
-                exp.name, d.time, d.channel, d.reason
+                exp.name,
+                d.time,
+                d.channel.as_deref().unwrap_or("-"),
+                d.reason
             ),
             None => format!("{}: criteria not met: {}", exp.name, failed.join(", ")),
         }))

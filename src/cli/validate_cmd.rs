@@ -11,8 +11,9 @@ use crate::model::Model;
 use crate::plant::{EnginePlant, PlantConfig};
 use crate::record::Recording;
 use crate::run::run_experiment;
-use crate::sim::{fly_constant_inputs, world_poses};
+use crate::sim::fly_constant_inputs;
 use crate::summary::VehicleSummary;
+use crate::vehicle::world_poses;
 use crate::vehicle::{Vehicle, STANDARD_GRAVITY};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -225,7 +226,9 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
             summary: match (&report.diverged, failed.is_empty()) {
                 (Some(d), _) => format!(
                     "diverged at t = {:.3} s ({} {})",
-                    d.time, d.channel, d.reason
+                    d.time,
+                    d.channel.as_deref().unwrap_or("-"),
+                    d.reason
                 ),
                 (None, true) => format!(
                     "{} criteria met ({:?} feedback); {}",
@@ -330,11 +333,12 @@ fn paper_claims(
             }
             let out = run_experiment(&e, e.feedback, false)
                 .map_err(|err| Failure::BadInput(format!("{}: {err}", exp.source.display())))?;
-            if let Some((_, m)) = &out.estimation {
-                let w = |idx: &[usize]| idx.iter().map(|&i| m.rmse[i].1).fold(0.0f64, f64::max);
-                worst[0] = worst[0].max(w(&[0, 1, 2]));
-                worst[1] = worst[1].max(w(&[3, 4, 5]));
-                worst[2] = worst[2].max(w(&[6, 7]));
+            if let Some(m) = &out.estimation {
+                let layout = crate::state::StateLayout::new(exp.model_vehicle.n_joints());
+                let w = |g| m.worst_rmse(&layout, g);
+                worst[0] = worst[0].max(w(crate::state::Group::Position));
+                worst[1] = worst[1].max(w(crate::state::Group::Attitude));
+                worst[2] = worst[2].max(w(crate::state::Group::Joints));
             }
             let m = &out.metrics;
             worst[3] = worst[3].max(m.max_attitude_error_in_window);

@@ -10,103 +10,12 @@
 //! roll control. Joint torques clip at ±effort. The integrator is frozen while any input is
 //! limited (conditional integration anti-windup).
 
-use crate::control::lqr::{
-    design_lqr, ControllerKind, DesignDomain, DesignError, LqrDesign, LqrWeights,
-};
-use crate::control::trim::{static_trim, InputLimits, Trim, TrimError};
+use crate::control::lqr::{design_lqr, ControllerKind, DesignDomain, LqrDesign, LqrWeights};
+use crate::control::trim::{static_trim, InputLimits, Trim};
+use crate::control::{ControlInput, ControlStatus, Controller, ControllerError};
 use crate::model::Model;
+use crate::reference::{Interpolation, ReferenceSchedule};
 use std::f64::consts::PI;
-
-/// A reference pose: position (m), yaw (rad), joint angles (rad); level attitude, at rest.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ReferencePose {
-    pub position: [f64; 3],
-    pub yaw: f64,
-    pub joints: Vec<f64>,
-}
-
-/// A reference pose from time `time` (s) on.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Waypoint {
-    pub time: f64,
-    pub pose: ReferencePose,
-}
-
-/// How the reference moves between waypoints.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Interpolation {
-    /// Held until the next waypoint.
-    Step,
-    /// Linear in every coordinate between waypoints: re-trimmed at every control update, with
-    /// the segment's rates as the setpoint velocities.
-    Linear,
-}
-
-/// Waypoints sorted by time; the first at t = 0.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ReferenceSchedule {
-    pub waypoints: Vec<Waypoint>,
-    pub interpolation: Interpolation,
-}
-
-impl ReferenceSchedule {
-    /// One fixed pose.
-    pub fn constant(pose: ReferencePose) -> Self {
-        Self {
-            waypoints: vec![Waypoint { time: 0.0, pose }],
-            interpolation: Interpolation::Step,
-        }
-    }
-
-    /// Index of the waypoint in force at `t`.
-    pub fn segment(&self, t: f64) -> usize {
-        self.waypoints
-            .iter()
-            .rposition(|w| w.time <= t + 1e-12)
-            .unwrap_or(0)
-    }
-
-    /// The pose at `t`.
-    pub fn pose_at(&self, t: f64) -> ReferencePose {
-        let k = self.segment(t);
-        let a = &self.waypoints[k];
-        match (self.interpolation, self.waypoints.get(k + 1)) {
-            (Interpolation::Linear, Some(b)) => {
-                let s = ((t - a.time) / (b.time - a.time)).clamp(0.0, 1.0);
-                let lerp = |x: f64, y: f64| x + s * (y - x);
-                ReferencePose {
-                    position: std::array::from_fn(|i| lerp(a.pose.position[i], b.pose.position[i])),
-                    yaw: lerp(a.pose.yaw, b.pose.yaw),
-                    joints: a
-                        .pose
-                        .joints
-                        .iter()
-                        .zip(&b.pose.joints)
-                        .map(|(x, y)| lerp(*x, *y))
-                        .collect(),
-                }
-            }
-            _ => a.pose.clone(),
-        }
-    }
-}
-
-/// Why a controller could not be built or updated.
-#[derive(Debug, thiserror::Error)]
-pub enum ControllerError {
-    #[error("reference at t = {time} s: {source}")]
-    Trim { time: f64, source: TrimError },
-    #[error("design at the reference of t = {time} s: {source}")]
-    Design { time: f64, source: DesignError },
-}
-
-/// What the controller did at one update.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct ControlStatus {
-    /// Some input was clipped to its limit.
-    pub saturated: bool,
-}
 
 /// The sampled controller.
 pub struct LqrController {
@@ -200,56 +109,47 @@ impl LqrController {
         self.dt
     }
 
-    /// The setpoint (x*, F*) last used.
-    pub fn setpoint(&self) -> (&[f64], &[f64]) {
-        (&self.x_star, &self.f_star)
-    }
-
     /// The integral state z.
     pub fn integral(&self) -> &[f64] {
         &self.integral
     }
+}
 
-    /// Computes the inputs for state `x` at time `t` into `out`, then advances the integrator.
-    pub fn update(
+impl Controller for LqrController {
+    fn name(&self) -> &str {
+        match self.kind {
+            ControllerKind::Lqr => "lqr",
+            ControllerKind::LqrI => "lqr-i",
+        }
+    }
+
+    fn period(&self) -> f64 {
+        self.dt
+    }
+
+    /// u = sat(F* − K [x − x*; z]) for the fed state, then the integrator advances. The
+    /// setpoint x* is the loop's reference; the gain is the design of the waypoint in force
+    /// and F* the trim at the reference pose (re-trimmed while a linear segment moves).
+    fn update(
         &mut self,
-        t: f64,
-        x: &[f64],
+        input: &ControlInput,
         out: &mut [f64],
     ) -> Result<ControlStatus, ControllerError> {
+        let t = input.time;
+        let x = input.state;
         let segment = self.schedule.segment(t);
+        self.x_star.copy_from_slice(input.reference);
         if self.schedule.interpolation == Interpolation::Linear
             && segment + 1 < self.schedule.waypoints.len()
         {
-            let pose = self.schedule.pose_at(t);
-            let trim = static_trim(
-                &self.model,
-                &self.limits,
-                pose.position,
-                pose.yaw,
-                &pose.joints,
-            )
-            .map_err(|source| ControllerError::Trim { time: t, source })?;
-            self.x_star.copy_from_slice(&trim.state);
-            self.f_star.copy_from_slice(&trim.inputs);
-            // The setpoint moves: its velocity is the segment's rate, so that the state
-            // feedback does not brake the motion it is asked to follow.
-            let (a, b) = (
-                &self.schedule.waypoints[segment],
-                &self.schedule.waypoints[segment + 1],
-            );
-            let span = b.time - a.time;
             let l = self.model.layout();
-            let nq = l.nq();
-            for i in 0..3 {
-                self.x_star[nq + i] = (b.pose.position[i] - a.pose.position[i]) / span;
-            }
-            self.x_star[nq + l.yaw()] = (b.pose.yaw - a.pose.yaw) / span;
-            for (j, (qa, qb)) in a.pose.joints.iter().zip(&b.pose.joints).enumerate() {
-                self.x_star[nq + 6 + j] = (qb - qa) / span;
-            }
+            let r = input.reference;
+            let position = [r[0], r[1], r[2]];
+            let joints: Vec<f64> = l.joints().map(|i| r[i]).collect();
+            let trim = static_trim(&self.model, &self.limits, position, r[l.yaw()], &joints)
+                .map_err(|source| ControllerError::Trim { time: t, source })?;
+            self.f_star.copy_from_slice(&trim.inputs);
         } else {
-            self.x_star.copy_from_slice(&self.trims[segment].state);
             self.f_star.copy_from_slice(&self.trims[segment].inputs);
         }
         let k = &self.designs[segment].k;

@@ -43,9 +43,12 @@ pub struct LqrWeights {
     pub r: Vec<f64>,
 }
 
-/// The measured channels y (indices into x): X, Y, Z, ψ, q₁ … q_n (paper eq. 34).
-pub fn measured_channels(layout: &StateLayout) -> Vec<usize> {
-    let mut idx = vec![0, 1, 2, layout.yaw()];
+/// The outputs LQR-I integrates (indices into x): X, Y, Z, ψ, q₁ … q_n, the coordinates a
+/// hover can be asked to hold (roll and pitch are set by the trim). They coincide with the
+/// paper's measured channels (eq. 34), which live with the sensors ([`crate::sensor::pose`]).
+pub fn integrated_outputs(layout: &StateLayout) -> Vec<usize> {
+    let mut idx: Vec<usize> = layout.position().collect();
+    idx.push(layout.yaw());
     idx.extend(layout.joints());
     idx
 }
@@ -99,7 +102,7 @@ pub struct LqrDesign {
     pub domain: DesignDomain,
     pub continuous: Linearization,
     pub discrete: DiscreteLinearization,
-    /// Measured channels (indices into x) integrated by LQR-I.
+    /// The outputs (indices into x) integrated by LQR-I ([`integrated_outputs`]).
     pub measured: Vec<usize>,
     /// nu × (nx [+ ny]): u = F* − K [x − x*; z].
     pub k: DMatrix<f64>,
@@ -156,7 +159,7 @@ pub fn design_lqr(
 ) -> Result<LqrDesign, DesignError> {
     let layout = model.layout();
     let (nx, nu) = (layout.nx(), layout.nu());
-    let measured = measured_channels(&layout);
+    let measured = integrated_outputs(&layout);
     let ny = measured.len();
     let na = if kind == ControllerKind::LqrI {
         nx + ny

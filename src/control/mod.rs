@@ -1,7 +1,89 @@
-//! Trim (and, later, linearization and controllers) on the analytic model.
+//! Control: trim, linearization, the Riccati solvers, the built-in LQR / LQR-I, and the
+//! plug-in trait every controller implements, [`Controller`].
+//!
+//! A controller is sampled: every [`Controller::period`] seconds the loop hands it the state
+//! it is fed (the estimate, or the truth), the estimated disturbance when the estimator has
+//! one, and the reference; it writes the inputs F = [T₁ … T₄, τ₁ … τ_n], which the loop holds
+//! until the next update (zero-order hold).
+//!
+//! ```
+//! use muav_validate::control::{ControlInput, ControlStatus, Controller, ControllerError};
+//!
+//! /// Holds a fixed set of inputs (a user's controller implements the same three methods).
+//! struct Hold(Vec<f64>);
+//!
+//! impl Controller for Hold {
+//!     fn name(&self) -> &str { "hold" }
+//!     fn period(&self) -> f64 { 0.01 }
+//!     fn update(&mut self, _: &ControlInput, out: &mut [f64]) -> Result<ControlStatus, ControllerError> {
+//!         out.copy_from_slice(&self.0);
+//!         Ok(ControlStatus::default())
+//!     }
+//! }
+//!
+//! let mut c = Hold(vec![11.6; 6]);
+//! let x = vec![0.0; 16];
+//! let mut u = vec![0.0; 6];
+//! c.update(&ControlInput { time: 0.0, state: &x, disturbance: None, reference: &x }, &mut u).unwrap();
+//! assert_eq!(u[0], 11.6);
+//! ```
 
 pub mod controller;
 pub mod linearize;
 pub mod lqr;
 pub mod riccati;
 pub mod trim;
+
+use crate::control::lqr::DesignError;
+use crate::control::trim::TrimError;
+
+/// What a controller is given at one update.
+#[derive(Clone, Copy, Debug)]
+pub struct ControlInput<'a> {
+    /// s
+    pub time: f64,
+    /// The state the controller is fed (the estimate or the truth), paper order.
+    pub state: &'a [f64],
+    /// The estimated disturbance [force (world, 3), torque (body, 3), joint torques (n)] (N,
+    /// N·m), when the estimator estimates one.
+    pub disturbance: Option<&'a [f64]>,
+    /// The setpoint state x*(t) of the reference (see [`crate::reference`]).
+    pub reference: &'a [f64],
+}
+
+/// What a controller did at one update.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlStatus {
+    /// Some input was clipped to its limit.
+    pub saturated: bool,
+}
+
+/// Why a controller could not be built or updated.
+#[derive(Debug, thiserror::Error)]
+pub enum ControllerError {
+    #[error("reference at t = {time} s: {source}")]
+    Trim { time: f64, source: TrimError },
+    #[error("design at the reference of t = {time} s: {source}")]
+    Design { time: f64, source: DesignError },
+    /// A user controller's own failure.
+    #[error("{controller} at t = {time} s: {source}")]
+    Other {
+        controller: String,
+        time: f64,
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+}
+
+/// A sampled controller (see the module documentation).
+pub trait Controller {
+    /// Short name for reports.
+    fn name(&self) -> &str;
+    /// Control period (s): a whole number of engine steps (and of estimator periods).
+    fn period(&self) -> f64;
+    /// The inputs for this update into `out` (4 + n values).
+    fn update(
+        &mut self,
+        input: &ControlInput,
+        out: &mut [f64],
+    ) -> Result<ControlStatus, ControllerError>;
+}

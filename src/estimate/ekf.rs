@@ -3,11 +3,11 @@
 //! Jacobians impractical; with AD they are one dual evaluation per column).
 
 use super::{
-    available_rows, linear_update, symmetrize, Estimate, EstimateError, Estimator, EstimatorConfig,
-    ProcessModel, UpdateInfo,
+    available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Estimate,
+    EstimateError, Estimator, EstimatorConfig, Measurement, ProcessModel, UpdateInfo,
 };
-use crate::control::lqr::measured_channels;
 use crate::model::{Model, ModelData};
+use crate::sensor::MeasurementContext;
 use nalgebra::{DMatrix, DVector};
 use num_dual::Dual64;
 
@@ -16,8 +16,9 @@ pub struct Ekf {
     model: Model,
     data: ModelData<Dual64>,
     q: Vec<f64>,
-    r: Vec<f64>,
-    measured: Vec<usize>,
+    /// R* per sensor.
+    r: Vec<Vec<f64>>,
+    zeros: Vec<f64>,
     x: Vec<Dual64>,
     u: Vec<Dual64>,
     k: [Vec<Dual64>; 4],
@@ -34,7 +35,7 @@ impl Ekf {
             data: model.data(),
             q: config.process_noise.clone(),
             r: config.measurement_noise.clone(),
-            measured: measured_channels(&model.layout()),
+            zeros: vec![0.0; model.layout().nq()],
             x: vec![z; n],
             u: vec![z; model.layout().nu()],
             k: std::array::from_fn(|_| vec![z; n]),
@@ -73,8 +74,12 @@ impl Ekf {
 }
 
 impl Estimator for Ekf {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "ekf"
+    }
+
+    fn period(&self) -> f64 {
+        self.process.dt
     }
 
     /// x⁻ = F(x, u), P⁻ = Φ P Φᵀ + Q*, Φ = ∂F/∂x exact. The position columns of Φ are the
@@ -118,14 +123,64 @@ impl Estimator for Ekf {
         })
     }
 
+    /// A selection updates in closed form (Joseph); any other measurement model through its
+    /// Jacobian by central differences (step 1e-6 relative: truncation error ~1e-12 against
+    /// the noise variances of ≥ 1e-8 a sensor has), P = P⁻ − K P_y Kᵀ symmetrized.
     fn update(
         &mut self,
         mut estimate: Estimate,
-        y: &[f64],
+        measurement: Measurement,
         time: f64,
     ) -> Result<(Estimate, UpdateInfo), EstimateError> {
-        let rows = available_rows(&self.measured, y);
-        let info = linear_update(&mut estimate, &rows, y, &self.r, time)?;
-        Ok((estimate, info))
+        check_measurement(&measurement, &self.r)?;
+        let r_star = &self.r[measurement.index];
+        let y = measurement.y;
+        if let Some(sel) = measurement.sensor.selection() {
+            let rows = available_rows(sel, y);
+            let info = linear_update(&mut estimate, &rows, y, r_star, time)?;
+            return Ok((estimate, info));
+        }
+        let rows: Vec<usize> = (0..y.len()).filter(|r| y[*r].is_finite()).collect();
+        let m = rows.len();
+        if m == 0 {
+            return Ok((estimate, UpdateInfo::NONE));
+        }
+        let n = estimate.x.len();
+        let bias = &self.zeros[..measurement.sensor.bias_states().min(self.zeros.len())];
+        let context = MeasurementContext {
+            inputs: measurement.inputs,
+            disturbance: &self.zeros,
+            bias,
+        };
+        let mut x: Vec<f64> = estimate.x.iter().copied().collect();
+        let mut h0 = vec![0.0; y.len()];
+        measurement.sensor.predict(&x, &context, &mut h0);
+        let (mut hp, mut hm) = (vec![0.0; y.len()], vec![0.0; y.len()]);
+        let mut jac = DMatrix::zeros(m, n);
+        for c in 0..n {
+            let step = 1e-6 * x[c].abs().max(1.0);
+            let keep = x[c];
+            x[c] = keep + step;
+            measurement.sensor.predict(&x, &context, &mut hp);
+            x[c] = keep - step;
+            measurement.sensor.predict(&x, &context, &mut hm);
+            x[c] = keep;
+            for (a, &r) in rows.iter().enumerate() {
+                jac[(a, c)] = (hp[r] - hm[r]) / (2.0 * step);
+            }
+        }
+        let pht = &estimate.p * jac.transpose();
+        let mut py = &jac * &pht;
+        for (a, &r) in rows.iter().enumerate() {
+            py[(a, a)] += r_star[r];
+        }
+        let nu = DVector::from_fn(m, |a, _| y[rows[a]] - h0[rows[a]]);
+        let (k, nis) = kalman_gain(py.clone(), &pht, &nu, time)?;
+        estimate.x += &k * &nu;
+        estimate.p = symmetrize(&estimate.p - &k * py * k.transpose());
+        if estimate.x.iter().any(|v| !v.is_finite()) {
+            return Err(EstimateError::NonFinite { time });
+        }
+        Ok((estimate, UpdateInfo { nis, channels: m }))
     }
 }

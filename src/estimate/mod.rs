@@ -1,26 +1,50 @@
-//! State estimation from position, yaw and joint measurements (paper section 4).
+//! State estimation (paper section 4), and the plug-in trait every estimator implements.
 //!
 //! Filters are small types behind one trait, [`Estimator`]: the estimate goes in and comes
-//! out. Every filter predicts through the same discretized analytic model (RK4 over the
-//! estimator period with the input held, paper eq. 33) and measures through the same linear
-//! y = H x + v (eq. 34, H selects X, Y, Z, ψ, q). A dropped measurement channel (NaN) is left
-//! out of that update. Covariance updates use the Joseph form
-//! P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ, which for this linear H equals the paper's eq. (46)
-//! P = P⁻ − K P_y Kᵀ (the sigma points reproduce P⁻ exactly, so P_y = H P⁻ Hᵀ + R) but keeps P
-//! symmetric positive semidefinite under rounding.
+//! out. Every built-in filter predicts through the same discretized analytic model (RK4 over
+//! the estimator period with the input held, paper eq. 33) and corrects with each sensor's
+//! measurement model ([`crate::sensor::Sensor::predict`]); for the paper's sensors that is
+//! the linear y = H x + v of eq. 34 (H selects X, Y, Z, ψ, q). A dropped measurement channel
+//! (NaN) is left out of that update. Covariance updates for a linear H use the Joseph form
+//! P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ, which equals the paper's eq. (46) P = P⁻ − K P_y Kᵀ
+//! (the sigma points reproduce P⁻ exactly, so P_y = H P⁻ Hᵀ + R) but keeps P symmetric
+//! positive semidefinite under rounding.
+//!
+//! True-state feedback is an estimator too: [`TrueState`] takes the word of a perfect
+//! full-state sensor ([`crate::sensor::full_state::FullState`]).
+//!
+//! ```
+//! use muav_validate::estimate::{Estimate, Estimator, Measurement, TrueState};
+//! use muav_validate::sensor::{full_state::FullState, PlantSample, Sensor};
+//! use muav_validate::state::StateLayout;
+//! use nalgebra::{DMatrix, DVector};
+//!
+//! let layout = StateLayout::new(2);
+//! let mut sensor = FullState::new(&layout, 0.01);
+//! let truth: Vec<f64> = (0..16).map(|i| i as f64).collect();
+//! let mut y = vec![0.0; 16];
+//! sensor.sample(&PlantSample::at_rest(0.0, &truth, 9.81), &mut y);
+//! let mut est = TrueState::new(0.01);
+//! let start = Estimate { x: DVector::zeros(16), p: DMatrix::zeros(16, 16) };
+//! let (e, _) = est
+//!     .update(start, Measurement { index: 0, sensor: &mut sensor, y: &y, inputs: &[0.0; 6] }, 0.0)
+//!     .unwrap();
+//! assert_eq!(e.x.as_slice(), truth.as_slice());
+//! ```
 
 pub mod ekf;
-pub mod sensors;
 pub mod sigma;
 pub mod srukf;
 pub mod ukf;
 
 use crate::integrate::Rk4;
 use crate::model::{Model, ModelData, ModelError};
+use crate::sensor::Sensor;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-/// A state estimate: mean and covariance.
+/// A state estimate: mean and covariance. The first nx entries are the plant state in the
+/// paper's order; an estimator may append states of its own (see [`Estimator::augmentation`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Estimate {
     pub x: DVector<f64>,
@@ -36,7 +60,65 @@ pub struct UpdateInfo {
     pub channels: usize,
 }
 
-/// Why a filter step failed, with the step's time.
+impl UpdateInfo {
+    /// An update that used no channel.
+    pub const NONE: UpdateInfo = UpdateInfo {
+        nis: 0.0,
+        channels: 0,
+    };
+}
+
+/// One sensor's measurement handed to an estimator.
+pub struct Measurement<'a> {
+    /// The sensor's index among the run's sensors (the order they were given in).
+    pub index: usize,
+    /// The sensor, whose nominal model ([`Sensor::predict`]) the filter may use.
+    pub sensor: &'a mut dyn Sensor,
+    /// The measurement (NaN for lost channels).
+    pub y: &'a [f64],
+    /// The inputs held over the current period.
+    pub inputs: &'a [f64],
+}
+
+/// The states an estimator keeps beyond the plant state, in the order they follow it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Augmentation {
+    /// Estimated disturbance components (indices into [force (world, 3), torque (body, 3),
+    /// joint torques (n)]), in state order.
+    pub disturbance: Vec<usize>,
+    /// Per sensor (by index), the number of its bias states, in state order after the
+    /// disturbance.
+    pub sensor_bias: Vec<(usize, usize)>,
+    /// Names of the extra states, for reports.
+    pub names: Vec<String>,
+}
+
+impl Augmentation {
+    /// Number of extra states.
+    pub fn len(&self) -> usize {
+        self.disturbance.len() + self.sensor_bias.iter().map(|(_, n)| n).sum::<usize>()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The sigma-point set cannot be built from its parameters.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SigmaSetError {
+    #[error("n + λ = {n_plus_lambda} must be positive (α = {alpha}, κ = {kappa})")]
+    Spread {
+        n_plus_lambda: f64,
+        alpha: f64,
+        kappa: f64,
+    },
+    #[error("simplex W0 = {0} must be in [0, 1)")]
+    SimplexWeight(f64),
+    #[error("the square-root UKF needs non-negative outer weights")]
+    NegativeOuterWeights,
+}
+
+/// Why a filter could not be built or why a step failed (with the step's time).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EstimateError {
     #[error("t = {time:.4} s: {what} is not positive definite (pivot {pivot}): the covariance lost definiteness")]
@@ -51,29 +133,93 @@ pub enum EstimateError {
     Model { time: f64, source: ModelError },
     #[error("t = {time:.4} s: the estimate became non-finite")]
     NonFinite { time: f64 },
-    #[error("{0}")]
-    Config(String),
+    #[error(transparent)]
+    SigmaSet(#[from] SigmaSetError),
+    #[error("{what} needs {expected} values, got {got}")]
+    Dimension {
+        what: String,
+        expected: usize,
+        got: usize,
+    },
 }
 
-/// A state estimator.
+/// A state estimator (see the module documentation).
 pub trait Estimator {
     /// Short name for reports ("ukf-cholesky", "ekf", …).
-    fn name(&self) -> &'static str;
-    /// Propagates the estimate over one estimator period with `inputs` held; `time` is the end
-    /// of the period (for messages).
+    fn name(&self) -> &str;
+    /// The estimator's period (s): a whole number of engine steps dividing the control period;
+    /// it predicts over one period at a time.
+    fn period(&self) -> f64;
+    /// The states it keeps beyond the plant state (none by default).
+    fn augmentation(&self) -> Augmentation {
+        Augmentation::default()
+    }
+    /// Propagates the estimate over one period with `inputs` held; `time` is the end of the
+    /// period (for messages).
     fn predict(
         &mut self,
         estimate: Estimate,
         inputs: &[f64],
         time: f64,
     ) -> Result<Estimate, EstimateError>;
-    /// Corrects with measurement `y` (NaN entries are dropped channels).
+    /// Corrects with one sensor's measurement (NaN entries are lost channels).
     fn update(
         &mut self,
         estimate: Estimate,
-        y: &[f64],
+        measurement: Measurement,
         time: f64,
     ) -> Result<(Estimate, UpdateInfo), EstimateError>;
+}
+
+/// True-state feedback as an estimator: it takes the word of a perfect full-state sensor
+/// ([`crate::sensor::full_state::FullState`]) and keeps no covariance.
+#[derive(Clone, Debug)]
+pub struct TrueState {
+    period: f64,
+}
+
+impl TrueState {
+    /// Fed every `period` seconds.
+    pub fn new(period: f64) -> Self {
+        Self { period }
+    }
+}
+
+impl Estimator for TrueState {
+    fn name(&self) -> &str {
+        "truth"
+    }
+    fn period(&self) -> f64 {
+        self.period
+    }
+    fn predict(
+        &mut self,
+        estimate: Estimate,
+        _: &[f64],
+        _: f64,
+    ) -> Result<Estimate, EstimateError> {
+        Ok(estimate)
+    }
+    fn update(
+        &mut self,
+        mut estimate: Estimate,
+        measurement: Measurement,
+        _: f64,
+    ) -> Result<(Estimate, UpdateInfo), EstimateError> {
+        let n = estimate.x.len();
+        if measurement.y.len() != n {
+            return Err(EstimateError::Dimension {
+                what: format!(
+                    "the true-state feedback's measurement ({})",
+                    measurement.sensor.name()
+                ),
+                expected: n,
+                got: measurement.y.len(),
+            });
+        }
+        estimate.x.copy_from_slice(measurement.y);
+        Ok((estimate, UpdateInfo::NONE))
+    }
 }
 
 /// Which filter.
@@ -113,8 +259,8 @@ pub struct EstimatorConfig {
     pub simplex_w0: f64,
     /// Q* diagonal (per estimator step), nx values.
     pub process_noise: Vec<f64>,
-    /// R* diagonal, ny values.
-    pub measurement_noise: Vec<f64>,
+    /// R* diagonal per sensor (in the run's sensor order), one value per channel.
+    pub measurement_noise: Vec<Vec<f64>>,
     /// Estimator period (s).
     pub dt: f64,
 }
@@ -130,11 +276,6 @@ pub fn paper_process_noise(nx: usize) -> Vec<f64> {
             _ => 1e-6,
         })
         .collect()
-}
-
-/// The paper's R*: 1e-3 for X, Y, Z, ψ and 1e-4 for each joint.
-pub fn paper_measurement_noise(ny: usize) -> Vec<f64> {
-    (0..ny).map(|i| if i < 4 { 1e-3 } else { 1e-4 }).collect()
 }
 
 /// The discretized process model: RK4 over one estimator period with the input held.
@@ -169,9 +310,10 @@ impl ProcessModel {
     }
 }
 
-/// The measured channels (indices into x) and the available rows of a measurement.
-pub fn available_rows(measured: &[usize], y: &[f64]) -> Vec<(usize, usize)> {
-    measured
+/// The available rows of a measurement through a selection: (measurement row, state index)
+/// for every channel that is not NaN.
+pub fn available_rows(selection: &[usize], y: &[f64]) -> Vec<(usize, usize)> {
+    selection
         .iter()
         .enumerate()
         .filter(|(r, _)| y[*r].is_finite())
@@ -179,7 +321,39 @@ pub fn available_rows(measured: &[usize], y: &[f64]) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// Kalman update for the linear measurement with the available rows (r, state index):
+/// Checks a measurement's length against its sensor and the filter's R*.
+pub fn check_measurement(
+    measurement: &Measurement,
+    r_star: &[Vec<f64>],
+) -> Result<(), EstimateError> {
+    let sensor = &measurement.sensor;
+    let channels = sensor.channels().len();
+    let Some(r) = r_star.get(measurement.index) else {
+        return Err(EstimateError::Dimension {
+            what: "the filter's measurement noise R* (one list per sensor)".into(),
+            expected: measurement.index + 1,
+            got: r_star.len(),
+        });
+    };
+    for (what, got) in [
+        (
+            format!("sensor '{}' measurement", sensor.name()),
+            measurement.y.len(),
+        ),
+        (format!("R* of sensor '{}'", sensor.name()), r.len()),
+    ] {
+        if got != channels {
+            return Err(EstimateError::Dimension {
+                what,
+                expected: channels,
+                got,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Kalman update for a linear measurement with the available rows (r, state index):
 /// K = P⁻ Hᵀ P_y⁻¹, P_y = H P⁻ Hᵀ + R, Joseph-form covariance. Returns the NIS.
 pub fn linear_update(
     estimate: &mut Estimate,
@@ -190,10 +364,7 @@ pub fn linear_update(
 ) -> Result<UpdateInfo, EstimateError> {
     let m = rows.len();
     if m == 0 {
-        return Ok(UpdateInfo {
-            nis: 0.0,
-            channels: 0,
-        });
+        return Ok(UpdateInfo::NONE);
     }
     let n = estimate.x.len();
     let p = &estimate.p;
@@ -258,23 +429,35 @@ pub fn symmetrize(p: DMatrix<f64>) -> DMatrix<f64> {
     (p + t) * 0.5
 }
 
-/// Builds the configured filter.
+/// Builds the configured filter for the run's sensors.
 pub fn build_estimator(
     model: &Model,
     config: &EstimatorConfig,
+    sensors: &[&dyn Sensor],
 ) -> Result<Box<dyn Estimator>, EstimateError> {
     let layout = model.layout();
     if config.process_noise.len() != layout.nx() {
-        return Err(EstimateError::Config(format!(
-            "process noise needs {} values",
-            layout.nx()
-        )));
+        return Err(EstimateError::Dimension {
+            what: "the process noise Q*".into(),
+            expected: layout.nx(),
+            got: config.process_noise.len(),
+        });
     }
-    let ny = crate::control::lqr::measured_channels(&layout).len();
-    if config.measurement_noise.len() != ny {
-        return Err(EstimateError::Config(format!(
-            "measurement noise needs {ny} values"
-        )));
+    if config.measurement_noise.len() != sensors.len() {
+        return Err(EstimateError::Dimension {
+            what: "the measurement noise R* (one list per sensor)".into(),
+            expected: sensors.len(),
+            got: config.measurement_noise.len(),
+        });
+    }
+    for (s, r) in sensors.iter().zip(&config.measurement_noise) {
+        if r.len() != s.channels().len() {
+            return Err(EstimateError::Dimension {
+                what: format!("R* of sensor '{}'", s.name()),
+                expected: s.channels().len(),
+                got: r.len(),
+            });
+        }
     }
     Ok(match config.kind {
         EstimatorKind::Ukf | EstimatorKind::UkfSimplex => Box::new(ukf::Ukf::new(model, config)?),

@@ -1,6 +1,6 @@
 //! Sigma-point sets and matrix square roots.
 
-use super::SqrtMethod;
+use super::{SigmaSetError, SqrtMethod};
 use nalgebra::{DMatrix, DVector};
 
 /// Unit sigma points σ_i (columns, in units of the square root of P) with mean and covariance
@@ -18,14 +18,20 @@ pub struct SigmaSet {
 impl SigmaSet {
     /// Scaled symmetric set (paper eq. 35): 2n + 1 points x, x ± √(n+λ) S_i, λ = α²(n+κ) − n,
     /// W₀ᵐ = λ/(n+λ), W₀ᶜ = W₀ᵐ + 1 − α² + β, Wᵢ = 1/(2(n+λ)).
-    pub fn scaled_symmetric(n: usize, alpha: f64, beta: f64, kappa: f64) -> Result<Self, String> {
+    pub fn scaled_symmetric(
+        n: usize,
+        alpha: f64,
+        beta: f64,
+        kappa: f64,
+    ) -> Result<Self, SigmaSetError> {
         let nf = n as f64;
         let lambda = alpha * alpha * (nf + kappa) - nf;
         if (nf + lambda).is_nan() || nf + lambda <= 0.0 {
-            return Err(format!(
-                "n + λ = {} must be positive (α = {alpha}, κ = {kappa})",
-                nf + lambda
-            ));
+            return Err(SigmaSetError::Spread {
+                n_plus_lambda: nf + lambda,
+                alpha,
+                kappa,
+            });
         }
         let gamma = (nf + lambda).sqrt();
         let mut points = DMatrix::zeros(n, 2 * n + 1);
@@ -49,9 +55,9 @@ impl SigmaSet {
     /// Spherical simplex set (Julier 2003): n + 2 points, W₀ free in [0, 1),
     /// Wᵢ = (1 − W₀)/(n + 1), built dimension by dimension so that every point but the centre
     /// lies on a sphere; mean and covariance are matched exactly.
-    pub fn spherical_simplex(n: usize, w0: f64) -> Result<Self, String> {
+    pub fn spherical_simplex(n: usize, w0: f64) -> Result<Self, SigmaSetError> {
         if !(0.0..1.0).contains(&w0) {
-            return Err(format!("simplex W0 = {w0} must be in [0, 1)"));
+            return Err(SigmaSetError::SimplexWeight(w0));
         }
         let w = (1.0 - w0) / (n as f64 + 1.0);
         let mut points = DMatrix::zeros(n, n + 2);

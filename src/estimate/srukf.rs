@@ -5,18 +5,21 @@
 
 use super::sigma::{cholesky_rank1, SigmaSet};
 use super::{
-    available_rows, Estimate, EstimateError, Estimator, EstimatorConfig, ProcessModel, UpdateInfo,
+    available_rows, check_measurement, Estimate, EstimateError, Estimator, EstimatorConfig,
+    Measurement, ProcessModel, SigmaSetError, UpdateInfo,
 };
-use crate::control::lqr::measured_channels;
 use crate::model::Model;
+use crate::sensor::MeasurementContext;
 use nalgebra::{DMatrix, DVector};
 
 pub struct SrUkf {
     process: ProcessModel,
     set: SigmaSet,
     q_sqrt: Vec<f64>,
-    r_sqrt: Vec<f64>,
-    measured: Vec<usize>,
+    /// √R* per sensor, and R* itself (for the dimension checks).
+    r_sqrt: Vec<Vec<f64>>,
+    r: Vec<Vec<f64>>,
+    zeros: Vec<f64>,
     /// Lower factor carried with the estimate of the last call (P = S Sᵀ).
     s: Option<DMatrix<f64>>,
     column: Vec<f64>,
@@ -25,19 +28,21 @@ pub struct SrUkf {
 impl SrUkf {
     pub fn new(model: &Model, config: &EstimatorConfig) -> Result<Self, EstimateError> {
         let n = model.layout().nx();
-        let set = SigmaSet::scaled_symmetric(n, config.alpha, config.beta, config.kappa)
-            .map_err(EstimateError::Config)?;
+        let set = SigmaSet::scaled_symmetric(n, config.alpha, config.beta, config.kappa)?;
         if set.wm[1..].iter().any(|w| *w < 0.0) {
-            return Err(EstimateError::Config(
-                "square-root UKF needs non-negative outer weights".into(),
-            ));
+            return Err(SigmaSetError::NegativeOuterWeights.into());
         }
         Ok(Self {
             process: ProcessModel::new(model, config.dt),
             set,
             q_sqrt: config.process_noise.iter().map(|v| v.sqrt()).collect(),
-            r_sqrt: config.measurement_noise.iter().map(|v| v.sqrt()).collect(),
-            measured: measured_channels(&model.layout()),
+            r_sqrt: config
+                .measurement_noise
+                .iter()
+                .map(|r| r.iter().map(|v| v.sqrt()).collect())
+                .collect(),
+            r: config.measurement_noise.clone(),
+            zeros: vec![0.0; model.layout().nq()],
             s: None,
             column: vec![0.0; n],
         })
@@ -103,8 +108,12 @@ impl SrUkf {
 }
 
 impl Estimator for SrUkf {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         "srukf"
+    }
+
+    fn period(&self) -> f64 {
+        self.process.dt
     }
 
     fn predict(
@@ -152,19 +161,22 @@ impl Estimator for SrUkf {
     fn update(
         &mut self,
         estimate: Estimate,
-        y: &[f64],
+        measurement: Measurement,
         time: f64,
     ) -> Result<(Estimate, UpdateInfo), EstimateError> {
-        let rows = available_rows(&self.measured, y);
+        check_measurement(&measurement, &self.r)?;
+        let y = measurement.y;
+        let selection = measurement.sensor.selection().map(|s| available_rows(s, y));
+        let rows: Vec<(usize, usize)> = match &selection {
+            Some(rows) => rows.clone(),
+            None => (0..y.len())
+                .filter(|r| y[*r].is_finite())
+                .map(|r| (r, usize::MAX))
+                .collect(),
+        };
         let m = rows.len();
         if m == 0 {
-            return Ok((
-                estimate,
-                UpdateInfo {
-                    nis: 0.0,
-                    channels: 0,
-                },
-            ));
+            return Ok((estimate, UpdateInfo::NONE));
         }
         let s = self.factor(&estimate.p, time)?;
         let n = estimate.x.len();
@@ -173,7 +185,28 @@ impl Estimator for SrUkf {
             c += &estimate.x;
         }
         let npts = chi.ncols();
-        let ys = DMatrix::from_fn(m, npts, |r, i| chi[(rows[r].1, i)]);
+        let ys = match &selection {
+            Some(_) => DMatrix::from_fn(m, npts, |r, i| chi[(rows[r].1, i)]),
+            None => {
+                let mut full = vec![0.0; y.len()];
+                let mut ys = DMatrix::zeros(m, npts);
+                let context = MeasurementContext {
+                    inputs: measurement.inputs,
+                    disturbance: &self.zeros,
+                    bias: &self.zeros[..measurement.sensor.bias_states().min(self.zeros.len())],
+                };
+                for i in 0..npts {
+                    self.column.copy_from_slice(chi.column(i).as_slice());
+                    measurement
+                        .sensor
+                        .predict(&self.column, &context, &mut full);
+                    for (a, &(r, _)) in rows.iter().enumerate() {
+                        ys[(a, i)] = full[r];
+                    }
+                }
+                ys
+            }
+        };
         let mut y_mean = DVector::zeros(m);
         let mut x_mean = DVector::zeros(n);
         for (i, w) in self.set.wm.iter().enumerate() {
@@ -183,7 +216,10 @@ impl Estimator for SrUkf {
         let dev = DMatrix::from_fn(m, npts - 1, |r, c| {
             self.set.wc[c + 1].sqrt() * (ys[(r, c + 1)] - y_mean[r])
         });
-        let r_sqrt: Vec<f64> = rows.iter().map(|(r, _)| self.r_sqrt[*r]).collect();
+        let r_sqrt: Vec<f64> = rows
+            .iter()
+            .map(|(r, _)| self.r_sqrt[measurement.index][*r])
+            .collect();
         let mut centre: Vec<f64> = (0..m).map(|r| ys[(r, 0)] - y_mean[r]).collect();
         let sy = Self::qr_factor(
             &dev,

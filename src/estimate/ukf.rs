@@ -3,11 +3,12 @@
 
 use super::sigma::{matrix_sqrt, SigmaSet};
 use super::{
-    available_rows, joseph_covariance, kalman_gain, Estimate, EstimateError, Estimator,
-    EstimatorConfig, EstimatorKind, ProcessModel, SqrtMethod, UpdateInfo,
+    available_rows, check_measurement, joseph_covariance, kalman_gain, symmetrize, Estimate,
+    EstimateError, Estimator, EstimatorConfig, EstimatorKind, Measurement, ProcessModel,
+    SqrtMethod, UpdateInfo,
 };
-use crate::control::lqr::measured_channels;
 use crate::model::Model;
+use crate::sensor::MeasurementContext;
 use nalgebra::{DMatrix, DVector};
 
 pub struct Ukf {
@@ -15,8 +16,10 @@ pub struct Ukf {
     set: SigmaSet,
     sqrt: SqrtMethod,
     q: Vec<f64>,
-    r: Vec<f64>,
-    measured: Vec<usize>,
+    /// R* per sensor.
+    r: Vec<Vec<f64>>,
+    /// Zero disturbance and bias for the measurement models (no augmentation here).
+    zeros: Vec<f64>,
     name: &'static str,
     /// Propagated sigma points (columns), reused between steps.
     chi: DMatrix<f64>,
@@ -44,7 +47,7 @@ impl Ukf {
                 },
             ),
         };
-        let set = set.map_err(EstimateError::Config)?;
+        let set = set?;
         let points = set.len();
         Ok(Self {
             process: ProcessModel::new(model, config.dt),
@@ -52,7 +55,7 @@ impl Ukf {
             sqrt: config.sqrt,
             q: config.process_noise.clone(),
             r: config.measurement_noise.clone(),
-            measured: measured_channels(&model.layout()),
+            zeros: vec![0.0; model.layout().nq()],
             name,
             chi: DMatrix::zeros(n, points),
             column: vec![0.0; n],
@@ -127,8 +130,12 @@ impl Ukf {
 }
 
 impl Estimator for Ukf {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> &str {
         self.name
+    }
+
+    fn period(&self) -> f64 {
+        self.process.dt
     }
 
     /// Eqs. (36)–(38) with Q* added: χ'ᵢ = F(χᵢ, u), x⁻ = Σ Wᵐ χ'ᵢ, P⁻ = Σ Wᶜ (χ' − x⁻)(χ' − x⁻)ᵀ + Q*.
@@ -195,28 +202,55 @@ impl Estimator for Ukf {
         Ok(Estimate { x, p })
     }
 
-    /// Eqs. (39)–(45) on the available channels; the covariance in Joseph form (module doc).
+    /// Eqs. (39)–(45) on the available channels. For a selection (the paper's sensors) the
+    /// covariance is updated in Joseph form (module doc); otherwise by eq. (46),
+    /// P = P⁻ − K P_y Kᵀ, symmetrized.
     fn update(
         &mut self,
         estimate: Estimate,
-        y: &[f64],
+        measurement: Measurement,
         time: f64,
     ) -> Result<(Estimate, UpdateInfo), EstimateError> {
-        let rows = available_rows(&self.measured, y);
+        check_measurement(&measurement, &self.r)?;
+        let y = measurement.y;
+        let selection = measurement.sensor.selection().map(|s| available_rows(s, y));
+        let rows: Vec<(usize, usize)> = match &selection {
+            Some(rows) => rows.clone(),
+            None => (0..y.len())
+                .filter(|r| y[*r].is_finite())
+                .map(|r| (r, usize::MAX))
+                .collect(),
+        };
         let m = rows.len();
         if m == 0 {
-            return Ok((
-                estimate,
-                UpdateInfo {
-                    nis: 0.0,
-                    channels: 0,
-                },
-            ));
+            return Ok((estimate, UpdateInfo::NONE));
         }
         self.generate(&estimate, "P⁻ (update sigma points)", time)?;
         let npts = self.chi.ncols();
-        // Eq. (40): ŷᵢ = H χᵢ.
-        let ys = DMatrix::from_fn(m, npts, |r, i| self.chi[(rows[r].1, i)]);
+        // Eq. (40): ŷᵢ = h(χᵢ) (H χᵢ for a selection).
+        let ys = match &selection {
+            Some(_) => DMatrix::from_fn(m, npts, |r, i| self.chi[(rows[r].1, i)]),
+            None => {
+                let ny = y.len();
+                let mut full = vec![0.0; ny];
+                let mut ys = DMatrix::zeros(m, npts);
+                let context = MeasurementContext {
+                    inputs: measurement.inputs,
+                    disturbance: &self.zeros,
+                    bias: &self.zeros[..measurement.sensor.bias_states().min(self.zeros.len())],
+                };
+                for i in 0..npts {
+                    self.column.copy_from_slice(self.chi.column(i).as_slice());
+                    measurement
+                        .sensor
+                        .predict(&self.column, &context, &mut full);
+                    for (a, &(r, _)) in rows.iter().enumerate() {
+                        ys[(a, i)] = full[r];
+                    }
+                }
+                ys
+            }
+        };
         let y_mean = self.mean(&ys);
         let x_mean = self.mean(&self.chi);
         let n = x_mean.len();
@@ -238,15 +272,20 @@ impl Estimator for Ukf {
                 }
             }
         }
+        let r_star = &self.r[measurement.index];
         for (c, &(r, _)) in rows.iter().enumerate() {
-            py[(c, c)] += self.r[r];
+            py[(c, c)] += r_star[r];
         }
         let nu = DVector::from_fn(m, |c, _| y[rows[c].0] - y_mean[c]);
         // Eq. (44): K = P_xy P_y⁻¹.
+        let py_nonlinear = selection.is_none().then(|| py.clone());
         let (k, nis) = kalman_gain(py, &pxy, &nu, time)?;
         let x = &estimate.x + &k * &nu;
-        // Joseph form with the linear H (equals eq. 46 here).
-        let p = joseph_covariance(&estimate.p, &k, &rows, &self.r);
+        let p = match py_nonlinear {
+            // Joseph form with the linear H (equals eq. 46 here).
+            None => joseph_covariance(&estimate.p, &k, &rows, r_star),
+            Some(py) => symmetrize(&estimate.p - &k * py * k.transpose()),
+        };
         if x.iter().any(|v| !v.is_finite()) {
             return Err(EstimateError::NonFinite { time });
         }
@@ -273,7 +312,9 @@ mod tests {
             kappa: 0.0,
             simplex_w0: 0.0,
             process_noise: crate::estimate::paper_process_noise(16),
-            measurement_noise: crate::estimate::paper_measurement_noise(6),
+            measurement_noise: vec![crate::sensor::pose::paper_measurement_noise(
+                &model.layout(),
+            )],
             dt: 0.01,
         };
         let x = DVector::from_vec(vec![

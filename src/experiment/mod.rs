@@ -7,10 +7,11 @@
 
 mod raw;
 
-use crate::control::controller::{Interpolation, ReferencePose, ReferenceSchedule, Waypoint};
-use crate::control::lqr::{measured_channels, ControllerKind, DesignDomain, LqrWeights};
+use crate::control::lqr::{integrated_outputs, ControllerKind, DesignDomain, LqrWeights};
 use crate::error::VehicleError;
 use crate::plant::PlantConfig;
+use crate::reference::{Interpolation, ReferencePose, ReferenceSchedule, Waypoint};
+use crate::sensor::pose::{paper_measurement_noise, pose_channels};
 use crate::state::StateLayout;
 use crate::vehicle::{load_urdf, Vehicle, STANDARD_GRAVITY};
 use raw::{RawExperiment, Weight};
@@ -125,10 +126,7 @@ impl Experiment {
     pub fn controller(
         &self,
         model: &crate::model::Model,
-    ) -> Result<
-        crate::control::controller::LqrController,
-        crate::control::controller::ControllerError,
-    > {
+    ) -> Result<crate::control::controller::LqrController, crate::control::ControllerError> {
         crate::control::controller::LqrController::new(
             model,
             crate::control::trim::InputLimits::from_vehicle(&self.model_vehicle),
@@ -543,7 +541,7 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
             }
         }
     }
-    debug_assert_eq!(measured_channels(&layout).len(), 4 + n);
+    debug_assert_eq!(integrated_outputs(&layout).len(), 4 + n);
     let mut rv = ctx.weight(
         "controller.r.thrust",
         rw.thrust.as_ref(),
@@ -694,13 +692,11 @@ fn estimator_spec(
     engine_dt: f64,
     duration: f64,
 ) -> Result<EstimatorSpec, ExperimentError> {
-    use crate::estimate::{
-        paper_measurement_noise, paper_process_noise, EstimatorConfig, EstimatorKind, SqrtMethod,
-    };
+    use crate::estimate::{paper_process_noise, EstimatorConfig, EstimatorKind, SqrtMethod};
     let deg = 1f64.to_radians();
     let n = layout.n_joints;
     let nx = layout.nx();
-    let ny = measured_channels(layout).len();
+    let ny = pose_channels(layout).len();
     let rate = ctx.positive("estimator.rate", e.rate.unwrap_or(1.0 / control_dt))?;
     let dt = 1.0 / rate;
     let whole = |a: f64, b: f64| {
@@ -735,7 +731,7 @@ fn estimator_spec(
     let measurement_noise = list(
         "estimator.measurement_noise",
         &e.measurement_noise,
-        paper_measurement_noise(ny),
+        paper_measurement_noise(layout),
         ny,
     )?;
     if measurement_noise.iter().any(|v| *v <= 0.0) {
@@ -853,7 +849,7 @@ fn estimator_spec(
             kappa,
             simplex_w0,
             process_noise,
-            measurement_noise,
+            measurement_noise: vec![measurement_noise],
             dt,
         },
         sensor_noise,

@@ -1,16 +1,36 @@
-//! The sampled closed loop: the plant steps at its own rate, the controller updates at the
-//! control rate and its inputs are held in between (zero-order hold). The same loop flies the
-//! engine plant and, as a shadow, the analytic model (RK4 at the engine step).
+//! The sampled closed loop, one loop for every configuration: the plant steps at its own
+//! rate; sensors sample at theirs; the estimator predicts and corrects at its period; the
+//! controller updates at the control period, fed the estimate or (true-state feedback) the
+//! truth through [`TrueState`]; inputs are held in between (zero-order hold). The same loop
+//! flies the engine plant and, as a shadow, the analytic model (RK4 at the engine step).
+//!
+//! Order within a sample at time t: read the plant; stop if it diverged; sample the sensors
+//! due; predict the estimate to t with the inputs held since the last sample and correct it
+//! with each measurement in sensor order; at a control update, feed the controller; record;
+//! step the plant to the next sample.
 
-use crate::control::controller::{ControllerError, LqrController};
+use crate::control::trim::InputLimits;
+use crate::control::{ControlInput, ControlStatus, Controller, ControllerError};
+use crate::estimate::{Estimate, EstimateError, Estimator, Measurement, TrueState, UpdateInfo};
+use crate::experiment::Feedback;
 use crate::integrate::Rk4;
 use crate::model::{Model, ModelData, ModelError};
 use crate::plant::{EnginePlant, PlantError};
+use crate::reference::ReferenceSchedule;
+use crate::sensor::full_state::FullState;
+use crate::sensor::{PlantSample, Sensor};
+use crate::sim::trace::{Divergence, DivergenceReason, EstimationTrace, SensorTrace, Trace};
 use crate::state::StateLayout;
+use nalgebra::{DMatrix, DVector};
 
 /// A plant the loop can fly.
 pub trait LoopPlant {
+    /// The state x (paper order).
     fn state(&mut self) -> Vec<f64>;
+    /// World-frame acceleration of the base origin over the last step (m/s²).
+    fn base_acceleration(&self) -> [f64; 3];
+    /// Gravity along −Z (m/s²).
+    fn gravity(&self) -> f64;
     fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError>;
     /// Plant step (s).
     fn dt(&self) -> f64;
@@ -19,6 +39,12 @@ pub trait LoopPlant {
 impl LoopPlant for EnginePlant {
     fn state(&mut self) -> Vec<f64> {
         EnginePlant::state(self)
+    }
+    fn base_acceleration(&self) -> [f64; 3] {
+        EnginePlant::base_acceleration(self)
+    }
+    fn gravity(&self) -> f64 {
+        self.config().gravity
     }
     fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError> {
         EnginePlant::step(self, inputs).map_err(LoopError::Plant)
@@ -44,7 +70,7 @@ pub struct Disturbance {
 pub struct DisturbedPlant<'a> {
     pub plant: &'a mut EnginePlant,
     pub disturbances: &'a [Disturbance],
-    pub actuator_limits: &'a crate::control::trim::InputLimits,
+    pub actuator_limits: &'a InputLimits,
     /// Scratch for the clipped inputs (no allocation per step).
     pub clipped: Vec<f64>,
 }
@@ -52,6 +78,12 @@ pub struct DisturbedPlant<'a> {
 impl LoopPlant for DisturbedPlant<'_> {
     fn state(&mut self) -> Vec<f64> {
         self.plant.state()
+    }
+    fn base_acceleration(&self) -> [f64; 3] {
+        self.plant.base_acceleration()
+    }
+    fn gravity(&self) -> f64 {
+        self.plant.config().gravity
     }
     fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError> {
         let t = self.plant.time() + 0.5 * self.plant.config().dt;
@@ -85,6 +117,7 @@ pub struct ModelPlant {
     rk: Rk4,
     x: Vec<f64>,
     dt: f64,
+    acceleration: [f64; 3],
 }
 
 impl ModelPlant {
@@ -95,6 +128,7 @@ impl ModelPlant {
             rk: Rk4::new(x0.len()),
             x: x0.to_vec(),
             dt,
+            acceleration: [0.0; 3],
         }
     }
 }
@@ -103,10 +137,20 @@ impl LoopPlant for ModelPlant {
     fn state(&mut self) -> Vec<f64> {
         self.x.clone()
     }
+    fn base_acceleration(&self) -> [f64; 3] {
+        self.acceleration
+    }
+    fn gravity(&self) -> f64 {
+        self.model.gravity()
+    }
     fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError> {
+        let v = self.model.layout().linear_velocity();
+        let before = [self.x[v.start], self.x[v.start + 1], self.x[v.start + 2]];
         self.rk
             .step(&self.model, &mut self.data, &mut self.x, inputs, self.dt)
-            .map_err(LoopError::Model)
+            .map_err(LoopError::Model)?;
+        self.acceleration = std::array::from_fn(|k| (self.x[v.start + k] - before[k]) / self.dt);
+        Ok(())
     }
     fn dt(&self) -> f64 {
         self.dt
@@ -122,297 +166,447 @@ pub enum LoopError {
     #[error("controller: {0}")]
     Controller(#[from] ControllerError),
     #[error(
-        "the control period {control_dt} s is not a whole number of plant steps of {plant_dt} s"
+        "the {what} period {period} s is not a whole number of {base} periods of {base_period} s"
     )]
-    Rates { control_dt: f64, plant_dt: f64 },
+    Rates {
+        what: String,
+        period: f64,
+        base: &'static str,
+        base_period: f64,
+    },
+    #[error("controller '{controller}' at t = {time:.4} s: input {channel} is {value}, not a finite number")]
+    NonFiniteInput {
+        controller: String,
+        time: f64,
+        channel: usize,
+        value: f64,
+    },
+    #[error("controller '{controller}' wrote {got} inputs, the vehicle takes {expected}")]
+    InputCount {
+        controller: String,
+        got: usize,
+        expected: usize,
+    },
+    #[error("sensor '{sensor}' has {got} channels in its measurement and {expected} declared")]
+    SensorChannels {
+        sensor: String,
+        got: usize,
+        expected: usize,
+    },
 }
 
-/// Where and why a run was stopped early.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct Divergence {
-    /// s
-    pub time: f64,
-    /// The first channel out of bounds.
-    pub channel: String,
-    pub value: f64,
-    pub reason: String,
+/// A filter and the estimate it starts from.
+pub struct EstimatorSetup {
+    pub estimator: Box<dyn Estimator>,
+    pub initial: Estimate,
 }
 
-/// A closed-loop run sampled at the control rate.
-#[derive(Clone, Debug, Default)]
-pub struct LoopTrace {
-    pub time: Vec<f64>,
-    /// True plant state at each control update.
-    pub truth: Vec<Vec<f64>>,
-    /// Setpoint x* in force at each update.
-    pub setpoint: Vec<Vec<f64>>,
-    /// Inputs applied from each update on.
-    pub inputs: Vec<Vec<f64>>,
-    pub saturated: Vec<bool>,
-    pub diverged: Option<Divergence>,
+/// The components a run flies with. Build the default ones from an experiment with
+/// [`crate::run::FromFile`], or supply your own.
+pub struct Flight {
+    pub controller: Box<dyn Controller>,
+    /// Every sensor on the vehicle (the estimator's, in the order it was built for).
+    pub sensors: Vec<Box<dyn Sensor>>,
+    /// The filter and its initial estimate, if one runs.
+    pub estimator: Option<EstimatorSetup>,
+    /// What the controller is fed: the filter's estimate, or the truth.
+    pub feedback: Feedback,
+    pub reference: ReferenceSchedule,
+}
+
+/// What the loop records besides the trace.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LoopOptions {
+    /// Record the estimator's consistency figures (NEES at every sample, the covariance's
+    /// smallest eigenvalue and asymmetry every 100th); campaigns that do not report them skip
+    /// them.
+    pub consistency: bool,
+}
+
+/// `period` as a whole number of `base_period`s.
+fn whole_multiple(
+    what: impl Into<String>,
+    period: f64,
+    base: &'static str,
+    base_period: f64,
+) -> Result<usize, LoopError> {
+    let ratio = period / base_period;
+    let n = ratio.round() as usize;
+    if n == 0 || (ratio - n as f64).abs() > 1e-9 * n as f64 {
+        return Err(LoopError::Rates {
+            what: what.into(),
+            period,
+            base,
+            base_period,
+        });
+    }
+    Ok(n)
 }
 
 /// Bounds beyond which a run is declared diverged: tilt beyond 80° (near the Euler
 /// singularity, and no hovering vehicle recovers from it), 1 km from the origin, or a
 /// non-finite state.
 fn divergence(layout: &StateLayout, t: f64, x: &[f64]) -> Option<Divergence> {
-    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-        return Some(Divergence {
+    let named = |i: usize, reason| {
+        Some(Divergence {
             time: t,
-            channel: layout.channel_name(i),
-            value: x[i],
-            reason: "non-finite state".into(),
-        });
+            channel: Some(layout.channel_name(i)),
+            value: Some(x[i]),
+            reason,
+        })
+    };
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return named(i, DivergenceReason::NonFinite);
     }
-    for i in [3usize, 4] {
+    for i in layout.tilt() {
         if x[i].abs() > 80f64.to_radians() {
-            return Some(Divergence {
-                time: t,
-                channel: layout.channel_name(i),
-                value: x[i],
-                reason: "tilt beyond 80°".into(),
-            });
+            return named(i, DivergenceReason::Tilt);
         }
     }
-    for (i, xi) in x.iter().enumerate().take(3) {
-        if xi.abs() > 1e3 {
-            return Some(Divergence {
-                time: t,
-                channel: layout.channel_name(i),
-                value: *xi,
-                reason: "more than 1 km from the origin".into(),
-            });
+    for i in layout.position() {
+        if x[i].abs() > 1e3 {
+            return named(i, DivergenceReason::Distance);
         }
     }
     None
 }
 
-/// Flies `plant` (already at its initial state) under `controller` for `duration` seconds.
-pub fn fly<P: LoopPlant>(
+/// The disturbance estimate in component form from the extra states of an estimate.
+fn disturbance_components(estimate: &Estimate, nx: usize, selected: &[usize], out: &mut [f64]) {
+    out.fill(0.0);
+    for (k, &c) in selected.iter().enumerate() {
+        out[c] = estimate.x[nx + k];
+    }
+}
+
+/// The estimator's running state inside the loop.
+struct Filter {
+    estimator: Box<dyn Estimator>,
+    estimate: Option<Estimate>,
+    disturbance: Vec<usize>,
+    trace: EstimationTrace,
+    busy: std::time::Duration,
+    steps: u32,
+}
+
+/// Flies `plant` (already at its initial state) with `flight` for `duration` seconds.
+pub fn fly<P: LoopPlant + ?Sized>(
     plant: &mut P,
-    controller: &mut LqrController,
+    flight: &mut Flight,
     layout: StateLayout,
     duration: f64,
-) -> Result<LoopTrace, LoopError> {
+    options: LoopOptions,
+) -> Result<Trace, LoopError> {
+    let (nx, nu) = (layout.nx(), layout.nu());
     let plant_dt = plant.dt();
-    let control_dt = controller.dt();
-    let ratio = control_dt / plant_dt;
-    let per_update = ratio.round() as usize;
-    if per_update == 0 || (ratio - per_update as f64).abs() > 1e-9 * ratio {
-        return Err(LoopError::Rates {
-            control_dt,
-            plant_dt,
-        });
+    let control_dt = flight.controller.period();
+    let tick = flight
+        .estimator
+        .as_ref()
+        .map_or(control_dt, |e| e.estimator.period());
+    let per_tick = whole_multiple("estimator", tick, "engine step", plant_dt)?;
+    let per_control = whole_multiple("control", control_dt, "estimator", tick)?;
+    let mut per_sample = Vec::with_capacity(flight.sensors.len());
+    for s in &flight.sensors {
+        per_sample.push(whole_multiple(
+            format!("sensor '{}'", s.name()),
+            s.period(),
+            "estimator",
+            tick,
+        )?);
     }
-    let updates = (duration / control_dt).round() as usize;
-    let mut trace = LoopTrace::default();
-    let mut inputs = vec![0.0; layout.nu()];
-    for k in 0..=updates {
-        let t = k as f64 * control_dt;
+    let ticks = (duration / tick).round() as usize;
+    let mut trace = Trace {
+        sample_period: tick,
+        measurements: flight
+            .sensors
+            .iter()
+            .map(|s| SensorTrace {
+                sensor: s.name().to_string(),
+                channels: s.channels().to_vec(),
+                ..Default::default()
+            })
+            .collect(),
+        ..Default::default()
+    };
+    let mut filter = flight.estimator.take().map(|setup| {
+        let EstimatorSetup { estimator, initial } = setup;
+        let aug = estimator.augmentation();
+        Filter {
+            trace: EstimationTrace {
+                estimator: estimator.name().to_string(),
+                min_eigenvalue: f64::INFINITY,
+                augmented_names: aug.names.clone(),
+                ..Default::default()
+            },
+            disturbance: aug.disturbance.clone(),
+            estimator,
+            estimate: Some(initial),
+            busy: std::time::Duration::ZERO,
+            steps: 0,
+        }
+    });
+    // True-state feedback: a perfect full-state sensor and an estimator that takes its word.
+    let mut truth_feed = (flight.feedback == Feedback::Truth).then(|| {
+        (
+            TrueState::new(control_dt),
+            FullState::new(&layout, control_dt),
+            Estimate {
+                x: DVector::zeros(nx),
+                p: DMatrix::zeros(0, 0),
+            },
+            vec![0.0; nx],
+        )
+    });
+    if flight.feedback == Feedback::Estimate && filter.is_none() {
+        return Err(LoopError::Controller(ControllerError::Other {
+            controller: flight.controller.name().to_string(),
+            time: 0.0,
+            source: "estimate feedback needs an estimator".into(),
+        }));
+    }
+    let mut y: Vec<Vec<f64>> = flight
+        .sensors
+        .iter()
+        .map(|s| vec![0.0; s.channels().len()])
+        .collect();
+    let mut sampled = vec![false; flight.sensors.len()];
+    let mut inputs = vec![0.0; nu];
+    let mut reference = vec![0.0; nx];
+    let mut disturbance = vec![0.0; layout.nq()];
+    let mut status = ControlStatus::default();
+    for k in 0..=ticks {
+        let t = k as f64 * tick;
         let x = plant.state();
         if let Some(d) = divergence(&layout, t, &x) {
             trace.diverged = Some(d);
             break;
         }
-        let status = controller.update(t, &x, &mut inputs)?;
-        trace.time.push(t);
-        trace.truth.push(x);
-        trace.setpoint.push(controller.setpoint().0.to_vec());
-        trace.inputs.push(inputs.clone());
-        trace.saturated.push(status.saturated);
-        if k == updates {
-            break;
+        let sample = PlantSample {
+            time: t,
+            state: &x,
+            base_acceleration: plant.base_acceleration(),
+            gravity: plant.gravity(),
+        };
+        for (s, sensor) in flight.sensors.iter_mut().enumerate() {
+            sampled[s] = k % per_sample[s] == 0;
+            if sampled[s] {
+                sensor.sample(&sample, &mut y[s]);
+                let expected = sensor.channels().len();
+                if y[s].len() != expected {
+                    return Err(LoopError::SensorChannels {
+                        sensor: sensor.name().to_string(),
+                        got: y[s].len(),
+                        expected,
+                    });
+                }
+                trace.measurements[s].time.push(t);
+                trace.measurements[s].values.push(y[s].clone());
+            }
         }
-        for _ in 0..per_update {
-            if let Err(e) = plant.step(&inputs) {
+        if let Some(f) = filter.as_mut() {
+            if let Err(reason) = filter_step(f, flight, &mut y, &sampled, &inputs, k, t) {
+                f.trace.failure = Some(reason.to_string());
                 trace.diverged = Some(Divergence {
                     time: t,
-                    channel: "-".into(),
-                    value: f64::NAN,
-                    reason: e.to_string(),
+                    channel: None,
+                    value: None,
+                    reason: DivergenceReason::Estimator(reason.to_string()),
                 });
-                return Ok(trace);
+                break;
             }
+            let e = f
+                .estimate
+                .as_ref()
+                .expect("a filter step that succeeded left an estimate");
+            record_estimate(
+                &mut f.trace,
+                e,
+                &x,
+                nx,
+                options.consistency,
+                k == ticks || k % 100 == 0,
+            );
         }
-    }
-    Ok(trace)
-}
-
-/// The estimator side of a run: the filter, its sensor and its initial estimate.
-pub struct EstimationSetup {
-    pub estimator: Box<dyn crate::estimate::Estimator>,
-    pub sensor: crate::estimate::sensors::Sensor,
-    pub initial: crate::estimate::Estimate,
-    /// Estimator period (s): a whole number of plant steps, dividing the control period.
-    pub dt: f64,
-    /// Feed the controller the estimate (true) or the true state (false).
-    pub feedback_estimate: bool,
-    /// Record the consistency figures (NEES at every update, the covariance's smallest
-    /// eigenvalue and asymmetry every 100th); campaigns that do not report them skip them.
-    pub consistency: bool,
-}
-
-/// A run with a state estimator, sampled at the estimator rate.
-#[derive(Clone, Debug, Default)]
-pub struct EstimatedTrace {
-    /// Time, truth, setpoint (at the last control update), inputs, saturation.
-    pub loop_trace: LoopTrace,
-    /// Estimate after each update.
-    pub estimate: Vec<Vec<f64>>,
-    /// Diagonal of P after each update.
-    pub variance: Vec<Vec<f64>>,
-    /// Measurement (NaN for dropped channels).
-    pub measurement: Vec<Vec<f64>>,
-    /// NIS and channels used at each update.
-    pub nis: Vec<(f64, usize)>,
-    /// NEES (x̂ − x)ᵀ P⁻¹ (x̂ − x) at each update.
-    pub nees: Vec<f64>,
-    /// Smallest eigenvalue of P and |P − Pᵀ|max seen over the run.
-    pub min_eigenvalue: f64,
-    pub max_asymmetry: f64,
-    /// Why the estimator stopped, if it failed.
-    pub estimator_failure: Option<String>,
-    pub estimator: &'static str,
-    /// Mean wall time per predict + update (µs).
-    pub step_micros: f64,
-}
-
-/// Flies `plant` under `controller` with the estimator in the loop.
-pub fn fly_estimated<P: LoopPlant>(
-    plant: &mut P,
-    controller: &mut LqrController,
-    mut setup: EstimationSetup,
-    layout: StateLayout,
-    duration: f64,
-) -> Result<EstimatedTrace, LoopError> {
-    let plant_dt = plant.dt();
-    let control_dt = controller.dt();
-    let per_tick = (setup.dt / plant_dt).round() as usize;
-    let ticks_per_control = (control_dt / setup.dt).round() as usize;
-    if per_tick == 0 || ((setup.dt / plant_dt) - per_tick as f64).abs() > 1e-9 * per_tick as f64 {
-        return Err(LoopError::Rates {
-            control_dt: setup.dt,
-            plant_dt,
-        });
-    }
-    if ticks_per_control == 0
-        || ((control_dt / setup.dt) - ticks_per_control as f64).abs()
-            > 1e-9 * ticks_per_control as f64
-    {
-        return Err(LoopError::Rates {
-            control_dt,
-            plant_dt: setup.dt,
-        });
-    }
-    let ticks = (duration / setup.dt).round() as usize;
-    let ny = crate::control::lqr::measured_channels(&layout).len();
-    let mut out = EstimatedTrace {
-        min_eigenvalue: f64::INFINITY,
-        estimator: setup.estimator.name(),
-        ..Default::default()
-    };
-    let mut y = vec![0.0; ny];
-    let mut inputs = vec![0.0; layout.nu()];
-    let mut status = crate::control::controller::ControlStatus::default();
-    let mut est = Some(setup.initial.clone());
-    let mut busy = std::time::Duration::ZERO;
-    let mut steps = 0u32;
-    for k in 0..=ticks {
-        let t = k as f64 * setup.dt;
-        let x = plant.state();
-        if let Some(d) = divergence(&layout, t, &x) {
-            out.loop_trace.diverged = Some(d);
-            break;
-        }
-        setup.sensor.measure(&x, &mut y);
-        // Predict over the last period with the held input, then update.
-        if let Some(e) = est.take() {
-            let started = std::time::Instant::now();
-            let result = if k == 0 {
-                Ok(e)
-            } else {
-                setup.estimator.predict(e, &inputs, t)
-            }
-            .and_then(|e| setup.estimator.update(e, &y, t));
-            busy += started.elapsed();
-            steps += 1;
-            match result {
-                Ok((e, info)) => {
-                    out.nis.push((info.nis, info.channels));
-                    est = Some(e);
+        if k % per_control == 0 {
+            flight.reference.setpoint_into(&layout, t, &mut reference);
+            let has_disturbance =
+                truth_feed.is_none() && filter.as_ref().is_some_and(|f| !f.disturbance.is_empty());
+            let fed: &[f64] = match (&mut truth_feed, &filter) {
+                (Some((feed, sensor, estimate, truth)), _) => {
+                    sensor.sample(&sample, truth);
+                    let taken = std::mem::replace(
+                        estimate,
+                        Estimate {
+                            x: DVector::zeros(0),
+                            p: DMatrix::zeros(0, 0),
+                        },
+                    );
+                    let m = Measurement {
+                        index: 0,
+                        sensor,
+                        y: truth,
+                        inputs: &inputs,
+                    };
+                    let (e, _) = feed
+                        .update(taken, m, t)
+                        .map_err(|e| ControllerError::Other {
+                            controller: "true-state feedback".into(),
+                            time: t,
+                            source: Box::new(e),
+                        })?;
+                    *estimate = e;
+                    estimate.x.as_slice()
                 }
-                Err(err) => out.estimator_failure = Some(err.to_string()),
-            }
-        }
-        let Some(e) = est.as_ref() else {
-            out.loop_trace.diverged = Some(Divergence {
-                time: t,
-                channel: "-".into(),
-                value: f64::NAN,
-                reason: format!(
-                    "estimator failed: {}",
-                    out.estimator_failure.clone().unwrap_or_default()
-                ),
-            });
-            break;
-        };
-        if setup.consistency {
-            // Consistency bookkeeping.
-            let err = DVectorF::from_fn(x.len(), |i, _| e.x[i] - x[i]);
-            let nees =
-                e.p.clone()
-                    .cholesky()
-                    .map(|c| err.dot(&c.solve(&err)))
-                    .unwrap_or(f64::INFINITY);
-            // Definiteness is checked at every update by the NEES Cholesky above (a failure gives
-            // an infinite NEES, and the filter itself fails at its next factorization); the
-            // smallest eigenvalue and the asymmetry are sampled every
-            // 100th update (an eigen-decomposition costs as much as a fifth of a filter step).
-            if k % 100 == 0 || k == ticks {
-                let eig = e.p.clone().symmetric_eigen().eigenvalues.min();
-                out.min_eigenvalue = out.min_eigenvalue.min(eig);
-                out.max_asymmetry = out.max_asymmetry.max((&e.p - e.p.transpose()).amax());
-            }
-            out.nees.push(nees);
-        }
-        out.estimate.push(e.x.iter().copied().collect());
-        out.variance.push(e.p.diagonal().iter().copied().collect());
-        out.measurement.push(y.clone());
-        if k % ticks_per_control == 0 {
-            let fed: Vec<f64> = if setup.feedback_estimate {
-                e.x.iter().copied().collect()
-            } else {
-                x.clone()
+                (None, Some(f)) => {
+                    let e = f.estimate.as_ref().expect("the filter has an estimate");
+                    disturbance_components(e, nx, &f.disturbance, &mut disturbance);
+                    &e.x.as_slice()[..nx]
+                }
+                (None, None) => unreachable!("estimate feedback without a filter is refused above"),
             };
-            status = controller.update(t, &fed, &mut inputs)?;
+            let input = ControlInput {
+                time: t,
+                state: fed,
+                disturbance: has_disturbance.then_some(disturbance.as_slice()),
+                reference: &reference,
+            };
+            status = flight.controller.update(&input, &mut inputs)?;
+            check_inputs(flight.controller.as_ref(), t, &inputs, nu)?;
         }
-        let lt = &mut out.loop_trace;
-        lt.time.push(t);
-        lt.truth.push(x);
-        lt.setpoint.push(controller.setpoint().0.to_vec());
-        lt.inputs.push(inputs.clone());
-        lt.saturated.push(status.saturated);
+        trace.time.push(t);
+        trace.truth.push(x);
+        trace.setpoint.push(reference.clone());
+        trace.inputs.push(inputs.clone());
+        trace.saturated.push(status.saturated);
         if k == ticks {
             break;
         }
         for _ in 0..per_tick {
             if let Err(e) = plant.step(&inputs) {
-                out.loop_trace.diverged = Some(Divergence {
+                trace.diverged = Some(Divergence {
                     time: t,
-                    channel: "-".into(),
-                    value: f64::NAN,
-                    reason: e.to_string(),
+                    channel: None,
+                    value: None,
+                    reason: DivergenceReason::Plant(e.to_string()),
                 });
-                return Ok(out);
+                return Ok(finish(trace, filter));
             }
         }
     }
-    out.step_micros = if steps > 0 {
-        busy.as_secs_f64() * 1e6 / steps as f64
-    } else {
-        0.0
-    };
-    Ok(out)
+    Ok(finish(trace, filter))
 }
 
-type DVectorF = nalgebra::DVector<f64>;
+fn check_inputs(
+    controller: &dyn Controller,
+    time: f64,
+    inputs: &[f64],
+    nu: usize,
+) -> Result<(), LoopError> {
+    if inputs.len() != nu {
+        return Err(LoopError::InputCount {
+            controller: controller.name().to_string(),
+            got: inputs.len(),
+            expected: nu,
+        });
+    }
+    if let Some(channel) = inputs.iter().position(|v| !v.is_finite()) {
+        return Err(LoopError::NonFiniteInput {
+            controller: controller.name().to_string(),
+            time,
+            channel,
+            value: inputs[channel],
+        });
+    }
+    Ok(())
+}
+
+/// Predicts the filter to `t` (from the second sample on) and corrects it with every
+/// measurement taken at this sample, in sensor order.
+fn filter_step(
+    f: &mut Filter,
+    flight: &mut Flight,
+    y: &mut [Vec<f64>],
+    sampled: &[bool],
+    inputs: &[f64],
+    k: usize,
+    t: f64,
+) -> Result<(), EstimateError> {
+    let Some(mut e) = f.estimate.take() else {
+        unreachable!("the loop stops when the filter fails");
+    };
+    let started = std::time::Instant::now();
+    if k > 0 {
+        e = f.estimator.predict(e, inputs, t)?;
+    }
+    let mut total = UpdateInfo::NONE;
+    for (s, sensor) in flight.sensors.iter_mut().enumerate() {
+        if !sampled[s] {
+            continue;
+        }
+        let m = Measurement {
+            index: s,
+            sensor: sensor.as_mut(),
+            y: &y[s],
+            inputs,
+        };
+        let (next, info) = f.estimator.update(e, m, t)?;
+        e = next;
+        total.nis += info.nis;
+        total.channels += info.channels;
+    }
+    f.busy += started.elapsed();
+    f.steps += 1;
+    f.trace.nis.push((total.nis, total.channels));
+    f.estimate = Some(e);
+    Ok(())
+}
+
+/// Records the estimate of one sample (and the consistency figures when asked; the
+/// eigenvalue and asymmetry only when `full`).
+fn record_estimate(
+    tr: &mut EstimationTrace,
+    e: &Estimate,
+    x: &[f64],
+    nx: usize,
+    consistency: bool,
+    full: bool,
+) {
+    let n = e.x.len();
+    if consistency {
+        let err = DVector::from_fn(nx, |i, _| e.x[i] - x[i]);
+        let pxx = e.p.view((0, 0), (nx, nx)).into_owned();
+        // Definiteness is checked at every sample by the NEES Cholesky (a failure gives an
+        // infinite NEES, and the filter itself fails at its next factorization); the smallest
+        // eigenvalue and the asymmetry are sampled every 100th (an eigen-decomposition costs
+        // as much as a fifth of a filter step).
+        let nees = pxx
+            .cholesky()
+            .map(|c| err.dot(&c.solve(&err)))
+            .unwrap_or(f64::INFINITY);
+        if full {
+            let eig = e.p.clone().symmetric_eigen().eigenvalues.min();
+            tr.min_eigenvalue = tr.min_eigenvalue.min(eig);
+            tr.max_asymmetry = tr.max_asymmetry.max((&e.p - e.p.transpose()).amax());
+        }
+        tr.nees.push(nees);
+    }
+    tr.estimate.push(e.x.iter().take(nx).copied().collect());
+    tr.variance.push((0..nx).map(|i| e.p[(i, i)]).collect());
+    tr.augmented.push(e.x.iter().skip(nx).copied().collect());
+    tr.augmented_variance
+        .push((nx..n).map(|i| e.p[(i, i)]).collect());
+}
+
+fn finish(mut trace: Trace, filter: Option<Filter>) -> Trace {
+    if let Some(f) = filter {
+        let mut tr = f.trace;
+        tr.step_micros = if f.steps > 0 {
+            f.busy.as_secs_f64() * 1e6 / f64::from(f.steps)
+        } else {
+            0.0
+        };
+        trace.estimation = Some(tr);
+    }
+    trace
+}

@@ -155,6 +155,9 @@ pub struct Vehicle {
 /// Standard gravity (m/s²), the default for every plant and model.
 pub const STANDARD_GRAVITY: f64 = 9.81;
 
+/// Rotors of the vehicle (a quadcopter): the inputs are F = [T₁ … T₄, τ₁ … τ_n].
+pub const ROTORS: usize = 4;
+
 /// Composite mass properties of the whole vehicle, in the base frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CompositeMass {
@@ -232,4 +235,22 @@ impl Vehicle {
 /// Rotation from URDF roll-pitch-yaw (fixed axes X, Y, Z): R = Rz(y) Ry(p) Rx(r).
 pub fn rotation_from_rpy(rpy: [f64; 3]) -> Rotation3<f64> {
     Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2])
+}
+
+/// World poses of every body frame at state x (base, then links).
+pub fn world_poses(vehicle: &Vehicle, x: &[f64]) -> Vec<nalgebra::Isometry3<f64>> {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    let layout = crate::state::StateLayout::new(vehicle.n_joints());
+    let [phi, theta] = layout.tilt().map(|i| x[i]);
+    let r = crate::rotation::rotation_zyx(phi, theta, x[layout.yaw()]);
+    let p = layout.position();
+    let base = Isometry3::from_parts(
+        Translation3::from(Vector3::new(x[p.start], x[p.start + 1], x[p.start + 2])),
+        UnitQuaternion::from_matrix(&r),
+    );
+    vehicle
+        .body_poses(&x[layout.joints()])
+        .into_iter()
+        .map(|p| base * p)
+        .collect()
 }
