@@ -66,6 +66,27 @@ pub fn judge(
         deg,
     );
     at_most(
+        "max_position_rms",
+        c.max_position_rms,
+        metrics.rms_position_error_in_window,
+        "m",
+        1.0,
+    );
+    at_most(
+        "max_attitude_rms_deg",
+        c.max_attitude_rms,
+        metrics.rms_attitude_error_in_window,
+        "deg",
+        deg,
+    );
+    at_most(
+        "max_joint_rms_deg",
+        c.max_joint_rms,
+        metrics.rms_joint_error_in_window,
+        "deg",
+        deg,
+    );
+    at_most(
         "max_saturation_time",
         c.max_saturation_time,
         metrics.saturation_time,

@@ -30,6 +30,27 @@ impl Rk4 {
         self.step_varying(model, data, x, [inputs, inputs, inputs], dt)
     }
 
+    /// One step with the inputs and a disturbance (component form, see
+    /// [`Model::add_disturbance`]) held constant over it.
+    pub fn step_disturbed(
+        &mut self,
+        model: &Model,
+        data: &mut ModelData<f64>,
+        x: &mut [f64],
+        inputs: &[f64],
+        disturbance: &[f64],
+        dt: f64,
+    ) -> Result<(), ModelError> {
+        self.step_with(
+            model,
+            data,
+            x,
+            [inputs, inputs, inputs],
+            Some(disturbance),
+            dt,
+        )
+    }
+
     /// One step with stage inputs `[F(t), F(t + dt/2), F(t + dt)]`.
     pub fn step_varying(
         &mut self,
@@ -39,20 +60,37 @@ impl Rk4 {
         inputs: [&[f64]; 3],
         dt: f64,
     ) -> Result<(), ModelError> {
+        self.step_with(model, data, x, inputs, None, dt)
+    }
+
+    fn step_with(
+        &mut self,
+        model: &Model,
+        data: &mut ModelData<f64>,
+        x: &mut [f64],
+        inputs: [&[f64]; 3],
+        disturbance: Option<&[f64]>,
+        dt: f64,
+    ) -> Result<(), ModelError> {
+        let f = |x: &[f64], u: &[f64], data: &mut ModelData<f64>, out: &mut [f64]| match disturbance
+        {
+            None => model.derivative(x, u, data, out),
+            Some(dist) => model.derivative_disturbed(x, u, dist, data, out),
+        };
         let [k1, k2, k3, k4] = &mut self.k;
-        model.derivative(x, inputs[0], data, k1)?;
+        f(x, inputs[0], data, k1)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k1.iter()) {
             *s = xi + 0.5 * dt * ki;
         }
-        model.derivative(&self.stage, inputs[1], data, k2)?;
+        f(&self.stage, inputs[1], data, k2)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k2.iter()) {
             *s = xi + 0.5 * dt * ki;
         }
-        model.derivative(&self.stage, inputs[1], data, k3)?;
+        f(&self.stage, inputs[1], data, k3)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k3.iter()) {
             *s = xi + dt * ki;
         }
-        model.derivative(&self.stage, inputs[2], data, k4)?;
+        f(&self.stage, inputs[2], data, k4)?;
         for (i, xi) in x.iter_mut().enumerate() {
             *xi += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }

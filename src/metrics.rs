@@ -38,6 +38,12 @@ pub struct RunMetrics {
     pub max_attitude_error_in_window: f64,
     /// rad: max over the joints from the window start on.
     pub max_joint_error_in_window: f64,
+    /// m: RMS of |p − p*| from the window start on.
+    pub rms_position_error_in_window: f64,
+    /// rad: the largest per-channel RMS of the roll, pitch and yaw errors in the window.
+    pub rms_attitude_error_in_window: f64,
+    /// rad: the largest per-joint RMS error in the window.
+    pub rms_joint_error_in_window: f64,
 }
 
 /// Tracking error of channel `i` at sample `k`.
@@ -124,6 +130,33 @@ pub fn run_metrics(layout: &StateLayout, trace: &Trace, from_time: f64) -> RunMe
             .fold(0.0f64, f64::max)
     };
     let group = |g: Group| -> Vec<usize> { layout.group(g).collect() };
+    let count = window.len().max(1) as f64;
+    let rms_norm = (window
+        .iter()
+        .map(|&k| {
+            layout
+                .position()
+                .map(|i| tracking_error(layout, trace, k, i).powi(2))
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / count)
+        .sqrt();
+    let worst_rms = |g: Group| -> f64 {
+        layout
+            .group(g)
+            .map(|i| {
+                (window
+                    .iter()
+                    .map(|&k| tracking_error(layout, trace, k, i).powi(2))
+                    .sum::<f64>()
+                    / count)
+                    .sqrt()
+            })
+            .fold(0.0f64, f64::max)
+    };
+    let empty_window = window.is_empty();
+    let or_infinite = |v: f64| if empty_window { f64::INFINITY } else { v };
     RunMetrics {
         channels,
         peak_rotor_thrust: max_t,
@@ -132,6 +165,9 @@ pub fn run_metrics(layout: &StateLayout, trace: &Trace, from_time: f64) -> RunMe
         max_position_error_in_window: max_over(&group(Group::Position), true),
         max_attitude_error_in_window: max_over(&group(Group::Attitude), false),
         max_joint_error_in_window: max_over(&group(Group::Joints), false),
+        rms_position_error_in_window: or_infinite(rms_norm),
+        rms_attitude_error_in_window: or_infinite(worst_rms(Group::Attitude)),
+        rms_joint_error_in_window: or_infinite(worst_rms(Group::Joints)),
     }
 }
 

@@ -108,8 +108,8 @@ pub struct EnginePlant {
     last_yaw: f64,
     /// Extra world-frame force and torque on the base (e.g. a gust), held until changed.
     external_wrench: (Vector3<f64>, Vector3<f64>),
-    /// World-frame acceleration of the base origin over the last step.
-    base_acceleration: Vector3<f64>,
+    /// World-frame acceleration of the base origin over the last step (none before one).
+    base_acceleration: Option<Vector3<f64>>,
 }
 
 fn v(x: &Vector3<f64>) -> DVec3 {
@@ -265,7 +265,7 @@ impl EnginePlant {
             time: 0.0,
             last_yaw: 0.0,
             external_wrench: (Vector3::zeros(), Vector3::zeros()),
-            base_acceleration: Vector3::zeros(),
+            base_acceleration: None,
         };
         {
             let mb = plant.multibody_mut();
@@ -379,7 +379,7 @@ impl EnginePlant {
         }
         self.refresh_kinematics();
         self.last_yaw = x[5];
-        self.base_acceleration = Vector3::zeros();
+        self.base_acceleration = None;
         Ok(())
     }
 
@@ -400,13 +400,9 @@ impl EnginePlant {
 
     /// World-frame acceleration of the base origin over the last step (m/s²): the engine's
     /// own velocity change divided by the step, what an accelerometer at the base origin
-    /// responds to (with gravity). Zero before the first step after a [`Self::set_state`].
-    pub fn base_acceleration(&self) -> [f64; 3] {
-        [
-            self.base_acceleration.x,
-            self.base_acceleration.y,
-            self.base_acceleration.z,
-        ]
+    /// responds to (with gravity). None before the first step after a [`Self::set_state`].
+    pub fn base_acceleration(&self) -> Option<[f64; 3]> {
+        self.base_acceleration.map(|a| [a.x, a.y, a.z])
     }
 
     fn joint_angles(&self) -> Vec<f64> {
@@ -521,7 +517,7 @@ impl EnginePlant {
         }
         let rot_after = self.base_rotation();
         self.base_acceleration =
-            (self.base_origin_velocity(&rot_after) - v_before) / self.config.dt;
+            Some((self.base_origin_velocity(&rot_after) - v_before) / self.config.dt);
         Ok(())
     }
 

@@ -36,16 +36,19 @@
 //! ```
 
 use crate::clearance::{Clearance, ClearanceModel};
+use crate::control::trim::static_trim;
 use crate::control::Controller;
 use crate::control::ControllerError;
 use crate::criteria::{judge, Clearances, CriterionResult};
-use crate::estimate::{build_estimator, Estimate, EstimateError};
-use crate::experiment::{Experiment, Feedback};
+use crate::estimate::observability::{observable_disturbances, DisturbanceObservability};
+use crate::estimate::{build_estimator, AugmentationConfig, Estimate, EstimateError};
+use crate::experiment::{DisturbanceSelection, Experiment, Feedback};
 use crate::metrics::{
     estimation_metrics, max_difference, run_metrics, EstimationMetrics, RunMetrics,
 };
 use crate::model::Model;
 use crate::plant::{EnginePlant, PlantError};
+use crate::sensor::imu::Imu;
 use crate::sensor::pose::PoseSensor;
 use crate::sensor::Sensor;
 use crate::sim::closed_loop::{
@@ -91,7 +94,7 @@ pub trait Components: Sync {
         &self,
         exp: &Experiment,
         model: &Model,
-        sensors: &[Box<dyn Sensor>],
+        sensors: &mut [Box<dyn Sensor>],
     ) -> Result<Option<EstimatorSetup>, RunError> {
         file_estimator(exp, model, sensors)
     }
@@ -108,41 +111,153 @@ pub fn file_controller(exp: &Experiment, model: &Model) -> Result<Box<dyn Contro
     Ok(Box::new(exp.controller(model)?))
 }
 
-/// The paper's sensors at the estimator's rate, when the experiment has an `[estimator]`.
+/// The paper's sensors (at `estimator.measurement_rate`) and the IMU when configured, when
+/// the experiment has an `[estimator]`.
 pub fn file_sensors(exp: &Experiment, model: &Model) -> Result<Vec<Box<dyn Sensor>>, RunError> {
     let Some(spec) = &exp.estimator else {
         return Ok(Vec::new());
     };
     let pose = PoseSensor::new(
         &model.layout(),
-        spec.config.dt,
+        spec.measurement_period,
         &spec.sensor_noise,
         spec.dropout,
         spec.seed,
     );
-    Ok(vec![Box::new(pose)])
+    let mut sensors: Vec<Box<dyn Sensor>> = vec![Box::new(pose)];
+    if let Some(imu) = &exp.imu {
+        let mut imu_spec = imu.spec.clone();
+        // The IMU's noise stream follows the run's seed (a campaign varies it per trial).
+        imu_spec.seed = crate::campaign::trial::mix_seed(spec.seed, imu_spec.seed);
+        sensors.push(Box::new(Imu::new(imu_spec, model)));
+    }
+    Ok(sensors)
 }
 
-/// The experiment's filter and its initial estimate x̂(0) = x(0) + error, P(0) diagonal.
+/// The extra filter states of `exp` for these sensors: the disturbance components (the
+/// observable ones, decided at the first reference, or the listed ones, each checked) and
+/// the estimated sensor biases.
+pub fn file_augmentation(
+    exp: &Experiment,
+    model: &Model,
+    sensors: &mut [Box<dyn Sensor>],
+) -> Result<(AugmentationConfig, Option<DisturbanceObservability>), RunError> {
+    let Some(spec) = &exp.estimator else {
+        return Ok((AugmentationConfig::default(), None));
+    };
+    let biases: Vec<(usize, Vec<f64>)> = match &exp.imu {
+        Some(imu) if imu.estimate_biases => sensors
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.name() == "imu")
+            .map(|(i, s)| (i, s.bias_random_walk().to_vec()))
+            .collect(),
+        _ => Vec::new(),
+    };
+    let candidates: Vec<usize> = match &spec.disturbance.selection {
+        DisturbanceSelection::None => Vec::new(),
+        DisturbanceSelection::Observable => preferred_disturbance_order(&model.layout()),
+        DisturbanceSelection::Listed(list) => list.clone(),
+    };
+    let observability = if candidates.is_empty() {
+        None
+    } else {
+        let pose = &exp.reference.waypoints[0].pose;
+        let limits = crate::control::trim::InputLimits::from_vehicle(&exp.model_vehicle);
+        let trim = static_trim(model, &limits, pose.position, pose.yaw, &pose.joints)
+            .map_err(|source| ControllerError::Trim { time: 0.0, source })?;
+        let o = observable_disturbances(
+            model,
+            &trim.state,
+            &trim.inputs,
+            sensors,
+            &biases,
+            &candidates,
+        )
+        .map_err(|e| RunError::Component {
+            component: format!("{}: estimator.disturbance", exp.source.display()),
+            source: Box::new(e),
+        })?;
+        if let (DisturbanceSelection::Listed(_), Some(name)) =
+            (&spec.disturbance.selection, o.left_out_names.first())
+        {
+            return Err(RunError::Component {
+                component: format!("{}: estimator.disturbance", exp.source.display()),
+                source: format!(
+                    "{name} is not observable with these sensors at the first reference (the augmented model loses rank with it); leave it out or use \"observable\""
+                )
+                .into(),
+            });
+        }
+        Some(o)
+    };
+    let disturbance = observability
+        .as_ref()
+        .map(|o| {
+            o.observable
+                .iter()
+                .map(|&c| (c, spec.disturbance.random_walk[c]))
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok((
+        AugmentationConfig {
+            disturbance,
+            sensor_bias: biases,
+        },
+        observability,
+    ))
+}
+
+/// The order in which disturbance components are offered to the observability selection:
+/// the vertical force first (a mass or thrust mismatch, the failure that matters most), then
+/// the torques the measured coordinates see directly (each joint, yaw), then roll and pitch
+/// torques, and the horizontal forces last. With position-only sensing a horizontal force
+/// trades off against a tilt (and the base and joint torques that hold the tilted pose), so
+/// whichever comes later is the one left out: here the force, which an accelerometer sees.
+pub fn preferred_disturbance_order(layout: &crate::state::StateLayout) -> Vec<usize> {
+    let mut order = vec![2];
+    order.extend(layout.joints());
+    order.extend([5, 3, 4, 0, 1]);
+    order
+}
+
+/// The experiment's filter and its initial estimate: x̂(0) = x(0) + error, then the
+/// disturbance's and the biases' initial values, P(0) diagonal.
 pub fn file_estimator(
     exp: &Experiment,
     model: &Model,
-    sensors: &[Box<dyn Sensor>],
+    sensors: &mut [Box<dyn Sensor>],
 ) -> Result<Option<EstimatorSetup>, RunError> {
     let Some(spec) = &exp.estimator else {
         return Ok(None);
     };
+    let (augmentation, _) = file_augmentation(exp, model, sensors)?;
+    let mut config = spec.config.clone();
+    if let Some(imu) = &exp.imu {
+        config.measurement_noise.push(imu.measurement_noise.clone());
+    }
+    config.augmentation = augmentation;
     let views: Vec<&dyn Sensor> = sensors.iter().map(|s| s.as_ref()).collect();
-    let estimator = build_estimator(model, &spec.config, &views)?;
-    let x0: Vec<f64> = exp
+    let estimator = build_estimator(model, &config, &views)?;
+    let mut x0: Vec<f64> = exp
         .initial_state
         .iter()
         .zip(&spec.initial_error)
         .map(|(x, e)| x + e)
         .collect();
+    let mut p0 = spec.initial_variance.clone();
+    for (c, _) in &config.augmentation.disturbance {
+        x0.push(spec.disturbance.initial[*c]);
+        p0.push(spec.disturbance.initial_std[*c].powi(2));
+    }
+    if let (Some(imu), false) = (&exp.imu, config.augmentation.sensor_bias.is_empty()) {
+        x0.extend([0.0; 6]);
+        p0.extend(imu.bias_std.iter().map(|s| s * s));
+    }
     let initial = Estimate {
         x: DVector::from_vec(x0),
-        p: DMatrix::from_diagonal(&DVector::from_vec(spec.initial_variance.clone())),
+        p: DMatrix::from_diagonal(&DVector::from_vec(p0)),
     };
     Ok(Some(EstimatorSetup { estimator, initial }))
 }
@@ -225,8 +340,8 @@ pub fn build_flight(
     feedback: Feedback,
 ) -> Result<Flight, RunError> {
     let controller = components.controller(exp, model)?;
-    let sensors = components.sensors(exp, model)?;
-    let estimator = components.estimator(exp, model, &sensors)?;
+    let mut sensors = components.sensors(exp, model)?;
+    let estimator = components.estimator(exp, model, &mut sensors)?;
     if feedback == Feedback::Estimate && estimator.is_none() {
         return Err(RunError::NoEstimator);
     }

@@ -8,6 +8,8 @@ use muav_validate::campaign::{
 };
 use muav_validate::experiment::{load_experiment, Experiment};
 use std::path::{Path, PathBuf};
+
+mod common;
 use std::process::Command;
 
 fn manifest() -> PathBuf {
@@ -63,7 +65,7 @@ fn small_campaign(dir: &Path) -> PathBuf {
 
 #[test]
 fn campaign_results_do_not_depend_on_threads_or_shards() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let (exp, spec) = load(&small_campaign(dir.path()));
     assert_eq!(spec.trial_count(), 3 * 4 * 2);
     let one = run_campaign(&exp, &spec, None, Some(1), &|| {}).unwrap();
@@ -121,7 +123,7 @@ fn offsets_inside_the_region_all_converge() {
     // 0.3 m, 10° and 20° offsets are well inside what LQR-I recovers from with the true state
     // (it flies the paper's 1.2 m and 35° in 7 s): every trial must meet 5 cm / 1° / 1° over
     // the last second of 10 s.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = campaign_file(
         dir.path(),
         "inside",
@@ -149,7 +151,7 @@ fn offsets_inside_the_region_all_converge() {
 fn offsets_far_outside_are_reported_diverged_without_nan() {
     // Rolled 70° and spinning at 1500°/s about the roll axis: no thrust limit can catch it
     // before it passes the 80° divergence bound.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = campaign_file(
         dir.path(),
         "outside",
@@ -195,7 +197,7 @@ fn success_rate_falls_with_yaw_offset_within_its_band() {
     // Reference campaign: LQR-I with the true state from yaw offsets up to 180°. Yaw's only
     // actuator is the rotors' drag torque, so small offsets settle and large ones saturate
     // the rotors; the curve must fall within its 95 % band.
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = campaign_file(
         dir.path(),
         "yaw_sweep",
@@ -229,7 +231,7 @@ fn bin() -> Command {
 
 #[test]
 fn sweep_shards_and_merge_on_the_command_line_give_the_single_run_report() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = small_campaign(dir.path());
     let single = dir.path().join("single");
     let out = bin()
@@ -315,7 +317,7 @@ fn sweep_shards_and_merge_on_the_command_line_give_the_single_run_report() {
 
 #[test]
 fn bad_campaign_input_exits_2_and_names_the_key() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let cases = [
         ("samples = 4\nbogus = 1", "bogus"),
         ("samples = 0", "campaign.samples"),
@@ -367,7 +369,7 @@ fn bad_campaign_input_exits_2_and_names_the_key() {
 
 #[test]
 fn a_campaign_without_offsets_is_one_nominal_study_from_the_reference_hover() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = campaign_file(
         dir.path(),
         "nominal",

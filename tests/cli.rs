@@ -1,5 +1,7 @@
 //! The command line as a user drives it: exit codes, JSON fields, files written.
 
+mod common;
+
 use std::path::Path;
 use std::process::Command;
 
@@ -16,7 +18,7 @@ fn root(p: &str) -> String {
 
 #[test]
 fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let csv = dir.path().join("csv");
     let out = bin()
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -88,7 +90,7 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
 /// A failing experiment makes the main command exit 1 and name the failed criterion.
 #[test]
 fn main_command_with_a_failing_experiment_exits_1() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let text = std::fs::read_to_string(root("experiments/hover_gust.toml")).unwrap();
     let strict = text
         .replace(
@@ -172,7 +174,7 @@ fn help_explains_the_options_and_exits_0() {
 
 #[test]
 fn unwritable_output_directory_exits_with_code_2() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let blocker = dir.path().join("file");
     std::fs::write(&blocker, b"x").unwrap();
     let out = bin()
@@ -186,7 +188,7 @@ fn unwritable_output_directory_exits_with_code_2() {
 
 #[test]
 fn agree_reports_agree_for_the_correct_model_and_saves_a_recording() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let rrd = dir.path().join("agree.rrd");
     let out = bin()
         .args([
@@ -311,7 +313,7 @@ fn run_paper_case_passes_with_json() {
 
 #[test]
 fn failing_experiment_exits_1_and_names_the_criterion() {
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let text = std::fs::read_to_string(root("experiments/paper_case.toml")).unwrap();
     let strict = text
         .replace(

@@ -83,7 +83,10 @@ impl Controller for UserLqr {
             *o = v.clamp(self.limits.lower[j], self.limits.upper[j]);
             saturated |= *o != v;
         }
-        Ok(ControlStatus { saturated })
+        Ok(ControlStatus {
+            saturated,
+            ..Default::default()
+        })
     }
 }
 
@@ -128,7 +131,7 @@ fn a_user_controller_flies_the_paper_case_with_criteria_metrics_and_a_recording(
         .engine_vs_model
         .iter()
         .all(|d| d.max_difference.is_finite()));
-    let dir = tempfile::tempdir().unwrap();
+    let dir = common::tempdir().unwrap();
     let path = dir.path().join("user.rrd");
     let written = muav_validate::recordings::record_run(&exp, &out, &path, 5).unwrap();
     let contents = muav_validate::record::read_recording(&written).unwrap();

@@ -7,7 +7,8 @@
 //! sampling = "latin_hypercube"      # "random", "latin_hypercube" or "sobol"
 //! controllers = ["lqr", "lqr_i"]
 //! feedbacks = ["truth", "estimate"]
-//! estimators = ["ukf"]              # for estimate feedback; default: the experiment's
+//! estimators = ["ukf", "ukf+disturbance", "ukf+disturbance+imu"]
+//!                                   # for estimate feedback; default: the experiment's
 //! bins = 5                          # offset bins of the success-rate curves
 //!
 //! [campaign.offset]                 # half-ranges of the initial offsets from the reference hover
@@ -65,7 +66,7 @@ struct RawCampaign {
     sampling: Option<Sampling>,
     controllers: Option<Vec<ControllerKind>>,
     feedbacks: Option<Vec<Feedback>>,
-    estimators: Option<Vec<EstimatorKind>>,
+    estimators: Option<Vec<EstimatorVariant>>,
     bins: Option<usize>,
     duration: Option<f64>,
     #[serde(default)]
@@ -132,13 +133,93 @@ impl MismatchRanges {
     }
 }
 
+/// An estimator of a campaign configuration: a filter kind, optionally with disturbance
+/// states (the observable ones, cancelled by the controller: offset-free control) and the
+/// IMU (the experiment's `[imu]`, or the default one at 200 Hz). Written
+/// `kind[+disturbance][+imu]`, e.g. `"ukf+disturbance+imu"`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EstimatorVariant {
+    pub kind: EstimatorKind,
+    pub disturbance: bool,
+    pub imu: bool,
+}
+
+impl EstimatorVariant {
+    /// The filter kind alone (the paper's sensors, no disturbance states).
+    pub fn plain(kind: EstimatorKind) -> Self {
+        Self {
+            kind,
+            disturbance: false,
+            imu: false,
+        }
+    }
+}
+
+impl std::fmt::Display for EstimatorVariant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", estimator_name(self.kind))?;
+        if self.disturbance {
+            write!(f, "+disturbance")?;
+        }
+        if self.imu {
+            write!(f, "+imu")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::str::FromStr for EstimatorVariant {
+    type Err = String;
+    fn from_str(text: &str) -> Result<Self, String> {
+        let mut parts = text.split('+');
+        let kind_name = parts.next().unwrap_or_default();
+        let kind = [
+            EstimatorKind::Ukf,
+            EstimatorKind::UkfSimplex,
+            EstimatorKind::SrUkf,
+            EstimatorKind::Ekf,
+        ]
+        .into_iter()
+        .find(|k| estimator_name(*k) == kind_name)
+        .ok_or_else(|| {
+            format!("\"{text}\": unknown filter \"{kind_name}\" (ukf, ukf_simplex, sr_ukf, ekf)")
+        })?;
+        let mut v = Self::plain(kind);
+        for p in parts {
+            match p {
+                "disturbance" if !v.disturbance => v.disturbance = true,
+                "imu" if !v.imu => v.imu = true,
+                _ => {
+                    return Err(format!(
+                        "\"{text}\": \"{p}\" is not an option (+disturbance, +imu, each once)"
+                    ))
+                }
+            }
+        }
+        Ok(v)
+    }
+}
+
+impl serde::Serialize for EstimatorVariant {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for EstimatorVariant {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let text = String::deserialize(d)?;
+        text.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 /// One closed-loop configuration every sample is flown with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Configuration {
     pub controller: ControllerKind,
     pub feedback: Feedback,
     /// The estimator, for estimate feedback.
-    pub estimator: Option<EstimatorKind>,
+    pub estimator: Option<EstimatorVariant>,
 }
 
 impl Configuration {
@@ -150,7 +231,7 @@ impl Configuration {
         };
         match self.estimator {
             None => format!("{c} / truth"),
-            Some(e) => format!("{c} / {}", estimator_name(e)),
+            Some(e) => format!("{c} / {e}"),
         }
     }
 }
@@ -264,7 +345,11 @@ impl CampaignSpec {
         }
         let controllers = raw.controllers.unwrap_or(vec![exp.controller.kind]);
         let feedbacks = raw.feedbacks.unwrap_or(vec![exp.feedback]);
-        let default_estimator = exp.estimator.as_ref().map(|e| e.config.kind);
+        let default_estimator = exp.estimator.as_ref().map(|e| EstimatorVariant {
+            kind: e.config.kind,
+            disturbance: e.disturbance.selection != crate::experiment::DisturbanceSelection::None,
+            imu: exp.imu.is_some(),
+        });
         let estimators = match (raw.estimators, default_estimator) {
             (Some(v), _) => v,
             (None, Some(k)) => vec![k],

@@ -241,15 +241,49 @@ pub fn trial_experiment(
     match configuration.feedback {
         Feedback::Truth => e.estimator = None,
         Feedback::Estimate => {
-            if let (Some(est), Some(kind)) = (e.estimator.as_mut(), configuration.estimator) {
-                est.config.kind = kind;
+            if let (Some(est), Some(variant)) = (e.estimator.as_mut(), configuration.estimator) {
+                est.config.kind = variant.kind;
                 est.seed = plan.noise_seed;
+                apply_variant(est, &mut e.imu, &mut e.controller, variant);
             }
         }
     }
     e.feedback = configuration.feedback;
     e
 }
+
+/// The disturbance states (with offset-free control) and the IMU of `variant`, on or off.
+fn apply_variant(
+    est: &mut crate::experiment::EstimatorSpec,
+    imu: &mut Option<crate::experiment::ImuSetup>,
+    controller: &mut crate::experiment::ControllerSpec,
+    variant: super::spec::EstimatorVariant,
+) {
+    use crate::experiment::DisturbanceSelection;
+    if variant.disturbance {
+        if est.disturbance.selection == DisturbanceSelection::None {
+            est.disturbance.selection = DisturbanceSelection::Observable;
+        }
+        controller.offset_free = true;
+    } else {
+        est.disturbance.selection = DisturbanceSelection::None;
+        controller.offset_free = false;
+    }
+    if variant.imu {
+        let setup =
+            imu.get_or_insert_with(|| crate::experiment::ImuSetup::default_at(DEFAULT_IMU_RATE));
+        // The estimator runs at the IMU's rate; the paper's sensors keep theirs.
+        if est.config.dt > 1.0 / setup.spec.rate {
+            est.config.dt = 1.0 / setup.spec.rate;
+        }
+    } else {
+        *imu = None;
+    }
+}
+
+/// Hz: the IMU a `+imu` configuration adds when the experiment has none (a whole number of
+/// 1 kHz engine steps and of the 100 Hz control period).
+pub const DEFAULT_IMU_RATE: f64 = 200.0;
 
 /// Pose errors at sample `k`: |p − p*|, max |Φ − Φ*| (yaw wrapped), max |q − q*|.
 fn pose_errors(layout: &StateLayout, trace: &Trace, k: usize) -> (f64, f64, f64) {

@@ -9,6 +9,14 @@
 //! thrusts clipped. Clipping each rotor on its own would turn a large yaw demand into lost
 //! roll control. Joint torques clip at ±effort. The integrator is frozen while any input is
 //! limited (conditional integration anti-windup).
+//!
+//! Offset-free control ([`LqrController::with_disturbance_cancellation`]): when the estimator
+//! estimates a disturbance d (component form, see [`Model::add_disturbance`]), the inputs
+//! also cancel it through the input map at the reference: Δu = −G⁺ D d, the least-squares
+//! solution of G Δu = −D d on the actuated directions. What the inputs cannot produce (for
+//! a quadcopter a horizontal force: every thrust is along body Z) is left, and reported in
+//! [`ControlStatus::uncancelled`]; LQR-I's integrators hold the position against it by
+//! tilting.
 
 use crate::control::lqr::{design_lqr, ControllerKind, DesignDomain, LqrDesign, LqrWeights};
 use crate::control::trim::{static_trim, InputLimits, Trim};
@@ -35,6 +43,39 @@ pub struct LqrController {
     x_star: Vec<f64>,
     f_star: Vec<f64>,
     error: Vec<f64>,
+    /// Offset-free control: per waypoint, −G⁺ D (nu × nq) and the residual map (I − G G⁺) D.
+    cancellation: Option<Vec<(nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>)>>,
+}
+
+/// −G⁺ D and (I − G G⁺) D at the pose ξ: the input correction that cancels a disturbance
+/// in component form by least squares, and what is left of it.
+pub fn cancellation_maps(
+    model: &Model,
+    xi: &[f64],
+) -> (nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>) {
+    let nq = model.layout().nq();
+    let g = model.input_matrix(xi);
+    let mut data = model.data::<f64>();
+    let zeros = vec![0.0; nq];
+    model.kinematics(xi, &zeros, &mut data);
+    let mut d = nalgebra::DMatrix::zeros(nq, nq);
+    let mut unit = vec![0.0; nq];
+    let mut column = vec![0.0; nq];
+    for c in 0..nq {
+        unit.fill(0.0);
+        unit[c] = 1.0;
+        column.fill(0.0);
+        model.add_disturbance(&data, &unit, &mut column);
+        d.column_mut(c).copy_from_slice(&column);
+    }
+    let svd = g.clone().svd(true, true);
+    let tol = 1e-12 * svd.singular_values.max().max(f64::MIN_POSITIVE);
+    let pinv = svd
+        .pseudo_inverse(tol)
+        .unwrap_or_else(|_| nalgebra::DMatrix::zeros(g.ncols(), g.nrows()));
+    let correction = -(&pinv * &d);
+    let residual = &d + &g * &correction;
+    (correction, residual)
 }
 
 impl LqrController {
@@ -89,7 +130,21 @@ impl LqrController {
                 m.try_inverse().map(|inv| (m, inv))
             },
             error: vec![0.0; na],
+            cancellation: None,
         })
+    }
+
+    /// Offset-free control: also cancel the estimated disturbance through the input map (see
+    /// the module documentation).
+    pub fn with_disturbance_cancellation(mut self) -> Self {
+        let nq = self.model.layout().nq();
+        self.cancellation = Some(
+            self.trims
+                .iter()
+                .map(|t| cancellation_maps(&self.model, &t.state[..nq]))
+                .collect(),
+        );
+        self
     }
 
     pub fn designs(&self) -> &[LqrDesign] {
@@ -177,6 +232,17 @@ impl Controller for LqrController {
             }
             *o = v;
         }
+        let mut uncancelled = 0.0f64;
+        if let (Some(maps), Some(d)) = (&self.cancellation, input.disturbance) {
+            let (correction, residual) = &maps[segment];
+            for (r, o) in out.iter_mut().enumerate() {
+                *o += (0..d.len()).map(|c| correction[(r, c)] * d[c]).sum::<f64>();
+            }
+            for row in 0..residual.nrows() {
+                let left: f64 = (0..d.len()).map(|c| residual[(row, c)] * d[c]).sum();
+                uncancelled = uncancelled.max(left.abs());
+            }
+        }
         let mut saturated = self.limit_rotors(out);
         for (r, o) in out.iter_mut().enumerate().skip(4) {
             let clipped = o.clamp(self.limits.lower[r], self.limits.upper[r]);
@@ -190,7 +256,10 @@ impl Controller for LqrController {
             }
         }
         self.saturated = saturated;
-        Ok(ControlStatus { saturated })
+        Ok(ControlStatus {
+            saturated,
+            uncancelled,
+        })
     }
 }
 

@@ -56,6 +56,9 @@ pub struct ControlInput<'a> {
 pub struct ControlStatus {
     /// Some input was clipped to its limit.
     pub saturated: bool,
+    /// The largest component (N or N·m, generalized force) of the estimated disturbance the
+    /// inputs could not cancel; 0 for a controller that does not cancel disturbances.
+    pub uncancelled: f64,
 }
 
 /// Why a controller could not be built or updated.

@@ -3,11 +3,11 @@
 //! Jacobians impractical; with AD they are one dual evaluation per column).
 
 use super::{
-    available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Estimate,
-    EstimateError, Estimator, EstimatorConfig, Measurement, ProcessModel, UpdateInfo,
+    available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Augmentation,
+    Estimate, EstimateError, Estimator, EstimatorConfig, FilterLayout, Measurement, ProcessModel,
+    UpdateInfo,
 };
 use crate::model::{Model, ModelData};
-use crate::sensor::MeasurementContext;
 use nalgebra::{DMatrix, DVector};
 use num_dual::Dual64;
 
@@ -15,31 +15,57 @@ pub struct Ekf {
     process: ProcessModel,
     model: Model,
     data: ModelData<Dual64>,
+    /// Q* of the whole filter state (the plant part, then the extra states' σ² dt).
     q: Vec<f64>,
     /// R* per sensor.
     r: Vec<Vec<f64>>,
-    zeros: Vec<f64>,
+    layout: FilterLayout,
+    described: Augmentation,
     x: Vec<Dual64>,
+    /// The disturbance in component form (duals; zero where not estimated).
+    dist: Vec<Dual64>,
     u: Vec<Dual64>,
     k: [Vec<Dual64>; 4],
     stage: Vec<Dual64>,
 }
 
 impl Ekf {
-    pub fn new(model: &Model, config: &EstimatorConfig) -> Self {
-        let n = model.layout().nx();
+    pub fn new(model: &Model, config: &EstimatorConfig, sensor_names: &[&str]) -> Self {
+        let l = model.layout();
+        let n = l.nx();
         let z = Dual64::from_re(0.0);
+        let mut q = config.process_noise.clone();
+        q.extend(config.augmentation.process_noise(config.dt));
         Self {
-            process: ProcessModel::new(model, config.dt),
+            process: ProcessModel::augmented(model, config.dt, &config.augmentation),
             model: model.clone(),
             data: model.data(),
-            q: config.process_noise.clone(),
+            q,
             r: config.measurement_noise.clone(),
-            zeros: vec![0.0; model.layout().nq()],
+            layout: FilterLayout::new(&l, &config.augmentation),
+            described: config.augmentation.describe(&l, sensor_names),
             x: vec![z; n],
-            u: vec![z; model.layout().nu()],
+            dist: vec![z; l.nq()],
+            u: vec![z; l.nu()],
             k: std::array::from_fn(|_| vec![z; n]),
             stage: vec![z; n],
+        }
+    }
+
+    fn derivative(&mut self, which: usize, out: usize) -> Result<(), crate::model::ModelError> {
+        let [k1, k2, k3, k4] = &mut self.k;
+        let x = if which == 0 { &self.x } else { &self.stage };
+        let out = match out {
+            0 => k1,
+            1 => k2,
+            2 => k3,
+            _ => k4,
+        };
+        if self.layout.augmentation.disturbance.is_empty() {
+            self.model.derivative(x, &self.u, &mut self.data, out)
+        } else {
+            self.model
+                .derivative_disturbed(x, &self.u, &self.dist, &mut self.data, out)
         }
     }
 
@@ -47,25 +73,21 @@ impl Ekf {
     fn rk4_dual(&mut self, dt: f64) -> Result<(), crate::model::ModelError> {
         let h = Dual64::from_re(dt);
         let half = Dual64::from_re(0.5 * dt);
-        let [k1, k2, k3, k4] = &mut self.k;
-        self.model
-            .derivative(&self.x, &self.u, &mut self.data, k1)?;
-        for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(k1.iter()) {
+        self.derivative(0, 0)?;
+        for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(self.k[0].iter()) {
             *s = *x + half * *k;
         }
-        self.model
-            .derivative(&self.stage, &self.u, &mut self.data, k2)?;
-        for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(k2.iter()) {
+        self.derivative(1, 1)?;
+        for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(self.k[1].iter()) {
             *s = *x + half * *k;
         }
-        self.model
-            .derivative(&self.stage, &self.u, &mut self.data, k3)?;
-        for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(k3.iter()) {
+        self.derivative(1, 2)?;
+        for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(self.k[2].iter()) {
             *s = *x + h * *k;
         }
-        self.model
-            .derivative(&self.stage, &self.u, &mut self.data, k4)?;
+        self.derivative(1, 3)?;
         let sixth = Dual64::from_re(dt / 6.0);
+        let [k1, k2, k3, k4] = &self.k;
         for i in 0..self.x.len() {
             self.x[i] += sixth * (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]);
         }
@@ -82,8 +104,14 @@ impl Estimator for Ekf {
         self.process.dt
     }
 
-    /// x⁻ = F(x, u), P⁻ = Φ P Φᵀ + Q*, Φ = ∂F/∂x exact. The position columns of Φ are the
-    /// identity on p (f does not depend on p), so only the other columns are differentiated.
+    fn augmentation(&self) -> Augmentation {
+        self.described.clone()
+    }
+
+    /// z⁻ = F(z, u), P⁻ = Φ P Φᵀ + Q*, Φ = ∂F/∂z exact. The columns of the position and of
+    /// the sensor biases are the identity (f depends on neither), the disturbance and bias
+    /// rows too (random walks), so only the other columns of the plant rows are
+    /// differentiated.
     fn predict(
         &mut self,
         estimate: Estimate,
@@ -91,16 +119,29 @@ impl Estimator for Ekf {
         time: f64,
     ) -> Result<Estimate, EstimateError> {
         let n = estimate.x.len();
+        let nx = self.layout.nx;
+        let nd = self.layout.augmentation.disturbance.len();
         let dt = self.process.dt;
         let mut phi = DMatrix::<f64>::identity(n, n);
         for (d, &v) in self.u.iter_mut().zip(inputs) {
             *d = Dual64::from_re(v);
         }
-        for col in 3..n {
+        let mut components = vec![0.0; self.dist.len()];
+        self.layout
+            .disturbance_of(estimate.x.as_slice(), &mut components);
+        for col in (3..nx).chain(nx..nx + nd) {
             for (d, &v) in self.x.iter_mut().zip(estimate.x.iter()) {
                 *d = Dual64::from_re(v);
             }
-            self.x[col].eps = 1.0;
+            for (d, &v) in self.dist.iter_mut().zip(&components) {
+                *d = Dual64::from_re(v);
+            }
+            if col < nx {
+                self.x[col].eps = 1.0;
+            } else {
+                let c = self.layout.augmentation.disturbance[col - nx].0;
+                self.dist[c].eps = 1.0;
+            }
             self.rk4_dual(dt)
                 .map_err(|source| EstimateError::Model { time, source })?;
             for (row, d) in self.x.iter().enumerate() {
@@ -123,9 +164,6 @@ impl Estimator for Ekf {
         })
     }
 
-    /// A selection updates in closed form (Joseph); any other measurement model through its
-    /// Jacobian by central differences (step 1e-6 relative: truncation error ~1e-12 against
-    /// the noise variances of ≥ 1e-8 a sensor has), P = P⁻ − K P_y Kᵀ symmetrized.
     fn update(
         &mut self,
         mut estimate: Estimate,
@@ -146,24 +184,23 @@ impl Estimator for Ekf {
             return Ok((estimate, UpdateInfo::NONE));
         }
         let n = estimate.x.len();
-        let bias = &self.zeros[..measurement.sensor.bias_states().min(self.zeros.len())];
-        let context = MeasurementContext {
-            inputs: measurement.inputs,
-            disturbance: &self.zeros,
-            bias,
-        };
+        let (index, inputs) = (measurement.index, measurement.inputs);
         let mut x: Vec<f64> = estimate.x.iter().copied().collect();
         let mut h0 = vec![0.0; y.len()];
-        measurement.sensor.predict(&x, &context, &mut h0);
+        let sensor = measurement.sensor;
+        self.layout
+            .predict_measurement(&x, sensor, index, inputs, &mut h0);
         let (mut hp, mut hm) = (vec![0.0; y.len()], vec![0.0; y.len()]);
         let mut jac = DMatrix::zeros(m, n);
         for c in 0..n {
             let step = 1e-6 * x[c].abs().max(1.0);
             let keep = x[c];
             x[c] = keep + step;
-            measurement.sensor.predict(&x, &context, &mut hp);
+            self.layout
+                .predict_measurement(&x, sensor, index, inputs, &mut hp);
             x[c] = keep - step;
-            measurement.sensor.predict(&x, &context, &mut hm);
+            self.layout
+                .predict_measurement(&x, sensor, index, inputs, &mut hm);
             x[c] = keep;
             for (a, &r) in rows.iter().enumerate() {
                 jac[(a, c)] = (hp[r] - hm[r]) / (2.0 * step);

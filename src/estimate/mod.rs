@@ -33,6 +33,7 @@
 //! ```
 
 pub mod ekf;
+pub mod observability;
 pub mod sigma;
 pub mod srukf;
 pub mod ukf;
@@ -263,6 +264,155 @@ pub struct EstimatorConfig {
     pub measurement_noise: Vec<Vec<f64>>,
     /// Estimator period (s).
     pub dt: f64,
+    /// States kept beyond the plant state (none for the paper's filter).
+    pub augmentation: AugmentationConfig,
+}
+
+/// The extra states of a filter and their random walks.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AugmentationConfig {
+    /// Estimated disturbance components (indices into the component form [force (world, 3),
+    /// torque (body, 3), joint torques (n)], see [`Model::add_disturbance`]) with each one's
+    /// random-walk intensity (N/√s or N·m/√s).
+    pub disturbance: Vec<(usize, f64)>,
+    /// Per sensor index whose biases are estimated, each bias state's random-walk intensity
+    /// (the channel's unit per √s).
+    pub sensor_bias: Vec<(usize, Vec<f64>)>,
+}
+
+impl AugmentationConfig {
+    /// Number of extra states.
+    pub fn len(&self) -> usize {
+        self.disturbance.len() + self.sensor_bias.iter().map(|(_, b)| b.len()).sum::<usize>()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Process noise of the extra states over one period `dt`: σ² dt each.
+    pub fn process_noise(&self, dt: f64) -> Vec<f64> {
+        self.disturbance
+            .iter()
+            .map(|(_, s)| s * s * dt)
+            .chain(
+                self.sensor_bias
+                    .iter()
+                    .flat_map(|(_, b)| b.iter().map(move |s| s * s * dt)),
+            )
+            .collect()
+    }
+
+    /// The augmentation as reported (names of the extra states).
+    pub fn describe(&self, layout: &crate::state::StateLayout, sensors: &[&str]) -> Augmentation {
+        let mut names: Vec<String> = self
+            .disturbance
+            .iter()
+            .map(|(c, _)| disturbance_component_name(layout, *c))
+            .collect();
+        for (s, b) in &self.sensor_bias {
+            let sensor = sensors.get(*s).copied().unwrap_or("sensor");
+            names.extend((0..b.len()).map(|k| format!("{sensor}_bias_{k}")));
+        }
+        Augmentation {
+            disturbance: self.disturbance.iter().map(|(c, _)| *c).collect(),
+            sensor_bias: self
+                .sensor_bias
+                .iter()
+                .map(|(s, b)| (*s, b.len()))
+                .collect(),
+            names,
+        }
+    }
+
+    /// Offset of sensor `index`'s bias states in the augmented state, if they are estimated.
+    pub fn bias_offset(&self, nx: usize, index: usize) -> Option<(usize, usize)> {
+        let mut at = nx + self.disturbance.len();
+        for (s, b) in &self.sensor_bias {
+            if *s == index {
+                return Some((at, b.len()));
+            }
+            at += b.len();
+        }
+        None
+    }
+}
+
+/// How a filter's state splits, [x (nx); d (estimated disturbance components); sensor biases],
+/// and the measurement model of a sensor at such a state.
+#[derive(Clone, Debug)]
+pub struct FilterLayout {
+    /// Plant state dimension.
+    pub nx: usize,
+    /// Filter state dimension.
+    pub n: usize,
+    pub augmentation: AugmentationConfig,
+    components: Vec<f64>,
+    zeros: Vec<f64>,
+}
+
+impl FilterLayout {
+    pub fn new(layout: &crate::state::StateLayout, augmentation: &AugmentationConfig) -> Self {
+        Self {
+            nx: layout.nx(),
+            n: layout.nx() + augmentation.len(),
+            augmentation: augmentation.clone(),
+            components: vec![0.0; layout.nq()],
+            // Room for any sensor's biases that are not estimated (read as zero).
+            zeros: vec![0.0; 64],
+        }
+    }
+
+    /// States whose sigma points propagate as pure offsets: the position (nothing in the
+    /// dynamics depends on it) and the sensor biases (random walks the dynamics never see).
+    pub fn passive(&self) -> Vec<usize> {
+        let bias_start = self.nx + self.augmentation.disturbance.len();
+        (0..3).chain(bias_start..self.n).collect()
+    }
+
+    /// The disturbance of filter state `z` in component form into `out`.
+    pub fn disturbance_of(&self, z: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        for (k, (c, _)) in self.augmentation.disturbance.iter().enumerate() {
+            out[*c] = z[self.nx + k];
+        }
+    }
+
+    /// ŷ = h(x, context) of sensor `index` at filter state `z`, into `y`.
+    pub fn predict_measurement(
+        &mut self,
+        z: &[f64],
+        sensor: &mut dyn Sensor,
+        index: usize,
+        inputs: &[f64],
+        y: &mut [f64],
+    ) {
+        let mut components = std::mem::take(&mut self.components);
+        self.disturbance_of(z, &mut components);
+        let bias: &[f64] = match self.augmentation.bias_offset(self.nx, index) {
+            Some((at, len)) => &z[at..at + len],
+            None => &self.zeros[..sensor.bias_states().min(self.zeros.len())],
+        };
+        let context = crate::sensor::MeasurementContext {
+            inputs,
+            disturbance: &components,
+            bias,
+        };
+        sensor.predict(&z[..self.nx], &context, y);
+        self.components = components;
+    }
+}
+
+/// The name of disturbance component `c`: force_x … torque_z, then joint_1 … joint_n.
+pub fn disturbance_component_name(layout: &crate::state::StateLayout, c: usize) -> String {
+    const BASE: [&str; 6] = [
+        "force_x", "force_y", "force_z", "torque_x", "torque_y", "torque_z",
+    ];
+    match BASE.get(c) {
+        Some(name) => (*name).to_string(),
+        None if c < layout.nq() => format!("joint_{}", c - 5),
+        None => format!("component_{c}"),
+    }
 }
 
 /// The paper's Q* (section 5): 1e-5 on the three linear velocities, 1e-6 on the attitude and
@@ -278,35 +428,73 @@ pub fn paper_process_noise(nx: usize) -> Vec<f64> {
         .collect()
 }
 
-/// The discretized process model: RK4 over one estimator period with the input held.
+/// The discretized process model: RK4 over one estimator period with the input held, on the
+/// filter's state [x; d; b]: the plant state x moves under the disturbance d (held), the
+/// disturbance and the sensor biases b are random walks (their mean stays).
 #[derive(Clone, Debug)]
 pub struct ProcessModel {
     pub model: Model,
     data: ModelData<f64>,
     rk: Rk4,
     pub dt: f64,
+    /// Estimated disturbance components, in state order after x.
+    disturbance: Vec<usize>,
+    /// Scratch: the disturbance in component form.
+    components: Vec<f64>,
 }
 
 impl ProcessModel {
     pub fn new(model: &Model, dt: f64) -> Self {
+        Self::augmented(model, dt, &AugmentationConfig::default())
+    }
+
+    /// The process model of a filter with `augmentation`.
+    pub fn augmented(model: &Model, dt: f64, augmentation: &AugmentationConfig) -> Self {
         Self {
             model: model.clone(),
             data: model.data(),
             rk: Rk4::new(model.layout().nx()),
             dt,
+            disturbance: augmentation.disturbance.iter().map(|(c, _)| *c).collect(),
+            components: vec![0.0; model.layout().nq()],
         }
     }
 
-    /// x ← F(x, u) in place.
+    /// The disturbance of the filter state `z` in component form (zeros where not estimated).
+    pub fn disturbance_of(&self, z: &[f64], out: &mut [f64]) {
+        let nx = self.model.layout().nx();
+        out.fill(0.0);
+        for (k, &c) in self.disturbance.iter().enumerate() {
+            out[c] = z[nx + k];
+        }
+    }
+
+    /// z ← F(z, u) in place (z = [x; d; b], or just x for the paper's filter).
     pub fn propagate(
         &mut self,
-        x: &mut [f64],
+        z: &mut [f64],
         inputs: &[f64],
         time: f64,
     ) -> Result<(), EstimateError> {
-        self.rk
-            .step(&self.model, &mut self.data, x, inputs, self.dt)
-            .map_err(|source| EstimateError::Model { time, source })
+        let nx = self.model.layout().nx();
+        let result = if self.disturbance.is_empty() {
+            self.rk
+                .step(&self.model, &mut self.data, &mut z[..nx], inputs, self.dt)
+        } else {
+            let mut components = std::mem::take(&mut self.components);
+            self.disturbance_of(z, &mut components);
+            let r = self.rk.step_disturbed(
+                &self.model,
+                &mut self.data,
+                &mut z[..nx],
+                inputs,
+                &components,
+                self.dt,
+            );
+            self.components = components;
+            r
+        };
+        result.map_err(|source| EstimateError::Model { time, source })
     }
 }
 
@@ -459,9 +647,28 @@ pub fn build_estimator(
             });
         }
     }
+    let names: Vec<&str> = sensors.iter().map(|s| s.name()).collect();
+    for (s, bias) in &config.augmentation.sensor_bias {
+        let Some(sensor) = sensors.get(*s) else {
+            return Err(EstimateError::Dimension {
+                what: "the sensors whose biases are estimated (a sensor index)".into(),
+                expected: sensors.len(),
+                got: *s + 1,
+            });
+        };
+        if bias.len() != sensor.bias_states() {
+            return Err(EstimateError::Dimension {
+                what: format!("bias random walks of sensor '{}'", sensor.name()),
+                expected: sensor.bias_states(),
+                got: bias.len(),
+            });
+        }
+    }
     Ok(match config.kind {
-        EstimatorKind::Ukf | EstimatorKind::UkfSimplex => Box::new(ukf::Ukf::new(model, config)?),
-        EstimatorKind::SrUkf => Box::new(srukf::SrUkf::new(model, config)?),
-        EstimatorKind::Ekf => Box::new(ekf::Ekf::new(model, config)),
+        EstimatorKind::Ukf | EstimatorKind::UkfSimplex => {
+            Box::new(ukf::Ukf::new(model, config, &names)?)
+        }
+        EstimatorKind::SrUkf => Box::new(srukf::SrUkf::new(model, config, &names)?),
+        EstimatorKind::Ekf => Box::new(ekf::Ekf::new(model, config, &names)),
     })
 }

@@ -5,11 +5,10 @@
 
 use super::sigma::{cholesky_rank1, SigmaSet};
 use super::{
-    available_rows, check_measurement, Estimate, EstimateError, Estimator, EstimatorConfig,
-    Measurement, ProcessModel, SigmaSetError, UpdateInfo,
+    available_rows, check_measurement, Augmentation, Estimate, EstimateError, Estimator,
+    EstimatorConfig, FilterLayout, Measurement, ProcessModel, SigmaSetError, UpdateInfo,
 };
 use crate::model::Model;
-use crate::sensor::MeasurementContext;
 use nalgebra::{DMatrix, DVector};
 
 pub struct SrUkf {
@@ -19,30 +18,43 @@ pub struct SrUkf {
     /// √R* per sensor, and R* itself (for the dimension checks).
     r_sqrt: Vec<Vec<f64>>,
     r: Vec<Vec<f64>>,
-    zeros: Vec<f64>,
+    layout: FilterLayout,
+    described: Augmentation,
     /// Lower factor carried with the estimate of the last call (P = S Sᵀ).
     s: Option<DMatrix<f64>>,
     column: Vec<f64>,
 }
 
 impl SrUkf {
-    pub fn new(model: &Model, config: &EstimatorConfig) -> Result<Self, EstimateError> {
-        let n = model.layout().nx();
+    pub fn new(
+        model: &Model,
+        config: &EstimatorConfig,
+        sensor_names: &[&str],
+    ) -> Result<Self, EstimateError> {
+        let layout = FilterLayout::new(&model.layout(), &config.augmentation);
+        let n = layout.n;
         let set = SigmaSet::scaled_symmetric(n, config.alpha, config.beta, config.kappa)?;
         if set.wm[1..].iter().any(|w| *w < 0.0) {
             return Err(SigmaSetError::NegativeOuterWeights.into());
         }
         Ok(Self {
-            process: ProcessModel::new(model, config.dt),
+            process: ProcessModel::augmented(model, config.dt, &config.augmentation),
             set,
-            q_sqrt: config.process_noise.iter().map(|v| v.sqrt()).collect(),
+            q_sqrt: config
+                .process_noise
+                .iter()
+                .copied()
+                .chain(config.augmentation.process_noise(config.dt))
+                .map(|v| v.sqrt())
+                .collect(),
             r_sqrt: config
                 .measurement_noise
                 .iter()
                 .map(|r| r.iter().map(|v| v.sqrt()).collect())
                 .collect(),
             r: config.measurement_noise.clone(),
-            zeros: vec![0.0; model.layout().nq()],
+            described: config.augmentation.describe(&model.layout(), sensor_names),
+            layout,
             s: None,
             column: vec![0.0; n],
         })
@@ -114,6 +126,10 @@ impl Estimator for SrUkf {
 
     fn period(&self) -> f64 {
         self.process.dt
+    }
+
+    fn augmentation(&self) -> Augmentation {
+        self.described.clone()
     }
 
     fn predict(
@@ -190,16 +206,15 @@ impl Estimator for SrUkf {
             None => {
                 let mut full = vec![0.0; y.len()];
                 let mut ys = DMatrix::zeros(m, npts);
-                let context = MeasurementContext {
-                    inputs: measurement.inputs,
-                    disturbance: &self.zeros,
-                    bias: &self.zeros[..measurement.sensor.bias_states().min(self.zeros.len())],
-                };
                 for i in 0..npts {
                     self.column.copy_from_slice(chi.column(i).as_slice());
-                    measurement
-                        .sensor
-                        .predict(&self.column, &context, &mut full);
+                    self.layout.predict_measurement(
+                        &self.column,
+                        measurement.sensor,
+                        measurement.index,
+                        measurement.inputs,
+                        &mut full,
+                    );
                     for (a, &(r, _)) in rows.iter().enumerate() {
                         ys[(a, i)] = full[r];
                     }

@@ -3,37 +3,47 @@
 
 use super::sigma::{matrix_sqrt, SigmaSet};
 use super::{
-    available_rows, check_measurement, joseph_covariance, kalman_gain, symmetrize, Estimate,
-    EstimateError, Estimator, EstimatorConfig, EstimatorKind, Measurement, ProcessModel,
-    SqrtMethod, UpdateInfo,
+    available_rows, check_measurement, joseph_covariance, kalman_gain, symmetrize, Augmentation,
+    Estimate, EstimateError, Estimator, EstimatorConfig, EstimatorKind, FilterLayout, Measurement,
+    ProcessModel, SqrtMethod, UpdateInfo,
 };
 use crate::model::Model;
-use crate::sensor::MeasurementContext;
 use nalgebra::{DMatrix, DVector};
 
 pub struct Ukf {
     process: ProcessModel,
     set: SigmaSet,
     sqrt: SqrtMethod,
+    /// Q* of the whole filter state (the plant part, then the extra states' σ² dt).
     q: Vec<f64>,
     /// R* per sensor.
     r: Vec<Vec<f64>>,
-    /// Zero disturbance and bias for the measurement models (no augmentation here).
-    zeros: Vec<f64>,
+    layout: FilterLayout,
+    described: Augmentation,
     name: &'static str,
     /// Propagated sigma points (columns), reused between steps.
     chi: DMatrix<f64>,
     column: Vec<f64>,
-    /// Scaled symmetric set with a Cholesky root: factor with the position last so that the
-    /// position sigma points are pure translations, propagated for free (see `predict`).
+    /// Scaled symmetric set with a Cholesky root: factor with the passive states (position,
+    /// sensor biases) last so that their sigma points are pure offsets, propagated for free
+    /// (see `predict`).
     translation_shortcut: bool,
     /// Use the shortcut when propagating (off only in the test that checks it).
     skip_translations: bool,
+    /// The factor's state order: the active states, then the passive ones.
+    order: Vec<usize>,
+    is_passive: Vec<bool>,
+    passive_count: usize,
 }
 
 impl Ukf {
-    pub fn new(model: &Model, config: &EstimatorConfig) -> Result<Self, EstimateError> {
-        let n = model.layout().nx();
+    pub fn new(
+        model: &Model,
+        config: &EstimatorConfig,
+        sensor_names: &[&str],
+    ) -> Result<Self, EstimateError> {
+        let layout = FilterLayout::new(&model.layout(), &config.augmentation);
+        let n = layout.n;
         let (set, name) = match config.kind {
             EstimatorKind::UkfSimplex => (
                 SigmaSet::spherical_simplex(n, config.simplex_w0),
@@ -49,27 +59,42 @@ impl Ukf {
         };
         let set = set?;
         let points = set.len();
+        let passive = layout.passive();
+        let mut is_passive = vec![false; n];
+        for &i in &passive {
+            is_passive[i] = true;
+        }
+        let order: Vec<usize> = (0..n)
+            .filter(|i| !is_passive[*i])
+            .chain(passive.iter().copied())
+            .collect();
+        let mut q = config.process_noise.clone();
+        q.extend(config.augmentation.process_noise(config.dt));
         Ok(Self {
-            process: ProcessModel::new(model, config.dt),
+            process: ProcessModel::augmented(model, config.dt, &config.augmentation),
             set,
             sqrt: config.sqrt,
-            q: config.process_noise.clone(),
+            q,
             r: config.measurement_noise.clone(),
-            zeros: vec![0.0; model.layout().nq()],
+            described: config.augmentation.describe(&model.layout(), sensor_names),
+            layout,
             name,
             chi: DMatrix::zeros(n, points),
             column: vec![0.0; n],
             translation_shortcut: config.kind == EstimatorKind::Ukf
                 && config.sqrt == SqrtMethod::Cholesky,
             skip_translations: true,
+            passive_count: passive.len(),
+            order,
+            is_passive,
         })
     }
 
-    /// Lower Cholesky factor of P with the position ordered last, rows put back in state
-    /// order: S Sᵀ = P and its last three columns are non-zero only in the position rows.
-    fn position_last_root(p: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    /// Lower Cholesky factor of P with the passive states ordered last, rows put back in
+    /// state order: S Sᵀ = P and its last columns are non-zero only in the passive rows.
+    fn passive_last_root(&self, p: &DMatrix<f64>) -> Option<DMatrix<f64>> {
         let n = p.nrows();
-        let perm: Vec<usize> = (3..n).chain(0..3).collect();
+        let perm = &self.order;
         let pp = DMatrix::from_fn(n, n, |r, c| p[(perm[r], perm[c])]);
         let l = pp.cholesky()?.l();
         let mut s = DMatrix::zeros(n, n);
@@ -87,11 +112,12 @@ impl Ukf {
         time: f64,
     ) -> Result<(), EstimateError> {
         let s = if self.translation_shortcut {
-            Self::position_last_root(&estimate.p).ok_or(EstimateError::NotPositiveDefinite {
-                time,
-                what,
-                pivot: 0,
-            })?
+            self.passive_last_root(&estimate.p)
+                .ok_or(EstimateError::NotPositiveDefinite {
+                    time,
+                    what,
+                    pivot: 0,
+                })?
         } else {
             matrix_sqrt(&estimate.p, self.sqrt)
                 .map_err(|pivot| EstimateError::NotPositiveDefinite { time, what, pivot })?
@@ -138,6 +164,10 @@ impl Estimator for Ukf {
         self.process.dt
     }
 
+    fn augmentation(&self) -> Augmentation {
+        self.described.clone()
+    }
+
     /// Eqs. (36)–(38) with Q* added: χ'ᵢ = F(χᵢ, u), x⁻ = Σ Wᵐ χ'ᵢ, P⁻ = Σ Wᶜ (χ' − x⁻)(χ' − x⁻)ᵀ + Q*.
     fn predict(
         &mut self,
@@ -147,14 +177,16 @@ impl Estimator for Ukf {
     ) -> Result<Estimate, EstimateError> {
         self.generate(&estimate, "P (prediction sigma points)", time)?;
         let n = estimate.x.len();
-        // The dynamics do not depend on the position (uniform gravity): a sigma point that
-        // differs from the centre only in position propagates to the propagated centre plus
-        // that offset. With the position-last factor these are the last three columns of S,
-        // points 1 + j and 1 + n + j for j = n−3 … n−1: 6 of 33 propagations saved, exactly.
+        // The dynamics do not depend on the position (uniform gravity) nor on the sensor
+        // biases: a sigma point that differs from the centre only in these passive states
+        // propagates to the propagated centre plus that offset. With the passive-last factor
+        // these are the last columns of S, points 1 + j and 1 + n + j for j = n − np … n − 1:
+        // for the paper's filter 6 of 33 propagations saved, exactly.
+        let np = self.passive_count;
         let translations: Vec<usize> =
             if self.translation_shortcut && self.skip_translations && self.chi.ncols() == 2 * n + 1
             {
-                (n - 3..n).flat_map(|j| [1 + j, 1 + n + j]).collect()
+                (n - np..n).flat_map(|j| [1 + j, 1 + n + j]).collect()
             } else {
                 Vec::new()
             };
@@ -169,7 +201,7 @@ impl Estimator for Ukf {
         }
         for &i in &translations {
             for (r, before) in centre_before.iter().enumerate() {
-                let offset = if r < 3 {
+                let offset = if self.is_passive[r] {
                     self.chi[(r, i)] - before
                 } else {
                     0.0
@@ -231,19 +263,17 @@ impl Estimator for Ukf {
         let ys = match &selection {
             Some(_) => DMatrix::from_fn(m, npts, |r, i| self.chi[(rows[r].1, i)]),
             None => {
-                let ny = y.len();
-                let mut full = vec![0.0; ny];
+                let mut full = vec![0.0; y.len()];
                 let mut ys = DMatrix::zeros(m, npts);
-                let context = MeasurementContext {
-                    inputs: measurement.inputs,
-                    disturbance: &self.zeros,
-                    bias: &self.zeros[..measurement.sensor.bias_states().min(self.zeros.len())],
-                };
                 for i in 0..npts {
                     self.column.copy_from_slice(self.chi.column(i).as_slice());
-                    measurement
-                        .sensor
-                        .predict(&self.column, &context, &mut full);
+                    self.layout.predict_measurement(
+                        &self.column,
+                        measurement.sensor,
+                        measurement.index,
+                        measurement.inputs,
+                        &mut full,
+                    );
                     for (a, &(r, _)) in rows.iter().enumerate() {
                         ys[(a, i)] = full[r];
                     }
@@ -316,6 +346,7 @@ mod tests {
                 &model.layout(),
             )],
             dt: 0.01,
+            augmentation: Default::default(),
         };
         let x = DVector::from_vec(vec![
             0.3, -0.2, 1.5, 0.1, -0.05, 0.4, 0.2, 1.0, 0.5, -0.3, 0.2, 0.3, -0.2, 0.4, 1.0, -0.8,
@@ -323,8 +354,8 @@ mod tests {
         let a = DMatrix::from_fn(16, 16, |i, j| (((i * 7 + j * 3) % 11) as f64 - 5.0) * 1e-3);
         let p = &a * a.transpose() + DMatrix::<f64>::identity(16, 16) * 1e-4;
         let u = [11.0, 12.0, 11.5, 12.2, 0.1, 0.2];
-        let mut fast = Ukf::new(&model, &cfg).unwrap();
-        let mut full = Ukf::new(&model, &cfg).unwrap();
+        let mut fast = Ukf::new(&model, &cfg, &[]).unwrap();
+        let mut full = Ukf::new(&model, &cfg, &[]).unwrap();
         full.skip_translations = false;
         let ef = fast
             .predict(

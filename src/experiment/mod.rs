@@ -5,13 +5,15 @@
 //! every out-of-range value is an error naming its key. The schema is documented in the
 //! README and in `experiments/paper_case.toml`.
 
+mod estimation;
 mod raw;
+
+pub use estimation::{DisturbanceSelection, DisturbanceSpec, EstimatorSpec, ImuSetup};
 
 use crate::control::lqr::{integrated_outputs, ControllerKind, DesignDomain, LqrWeights};
 use crate::error::VehicleError;
 use crate::plant::PlantConfig;
 use crate::reference::{Interpolation, ReferencePose, ReferenceSchedule, Waypoint};
-use crate::sensor::pose::{paper_measurement_noise, pose_channels};
 use crate::state::StateLayout;
 use crate::vehicle::{load_urdf, Vehicle, STANDARD_GRAVITY};
 use raw::{RawExperiment, Weight};
@@ -44,23 +46,6 @@ pub enum Feedback {
     Estimate,
 }
 
-/// The estimator part of an experiment.
-#[derive(Clone, Debug, PartialEq)]
-pub struct EstimatorSpec {
-    pub config: crate::estimate::EstimatorConfig,
-    /// R of the simulated sensor (defaults to the filter's R*).
-    pub sensor_noise: Vec<f64>,
-    /// Probability that a channel's sample is lost.
-    pub dropout: f64,
-    pub seed: u64,
-    /// x̂(0) − x(0).
-    pub initial_error: Vec<f64>,
-    /// diag P(0).
-    pub initial_variance: Vec<f64>,
-    /// s: estimation RMSE is taken from here to the end.
-    pub rmse_from_time: f64,
-}
-
 /// Pass criteria, judged from `from_time` to the end of the run.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Criteria {
@@ -72,6 +57,12 @@ pub struct Criteria {
     pub max_attitude_error: Option<f64>,
     /// rad: bound on each |q_j − q_j*|.
     pub max_joint_error: Option<f64>,
+    /// m: bound on the RMS of |p − p*| in the window.
+    pub max_position_rms: Option<f64>,
+    /// rad: bound on the RMS of each of the roll, pitch and yaw errors in the window.
+    pub max_attitude_rms: Option<f64>,
+    /// rad: bound on the RMS of each joint error in the window.
+    pub max_joint_rms: Option<f64>,
     /// s: bound on the total time any input is saturated.
     pub max_saturation_time: Option<f64>,
     /// m: bound on the RMS position estimation error (per channel).
@@ -94,6 +85,8 @@ pub struct ControllerSpec {
     pub weights: LqrWeights,
     /// s
     pub control_dt: f64,
+    /// Cancel the estimated disturbance through the input map (offset-free control).
+    pub offset_free: bool,
 }
 
 /// A validated experiment.
@@ -114,6 +107,8 @@ pub struct Experiment {
     pub feedback: Feedback,
     pub criteria: Criteria,
     pub estimator: Option<EstimatorSpec>,
+    /// The IMU, when the experiment has one (with an estimator).
+    pub imu: Option<ImuSetup>,
     /// External force/torque pulses on the engine base (the model does not know them).
     pub disturbances: Vec<crate::sim::closed_loop::Disturbance>,
     /// The `[campaign]` table as written; validated by [`crate::campaign::CampaignSpec`].
@@ -127,7 +122,7 @@ impl Experiment {
         &self,
         model: &crate::model::Model,
     ) -> Result<crate::control::controller::LqrController, crate::control::ControllerError> {
-        crate::control::controller::LqrController::new(
+        let c = crate::control::controller::LqrController::new(
             model,
             crate::control::trim::InputLimits::from_vehicle(&self.model_vehicle),
             self.reference.clone(),
@@ -135,7 +130,12 @@ impl Experiment {
             self.controller.kind,
             self.controller.domain,
             self.controller.control_dt,
-        )
+        )?;
+        Ok(if self.controller.offset_free {
+            c.with_disturbance_cancellation()
+        } else {
+            c
+        })
     }
 }
 
@@ -579,6 +579,13 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
             deg,
         )?,
         max_joint_error: opt_pos("criteria.max_joint_error_deg", cr.max_joint_error_deg, deg)?,
+        max_position_rms: opt_pos("criteria.max_position_rms", cr.max_position_rms, 1.0)?,
+        max_attitude_rms: opt_pos(
+            "criteria.max_attitude_rms_deg",
+            cr.max_attitude_rms_deg,
+            deg,
+        )?,
+        max_joint_rms: opt_pos("criteria.max_joint_rms_deg", cr.max_joint_rms_deg, deg)?,
         max_saturation_time: opt_pos("criteria.max_saturation_time", cr.max_saturation_time, 1.0)?,
         max_position_rmse: opt_pos("criteria.max_position_rmse", cr.max_position_rmse, 1.0)?,
         max_attitude_rmse: opt_pos(
@@ -598,10 +605,31 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
     };
     let estimator = match &raw.estimator {
         None => None,
-        Some(e) => Some(estimator_spec(
-            &ctx, e, &layout, control_dt, engine_dt, duration,
+        Some(e) => Some(estimation::estimator_spec(
+            &ctx,
+            e,
+            raw.imu.as_ref(),
+            &layout,
+            control_dt,
+            engine_dt,
+            duration,
         )?),
     };
+    if c.offset_free == Some(true)
+        && estimator
+            .as_ref()
+            .is_none_or(|e| e.disturbance.selection == DisturbanceSelection::None)
+    {
+        return Err(ctx.invalid(
+            "controller.offset_free",
+            "cancels the estimated disturbance: it needs an [estimator] with disturbance states (estimator.disturbance)",
+        ));
+    }
+    let imu = raw
+        .imu
+        .as_ref()
+        .map(|i| estimation::imu_setup(&ctx, i, engine_dt, estimator.as_ref().map(|e| e.config.dt)))
+        .transpose()?;
     let feedback = s.feedback.unwrap_or(if estimator.is_some() {
         Feedback::Estimate
     } else {
@@ -671,192 +699,13 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
             domain,
             weights: LqrWeights { q, r: rv },
             control_dt,
+            offset_free: c.offset_free.unwrap_or(false),
         },
         feedback,
         criteria,
         estimator,
+        imu,
         disturbances,
         campaign: raw.campaign.clone(),
-    })
-}
-
-/// Validates `[estimator]`. Defaults: the paper's UKF (Cholesky square root), α = 1, β = 2,
-/// κ = 0 (all weights non-negative, points at ±4σ for n = 16), the paper's Q* and R*, the
-/// control rate, no dropouts, seed 1, an initial error of (5, −5, 5) cm, (1, 1, −1)°, (1, −1)°
-/// and an initial covariance of (0.1 m, 2°, 2°, 0.1 m/s, 5°/s)² (the error is ~0.5 σ).
-fn estimator_spec(
-    ctx: &Ctx,
-    e: &raw::RawEstimator,
-    layout: &StateLayout,
-    control_dt: f64,
-    engine_dt: f64,
-    duration: f64,
-) -> Result<EstimatorSpec, ExperimentError> {
-    use crate::estimate::{paper_process_noise, EstimatorConfig, EstimatorKind, SqrtMethod};
-    let deg = 1f64.to_radians();
-    let n = layout.n_joints;
-    let nx = layout.nx();
-    let ny = pose_channels(layout).len();
-    let rate = ctx.positive("estimator.rate", e.rate.unwrap_or(1.0 / control_dt))?;
-    let dt = 1.0 / rate;
-    let whole = |a: f64, b: f64| {
-        let r = a / b;
-        r >= 1.0 - 1e-9 && (r - r.round()).abs() <= 1e-6 * r
-    };
-    if !whole(dt, engine_dt) || !whole(control_dt, dt) {
-        return Err(ctx.invalid("estimator.rate", format!("the estimator period {dt} s must be a whole number of engine steps ({engine_dt} s) and divide the control period ({control_dt} s)")));
-    }
-    let list = |key: &str,
-                v: &Option<Vec<f64>>,
-                default: Vec<f64>,
-                len: usize|
-     -> Result<Vec<f64>, ExperimentError> {
-        let v = v.clone().unwrap_or(default);
-        if v.len() != len {
-            return Err(ctx.invalid(key, format!("needs {len} values, got {}", v.len())));
-        }
-        for x in &v {
-            if !(x.is_finite() && *x >= 0.0) {
-                return Err(ctx.invalid(key, format!("{x} must be finite and ≥ 0")));
-            }
-        }
-        Ok(v)
-    };
-    let process_noise = list(
-        "estimator.process_noise",
-        &e.process_noise,
-        paper_process_noise(nx),
-        nx,
-    )?;
-    let measurement_noise = list(
-        "estimator.measurement_noise",
-        &e.measurement_noise,
-        paper_measurement_noise(layout),
-        ny,
-    )?;
-    if measurement_noise.iter().any(|v| *v <= 0.0) {
-        return Err(ctx.invalid(
-            "estimator.measurement_noise",
-            "every variance must be positive",
-        ));
-    }
-    let sensor_noise = list(
-        "estimator.sensor_noise",
-        &e.sensor_noise,
-        measurement_noise.clone(),
-        ny,
-    )?;
-    let dropout = ctx.finite("estimator.dropout", e.dropout.unwrap_or(0.0))?;
-    if !(0.0..1.0).contains(&dropout) {
-        return Err(ctx.invalid("estimator.dropout", format!("{dropout} must be in [0, 1)")));
-    }
-    let alpha = ctx.positive("estimator.alpha", e.alpha.unwrap_or(1.0))?;
-    let beta = ctx.finite("estimator.beta", e.beta.unwrap_or(2.0))?;
-    let kappa = ctx.finite("estimator.kappa", e.kappa.unwrap_or(0.0))?;
-    let simplex_w0 = ctx.finite("estimator.simplex_w0", e.simplex_w0.unwrap_or(0.0))?;
-    if !(0.0..1.0).contains(&simplex_w0) {
-        return Err(ctx.invalid(
-            "estimator.simplex_w0",
-            format!("{simplex_w0} must be in [0, 1)"),
-        ));
-    }
-    let nf = nx as f64;
-    if alpha * alpha * (nf + kappa) <= 0.0 {
-        return Err(ctx.invalid(
-            "estimator.kappa",
-            format!(
-                "α²(n + κ) = {} must be positive",
-                alpha * alpha * (nf + kappa)
-            ),
-        ));
-    }
-    let mut initial_error = vec![0.0; nx];
-    initial_error[0..3].copy_from_slice(
-        &ctx.vec3(
-            "estimator.initial_position_error",
-            e.initial_position_error
-                .as_deref()
-                .unwrap_or(&[0.05, -0.05, 0.05]),
-        )?,
-    );
-    let att = ctx.vec3(
-        "estimator.initial_attitude_error_deg",
-        e.initial_attitude_error_deg
-            .as_deref()
-            .unwrap_or(&[1.0, 1.0, -1.0]),
-    )?;
-    for i in 0..3 {
-        initial_error[3 + i] = att[i] * deg;
-    }
-    let default_joint_error: Vec<f64> = (0..n)
-        .map(|j| if j % 2 == 0 { 1.0 } else { -1.0 })
-        .collect();
-    let je = ctx.joints(
-        "estimator.initial_joint_error_deg",
-        e.initial_joint_error_deg
-            .as_deref()
-            .unwrap_or(&default_joint_error),
-        n,
-        deg,
-    )?;
-    initial_error[6..6 + n].copy_from_slice(&je);
-    let sp = ctx.positive(
-        "estimator.initial_std_position",
-        e.initial_std_position.unwrap_or(0.1),
-    )?;
-    let sa = ctx.positive(
-        "estimator.initial_std_attitude_deg",
-        e.initial_std_attitude_deg.unwrap_or(2.0),
-    )? * deg;
-    let sj = ctx.positive(
-        "estimator.initial_std_joints_deg",
-        e.initial_std_joints_deg.unwrap_or(2.0),
-    )? * deg;
-    let sv = ctx.positive(
-        "estimator.initial_std_velocity",
-        e.initial_std_velocity.unwrap_or(0.1),
-    )?;
-    let sr = ctx.positive(
-        "estimator.initial_std_rates_deg",
-        e.initial_std_rates_deg.unwrap_or(5.0),
-    )? * deg;
-    let nq = layout.nq();
-    let initial_variance: Vec<f64> = (0..nx)
-        .map(|i| {
-            let s = match i {
-                0..=2 => sp,
-                3..=5 => sa,
-                i if i < nq => sj,
-                i if i < nq + 3 => sv,
-                _ => sr,
-            };
-            s * s
-        })
-        .collect();
-    let rmse_from_time = ctx.finite("estimator.rmse_from_time", e.rmse_from_time.unwrap_or(2.0))?;
-    if !(0.0..duration).contains(&rmse_from_time) {
-        return Err(ctx.invalid(
-            "estimator.rmse_from_time",
-            format!("{rmse_from_time} s is outside the run"),
-        ));
-    }
-    Ok(EstimatorSpec {
-        config: EstimatorConfig {
-            kind: e.kind.unwrap_or(EstimatorKind::Ukf),
-            sqrt: e.sqrt.unwrap_or(SqrtMethod::Cholesky),
-            alpha,
-            beta,
-            kappa,
-            simplex_w0,
-            process_noise,
-            measurement_noise: vec![measurement_noise],
-            dt,
-        },
-        sensor_noise,
-        dropout,
-        seed: e.seed.unwrap_or(1),
-        initial_error,
-        initial_variance,
-        rmse_from_time,
     })
 }

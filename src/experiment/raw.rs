@@ -18,6 +18,7 @@ pub struct RawExperiment {
     #[serde(default)]
     pub criteria: RawCriteria,
     pub estimator: Option<RawEstimator>,
+    pub imu: Option<RawImu>,
     #[serde(default)]
     pub disturbance: Vec<RawDisturbance>,
     /// Validated by the campaign module (strictly, with its own schema).
@@ -57,6 +58,49 @@ pub struct RawEstimator {
     pub initial_std_velocity: Option<f64>,
     pub initial_std_rates_deg: Option<f64>,
     pub rmse_from_time: Option<f64>,
+    pub measurement_rate: Option<f64>,
+    pub disturbance: Option<RawSelection>,
+    pub disturbance_model: Option<RawDisturbanceModel>,
+}
+
+/// `disturbance = "none" | "observable"` or a list of component names.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum RawSelection {
+    Mode(String),
+    List(Vec<String>),
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDisturbanceModel {
+    pub force_random_walk: Option<f64>,
+    pub torque_random_walk: Option<f64>,
+    pub joint_random_walk: Option<f64>,
+    pub initial_force: Option<Vec<f64>>,
+    pub initial_torque: Option<Vec<f64>>,
+    pub initial_joints: Option<Vec<f64>>,
+    pub initial_std_force: Option<f64>,
+    pub initial_std_torque: Option<f64>,
+    pub initial_std_joints: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawImu {
+    pub rate: f64,
+    pub gyro_noise_density: Option<f64>,
+    pub gyro_bias_random_walk: Option<f64>,
+    pub accel_noise_density: Option<f64>,
+    pub accel_bias_random_walk: Option<f64>,
+    pub gyro_initial_bias: Option<Vec<f64>>,
+    pub accel_initial_bias: Option<Vec<f64>>,
+    pub estimate_biases: Option<bool>,
+    pub gyro_bias_std: Option<f64>,
+    pub accel_bias_std: Option<f64>,
+    pub measurement_noise: Option<Vec<f64>>,
+    pub dropout: Option<f64>,
+    pub seed: Option<u64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -112,6 +156,7 @@ pub struct RawSimulation {
 pub struct RawController {
     pub kind: Option<ControllerKind>,
     pub design: Option<DesignDomain>,
+    pub offset_free: Option<bool>,
     pub q: Option<RawStateWeights>,
     pub r: Option<RawInputWeights>,
 }
@@ -153,6 +198,9 @@ pub struct RawCriteria {
     pub max_attitude_error_deg: Option<f64>,
     pub max_joint_error_deg: Option<f64>,
     pub max_saturation_time: Option<f64>,
+    pub max_position_rms: Option<f64>,
+    pub max_attitude_rms_deg: Option<f64>,
+    pub max_joint_rms_deg: Option<f64>,
     pub max_position_rmse: Option<f64>,
     pub max_attitude_rmse_deg: Option<f64>,
     pub max_joint_rmse_deg: Option<f64>,

@@ -527,8 +527,41 @@ impl Model {
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
+        self.accelerations_with(x, inputs, None, d, xi_ddot)
+    }
+
+    /// ξ̈ = B⁻¹ (u + u_d − C ξ̇ − g) with the generalized force u_d of a disturbance in
+    /// component form (see [`Self::add_disturbance`]).
+    pub fn accelerations_disturbed<T: Scalar>(
+        &self,
+        x: &[T],
+        inputs: &[T],
+        disturbance: &[T],
+        d: &mut ModelData<T>,
+        xi_ddot: &mut [T],
+    ) -> Result<(), ModelError> {
+        self.accelerations_with(x, inputs, Some(disturbance), d, xi_ddot)
+    }
+
+    fn accelerations_with<T: Scalar>(
+        &self,
+        x: &[T],
+        inputs: &[T],
+        disturbance: Option<&[T]>,
+        d: &mut ModelData<T>,
+        xi_ddot: &mut [T],
+    ) -> Result<(), ModelError> {
         let nq = self.layout.nq();
         self.check_lengths(x.len(), inputs.len())?;
+        if let Some(dist) = disturbance {
+            if dist.len() != nq {
+                return Err(ModelError::Dimension {
+                    what: "disturbance",
+                    got: dist.len(),
+                    expected: nq,
+                });
+            }
+        }
         let (xi, xi_dot) = x.split_at(nq);
         self.kinematics(xi, xi_dot, d);
         self.assemble_mass_matrix(d);
@@ -537,11 +570,62 @@ impl Model {
             *v = -*v;
         }
         self.add_generalized_input(d, inputs, xi_ddot);
+        if let Some(dist) = disturbance {
+            self.add_disturbance(d, dist, xi_ddot);
+        }
         self.solve_mass_matrix(d, xi_ddot)
             .map_err(|pivot| ModelError::SingularMassMatrix {
                 pivot,
                 theta: xi[4].re(),
             })
+    }
+
+    /// Adds the generalized force of a disturbance into `out` (after kinematics at ξ). The
+    /// disturbance is in component form, nq values: a force F (world frame, N) at the base
+    /// origin, a torque τ_b (body frame, N·m) on the base, and one torque per arm joint (N·m),
+    /// entering like the inputs do: u_i += J_v,o,iᵀ F + J_ω,0,iᵀ (R_b τ_b), u_{6+j} += τ_j.
+    /// Any generalized force has exactly one such form (the map is square and invertible
+    /// away from the Euler singularity).
+    pub fn add_disturbance<T: Scalar>(&self, d: &ModelData<T>, dist: &[T], out: &mut [T]) {
+        let nq = self.layout.nq();
+        let force = Vector3::new(dist[0], dist[1], dist[2]);
+        let moment = d.rot[0] * Vector3::new(dist[3], dist[4], dist[5]);
+        for (i, o) in out.iter_mut().enumerate().take(6) {
+            *o += d.jv_origin_base(i, nq).dot(&force) + d.jw[i].dot(&moment);
+        }
+        for (o, t) in out.iter_mut().zip(dist).skip(6) {
+            *o += *t;
+        }
+    }
+
+    /// ∂ξ̈/∂d = B(ξ)⁻¹ D(ξ) into `out` (nq × nq), exact: ξ̈ is affine in the disturbance.
+    pub fn acceleration_disturbance_jacobian(
+        &self,
+        xi: &[f64],
+        d: &mut ModelData<f64>,
+        out: &mut DMatrix<f64>,
+    ) -> Result<(), ModelError> {
+        let nq = self.layout.nq();
+        self.kinematics(xi, &self.zeros, d);
+        self.assemble_mass_matrix(d);
+        let mut unit = vec![0.0; nq];
+        let mut column = vec![0.0; nq];
+        for c in 0..nq {
+            unit.fill(0.0);
+            unit[c] = 1.0;
+            column.fill(0.0);
+            self.add_disturbance(d, &unit, &mut column);
+            self.solve_mass_matrix(d, &mut column).map_err(|pivot| {
+                ModelError::SingularMassMatrix {
+                    pivot,
+                    theta: xi[4],
+                }
+            })?;
+            for (r, v) in column.iter().enumerate() {
+                out[(r, c)] = *v;
+            }
+        }
+        Ok(())
     }
 
     /// Solves B x = b in place (after [`Self::assemble_mass_matrix`]) by the block structure
@@ -604,6 +688,29 @@ impl Model {
         let (top, bottom) = x_dot.split_at_mut(nq);
         top.copy_from_slice(&x[nq..]);
         self.accelerations(x, inputs, d, bottom)
+    }
+
+    /// ẋ = f(x, F, d): [`Self::derivative`] with a disturbance in component form.
+    pub fn derivative_disturbed<T: Scalar>(
+        &self,
+        x: &[T],
+        inputs: &[T],
+        disturbance: &[T],
+        d: &mut ModelData<T>,
+        x_dot: &mut [T],
+    ) -> Result<(), ModelError> {
+        let nq = self.layout.nq();
+        if x_dot.len() != 2 * nq {
+            return Err(ModelError::Dimension {
+                what: "state derivative",
+                got: x_dot.len(),
+                expected: 2 * nq,
+            });
+        }
+        self.check_lengths(x.len(), inputs.len())?;
+        let (top, bottom) = x_dot.split_at_mut(nq);
+        top.copy_from_slice(&x[nq..]);
+        self.accelerations_disturbed(x, inputs, disturbance, d, bottom)
     }
 
     fn check_lengths(&self, nx: usize, nu: usize) -> Result<(), ModelError> {

@@ -41,6 +41,7 @@
 //! ```
 
 pub mod full_state;
+pub mod imu;
 pub mod pose;
 
 use rand::{rngs::StdRng, Rng, SeedableRng};
@@ -69,8 +70,9 @@ pub struct PlantSample<'a> {
     pub time: f64,
     /// True state x, paper order (SI, radians).
     pub state: &'a [f64],
-    /// World-frame acceleration of the base origin over the last engine step (m/s²).
-    pub base_acceleration: [f64; 3],
+    /// World-frame acceleration of the base origin over the last engine step (m/s²); none
+    /// before the first step.
+    pub base_acceleration: Option<[f64; 3]>,
     /// Gravity along −Z (m/s²).
     pub gravity: f64,
 }
@@ -81,7 +83,7 @@ impl<'a> PlantSample<'a> {
         Self {
             time,
             state,
-            base_acceleration: [0.0; 3],
+            base_acceleration: Some([0.0; 3]),
             gravity,
         }
     }

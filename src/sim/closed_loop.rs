@@ -27,8 +27,9 @@ use nalgebra::{DMatrix, DVector};
 pub trait LoopPlant {
     /// The state x (paper order).
     fn state(&mut self) -> Vec<f64>;
-    /// World-frame acceleration of the base origin over the last step (m/s²).
-    fn base_acceleration(&self) -> [f64; 3];
+    /// World-frame acceleration of the base origin over the last step (m/s²); none before
+    /// the first step.
+    fn base_acceleration(&self) -> Option<[f64; 3]>;
     /// Gravity along −Z (m/s²).
     fn gravity(&self) -> f64;
     fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError>;
@@ -40,7 +41,7 @@ impl LoopPlant for EnginePlant {
     fn state(&mut self) -> Vec<f64> {
         EnginePlant::state(self)
     }
-    fn base_acceleration(&self) -> [f64; 3] {
+    fn base_acceleration(&self) -> Option<[f64; 3]> {
         EnginePlant::base_acceleration(self)
     }
     fn gravity(&self) -> f64 {
@@ -79,7 +80,7 @@ impl LoopPlant for DisturbedPlant<'_> {
     fn state(&mut self) -> Vec<f64> {
         self.plant.state()
     }
-    fn base_acceleration(&self) -> [f64; 3] {
+    fn base_acceleration(&self) -> Option<[f64; 3]> {
         self.plant.base_acceleration()
     }
     fn gravity(&self) -> f64 {
@@ -117,7 +118,7 @@ pub struct ModelPlant {
     rk: Rk4,
     x: Vec<f64>,
     dt: f64,
-    acceleration: [f64; 3],
+    acceleration: Option<[f64; 3]>,
 }
 
 impl ModelPlant {
@@ -128,7 +129,7 @@ impl ModelPlant {
             rk: Rk4::new(x0.len()),
             x: x0.to_vec(),
             dt,
-            acceleration: [0.0; 3],
+            acceleration: None,
         }
     }
 }
@@ -137,7 +138,7 @@ impl LoopPlant for ModelPlant {
     fn state(&mut self) -> Vec<f64> {
         self.x.clone()
     }
-    fn base_acceleration(&self) -> [f64; 3] {
+    fn base_acceleration(&self) -> Option<[f64; 3]> {
         self.acceleration
     }
     fn gravity(&self) -> f64 {
@@ -149,7 +150,9 @@ impl LoopPlant for ModelPlant {
         self.rk
             .step(&self.model, &mut self.data, &mut self.x, inputs, self.dt)
             .map_err(LoopError::Model)?;
-        self.acceleration = std::array::from_fn(|k| (self.x[v.start + k] - before[k]) / self.dt);
+        self.acceleration = Some(std::array::from_fn(|k| {
+            (self.x[v.start + k] - before[k]) / self.dt
+        }));
         Ok(())
     }
     fn dt(&self) -> f64 {
@@ -479,6 +482,7 @@ pub fn fly<P: LoopPlant + ?Sized>(
         trace.setpoint.push(reference.clone());
         trace.inputs.push(inputs.clone());
         trace.saturated.push(status.saturated);
+        trace.uncancelled.push(status.uncancelled);
         if k == ticks {
             break;
         }

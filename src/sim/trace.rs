@@ -96,6 +96,9 @@ pub struct Trace {
     pub inputs: Vec<Vec<f64>>,
     /// The controller clipped an input at its last update.
     pub saturated: Vec<bool>,
+    /// The disturbance the controller could not cancel at its last update
+    /// ([`crate::control::ControlStatus::uncancelled`]).
+    pub uncancelled: Vec<f64>,
     /// s between samples.
     pub sample_period: f64,
     pub diverged: Option<Divergence>,

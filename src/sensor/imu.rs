@@ -1,0 +1,195 @@
+//! An inertial measurement unit at the base origin: a 3-axis gyroscope (body rates) and a
+//! 3-axis accelerometer (specific force in the body frame, gravity included), each with white
+//! noise and a bias that drifts as a random walk.
+//!
+//! Plant side ([`Sensor::sample`]): ω_b = R_bᵀ T(Φ) Φ̇ from the true state and
+//! f_b = R_bᵀ (a + g e_z) from the engine's own acceleration of the base origin over its last
+//! step (no acceleration is known before the first step, so the first accelerometer sample
+//! reads NaN, a lost sample). Noise in discrete time: σ = N √rate for a noise density N; the
+//! bias takes one random-walk step σ_b √Δt after each sample.
+//!
+//! Estimator side ([`Sensor::predict`]): the same expressions with the model's acceleration
+//! ξ̈(x, F, d) of the base origin, plus the estimated biases.
+//!
+//! Defaults (the README gives them with their source): a commonly used simulator IMU,
+//! gyroscope 1.87e-4 rad/s/√Hz and bias random walk 3.88e-5 rad/s²/√Hz, accelerometer
+//! 1.86e-3 m/s²/√Hz and bias random walk 6e-3 m/s³/√Hz.
+
+use super::{Channel, MeasurementContext, NoiseSource, PlantSample, Sensor};
+use crate::model::{Model, ModelData};
+use crate::rotation::{euler_rate_matrix, rotation_zyx};
+use nalgebra::Vector3;
+
+/// An IMU's physical parameters (SI).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ImuSpec {
+    /// Hz
+    pub rate: f64,
+    /// rad/s/√Hz
+    pub gyro_noise_density: f64,
+    /// rad/s²/√Hz (rad/s per √s)
+    pub gyro_bias_random_walk: f64,
+    /// m/s²/√Hz
+    pub accel_noise_density: f64,
+    /// m/s³/√Hz (m/s² per √s)
+    pub accel_bias_random_walk: f64,
+    /// The true biases at t = 0: gyroscope (rad/s), accelerometer (m/s²).
+    pub gyro_initial_bias: [f64; 3],
+    pub accel_initial_bias: [f64; 3],
+    /// Probability that a channel's sample is lost.
+    pub dropout: f64,
+    pub seed: u64,
+}
+
+impl ImuSpec {
+    /// The defaults at `rate` (see the module documentation).
+    pub fn default_at(rate: f64, seed: u64) -> Self {
+        Self {
+            rate,
+            gyro_noise_density: 1.87e-4,
+            gyro_bias_random_walk: 3.88e-5,
+            accel_noise_density: 1.86e-3,
+            accel_bias_random_walk: 6e-3,
+            gyro_initial_bias: [0.0; 3],
+            accel_initial_bias: [0.0; 3],
+            dropout: 0.0,
+            seed,
+        }
+    }
+
+    /// Discrete white-noise variance per channel: (N √rate)².
+    pub fn noise_variance(&self) -> Vec<f64> {
+        let g = self.gyro_noise_density.powi(2) * self.rate;
+        let a = self.accel_noise_density.powi(2) * self.rate;
+        vec![g, g, g, a, a, a]
+    }
+
+    /// Bias random-walk intensity per channel (unit per √s).
+    pub fn bias_random_walk(&self) -> Vec<f64> {
+        let (g, a) = (self.gyro_bias_random_walk, self.accel_bias_random_walk);
+        vec![g, g, g, a, a, a]
+    }
+}
+
+/// Gyroscope (rad/s) and accelerometer (m/s²) channels, body axes.
+pub struct Imu {
+    spec: ImuSpec,
+    channels: Vec<Channel>,
+    variance: Vec<f64>,
+    random_walk: Vec<f64>,
+    /// The plant-side biases now.
+    bias: [f64; 6],
+    noise: NoiseSource,
+    model: Model,
+    data: ModelData<f64>,
+    xi_ddot: Vec<f64>,
+}
+
+impl Imu {
+    /// An IMU on `model`'s vehicle (the model gives the estimator's measurement model).
+    pub fn new(spec: ImuSpec, model: &Model) -> Self {
+        let variance = spec.noise_variance();
+        let channels = ["gyro_x", "gyro_y", "gyro_z"]
+            .iter()
+            .map(|n| Channel::new(*n, "rad/s"))
+            .chain(
+                ["accel_x", "accel_y", "accel_z"]
+                    .iter()
+                    .map(|n| Channel::new(*n, "m/s^2")),
+            )
+            .collect();
+        let g = spec.gyro_initial_bias;
+        let a = spec.accel_initial_bias;
+        Self {
+            noise: NoiseSource::new(&variance, spec.dropout, spec.seed),
+            random_walk: spec.bias_random_walk(),
+            bias: [g[0], g[1], g[2], a[0], a[1], a[2]],
+            variance,
+            channels,
+            spec,
+            model: model.clone(),
+            data: model.data(),
+            xi_ddot: vec![0.0; model.layout().nq()],
+        }
+    }
+
+    /// The plant-side biases now: gyroscope (rad/s), then accelerometer (m/s²).
+    pub fn true_bias(&self) -> [f64; 6] {
+        self.bias
+    }
+
+    pub fn spec(&self) -> &ImuSpec {
+        &self.spec
+    }
+}
+
+/// Body rates R_bᵀ T(Φ) Φ̇ and specific force R_bᵀ (a + g e_z) into `y` (6 values).
+fn kinematic_reading(x: &[f64], nq: usize, acceleration: [f64; 3], gravity: f64, y: &mut [f64]) {
+    let r = rotation_zyx(x[3], x[4], x[5]);
+    let rates = Vector3::new(x[nq + 3], x[nq + 4], x[nq + 5]);
+    let omega_b = r.transpose() * (euler_rate_matrix(x[4], x[5]) * rates);
+    let a = Vector3::new(acceleration[0], acceleration[1], acceleration[2] + gravity);
+    let f_b = r.transpose() * a;
+    y[..3].copy_from_slice(omega_b.as_slice());
+    y[3..6].copy_from_slice(f_b.as_slice());
+}
+
+impl Sensor for Imu {
+    fn name(&self) -> &str {
+        "imu"
+    }
+    fn channels(&self) -> &[Channel] {
+        &self.channels
+    }
+    fn period(&self) -> f64 {
+        1.0 / self.spec.rate
+    }
+    fn noise_variance(&self) -> &[f64] {
+        &self.variance
+    }
+    fn sample(&mut self, truth: &PlantSample, y: &mut [f64]) {
+        let nq = truth.state.len() / 2;
+        let known = truth.base_acceleration.is_some();
+        let a = truth.base_acceleration.unwrap_or([0.0; 3]);
+        kinematic_reading(truth.state, nq, a, truth.gravity, y);
+        for (v, b) in y.iter_mut().zip(&self.bias) {
+            *v += b;
+        }
+        self.noise.corrupt(y);
+        if !known {
+            y[3..6].fill(f64::NAN);
+        }
+        let step = self.period().sqrt();
+        for (b, s) in self.bias.iter_mut().zip(&self.random_walk) {
+            *b += s * step * self.noise.standard_normal();
+        }
+    }
+    fn predict(&mut self, x: &[f64], context: &MeasurementContext, y: &mut [f64]) {
+        let nq = x.len() / 2;
+        let ok = self
+            .model
+            .accelerations_disturbed(
+                x,
+                context.inputs,
+                context.disturbance,
+                &mut self.data,
+                &mut self.xi_ddot,
+            )
+            .is_ok();
+        let a = if ok {
+            [self.xi_ddot[0], self.xi_ddot[1], self.xi_ddot[2]]
+        } else {
+            [f64::NAN; 3]
+        };
+        kinematic_reading(x, nq, a, self.model.gravity(), y);
+        for (v, b) in y.iter_mut().zip(context.bias) {
+            *v += b;
+        }
+    }
+    fn bias_states(&self) -> usize {
+        6
+    }
+    fn bias_random_walk(&self) -> &[f64] {
+        &self.random_walk
+    }
+}
