@@ -50,11 +50,93 @@ fn estimators(c: &mut Criterion) {
             })
         });
     }
+    disturbance_and_imu(c);
     let mut group = c.benchmark_group("paper case");
     group.sample_size(10);
     group.bench_function(
         "20 s run, UKF feedback, engine 1 kHz, control and UKF 100 Hz",
         |b| b.iter(|| run_experiment(black_box(&exp), Feedback::Estimate, false).unwrap()),
+    );
+    group.finish();
+}
+
+/// The disturbance-aware UKF (every component: n = 16 + 6 + n_joints = 24) with the paper's
+/// sensors; one IMU update of paper_case_imu's filter; the 20 s paper_case_imu run.
+fn disturbance_and_imu(c: &mut Criterion) {
+    use muav_validate::estimate::AugmentationConfig;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let exp = load_experiment(&root.join("experiments/paper_case.toml")).unwrap();
+    let model = Model::new(&exp.model_vehicle, 9.81);
+    let layout = model.layout();
+    let spec = exp.estimator.clone().unwrap();
+    let mut sensors = muav_validate::run::file_sensors(&exp, &model).unwrap();
+    let mut cfg = spec.config.clone();
+    cfg.augmentation = AugmentationConfig {
+        disturbance: (0..layout.nq()).map(|c| (c, 1e-3)).collect(),
+        sensor_bias: Vec::new(),
+    };
+    let views: Vec<&dyn Sensor> = sensors.iter().map(|s| s.as_ref()).collect();
+    let mut f = build_estimator(&model, &cfg, &views).unwrap();
+    let n = layout.nx() + layout.nq();
+    let mut x0 = exp.initial_state.clone();
+    x0.resize(n, 0.0);
+    let mut p0 = spec.initial_variance.clone();
+    p0.resize(n, 0.04);
+    let (x0, p0) = (
+        DVector::from_vec(x0),
+        DMatrix::from_diagonal(&DVector::from_vec(p0)),
+    );
+    let y: Vec<f64> = pose_channels(&layout)
+        .iter()
+        .map(|&i| exp.initial_state[i] + 0.01)
+        .collect();
+    let u = [11.0, 12.0, 11.5, 12.2, 0.1, 0.2];
+    c.bench_function(
+        "ukf-cholesky with disturbance states, predict + update (n = 24, RK4)",
+        |b| {
+            b.iter(|| {
+                let e = Estimate {
+                    x: x0.clone(),
+                    p: p0.clone(),
+                };
+                let e = f.predict(black_box(e), &u, 0.01).unwrap();
+                let m = Measurement {
+                    index: 0,
+                    sensor: sensors[0].as_mut(),
+                    y: black_box(&y),
+                    inputs: &u,
+                };
+                f.update(e, m, 0.01).unwrap()
+            })
+        },
+    );
+    // The IMU update of paper_case_imu's filter at its first estimate.
+    let imu_exp = load_experiment(&root.join("experiments/paper_case_imu.toml")).unwrap();
+    let mut sensors = muav_validate::run::file_sensors(&imu_exp, &model).unwrap();
+    let setup = muav_validate::run::file_estimator(&imu_exp, &model, &mut sensors)
+        .unwrap()
+        .unwrap();
+    let (mut f, initial) = (setup.estimator, setup.initial);
+    let y_imu = [0.0, 0.0, 0.0, 0.0, 0.0, 9.81];
+    c.bench_function(
+        &format!("{} IMU update (n = {})", f.name(), initial.x.len()),
+        |b| {
+            b.iter(|| {
+                let m = Measurement {
+                    index: 1,
+                    sensor: sensors[1].as_mut(),
+                    y: black_box(&y_imu),
+                    inputs: &u,
+                };
+                f.update(initial.clone(), m, 0.01).unwrap()
+            })
+        },
+    );
+    let mut group = c.benchmark_group("paper case with the IMU");
+    group.sample_size(10);
+    group.bench_function(
+        "20 s run, disturbance-aware UKF + IMU at 200 Hz, engine 1 kHz",
+        |b| b.iter(|| run_experiment(black_box(&imu_exp), Feedback::Estimate, false).unwrap()),
     );
     group.finish();
 }

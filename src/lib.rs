@@ -6,6 +6,7 @@
 
 pub mod agreement;
 pub mod campaign;
+pub mod claims;
 pub mod clearance;
 pub mod cli;
 pub mod compare;
@@ -19,6 +20,7 @@ pub mod integrate;
 pub mod metrics;
 pub mod model;
 pub mod plant;
+pub mod prediction;
 pub mod record;
 pub mod recordings;
 pub mod reference;

@@ -38,7 +38,7 @@ pub struct RunMetrics {
     pub max_attitude_error_in_window: f64,
     /// rad: max over the joints from the window start on.
     pub max_joint_error_in_window: f64,
-    /// m: RMS of |p − p*| from the window start on.
+    /// m: the largest per-axis RMS of the position errors (X, Y, Z) in the window.
     pub rms_position_error_in_window: f64,
     /// rad: the largest per-channel RMS of the roll, pitch and yaw errors in the window.
     pub rms_attitude_error_in_window: f64,
@@ -131,17 +131,6 @@ pub fn run_metrics(layout: &StateLayout, trace: &Trace, from_time: f64) -> RunMe
     };
     let group = |g: Group| -> Vec<usize> { layout.group(g).collect() };
     let count = window.len().max(1) as f64;
-    let rms_norm = (window
-        .iter()
-        .map(|&k| {
-            layout
-                .position()
-                .map(|i| tracking_error(layout, trace, k, i).powi(2))
-                .sum::<f64>()
-        })
-        .sum::<f64>()
-        / count)
-        .sqrt();
     let worst_rms = |g: Group| -> f64 {
         layout
             .group(g)
@@ -165,7 +154,7 @@ pub fn run_metrics(layout: &StateLayout, trace: &Trace, from_time: f64) -> RunMe
         max_position_error_in_window: max_over(&group(Group::Position), true),
         max_attitude_error_in_window: max_over(&group(Group::Attitude), false),
         max_joint_error_in_window: max_over(&group(Group::Joints), false),
-        rms_position_error_in_window: or_infinite(rms_norm),
+        rms_position_error_in_window: or_infinite(worst_rms(Group::Position)),
         rms_attitude_error_in_window: or_infinite(worst_rms(Group::Attitude)),
         rms_joint_error_in_window: or_infinite(worst_rms(Group::Joints)),
     }

@@ -157,7 +157,10 @@ pub fn file_augmentation(
     let candidates: Vec<usize> = match &spec.disturbance.selection {
         DisturbanceSelection::None => Vec::new(),
         DisturbanceSelection::Observable => preferred_disturbance_order(&model.layout()),
-        DisturbanceSelection::Listed(list) => list.clone(),
+        DisturbanceSelection::Listed(list) => preferred_disturbance_order(&model.layout())
+            .into_iter()
+            .filter(|c| list.contains(c))
+            .collect(),
     };
     let observability = if candidates.is_empty() {
         None

@@ -134,13 +134,15 @@ impl MismatchRanges {
 }
 
 /// An estimator of a campaign configuration: a filter kind, optionally with disturbance
-/// states (the observable ones, cancelled by the controller: offset-free control) and the
-/// IMU (the experiment's `[imu]`, or the default one at 200 Hz). Written
-/// `kind[+disturbance][+imu]`, e.g. `"ukf+disturbance+imu"`.
+/// states (the experiment's selection, or the observable ones), offset-free control (the
+/// controller cancels the estimated disturbance; needs the disturbance states) and the IMU
+/// (the experiment's `[imu]`, or the default one at 200 Hz). Written
+/// `kind[+disturbance][+offset_free][+imu]`, e.g. `"ukf+disturbance+imu"`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct EstimatorVariant {
     pub kind: EstimatorKind,
     pub disturbance: bool,
+    pub offset_free: bool,
     pub imu: bool,
 }
 
@@ -150,6 +152,7 @@ impl EstimatorVariant {
         Self {
             kind,
             disturbance: false,
+            offset_free: false,
             imu: false,
         }
     }
@@ -160,6 +163,9 @@ impl std::fmt::Display for EstimatorVariant {
         write!(f, "{}", estimator_name(self.kind))?;
         if self.disturbance {
             write!(f, "+disturbance")?;
+        }
+        if self.offset_free {
+            write!(f, "+offset_free")?;
         }
         if self.imu {
             write!(f, "+imu")?;
@@ -188,13 +194,19 @@ impl std::str::FromStr for EstimatorVariant {
         for p in parts {
             match p {
                 "disturbance" if !v.disturbance => v.disturbance = true,
+                "offset_free" if !v.offset_free => v.offset_free = true,
                 "imu" if !v.imu => v.imu = true,
                 _ => {
                     return Err(format!(
-                        "\"{text}\": \"{p}\" is not an option (+disturbance, +imu, each once)"
+                        "\"{text}\": \"{p}\" is not an option (+disturbance, +offset_free, +imu, each once)"
                     ))
                 }
             }
+        }
+        if v.offset_free && !v.disturbance {
+            return Err(format!(
+                "\"{text}\": +offset_free cancels the estimated disturbance: it needs +disturbance"
+            ));
         }
         Ok(v)
     }
@@ -348,6 +360,7 @@ impl CampaignSpec {
         let default_estimator = exp.estimator.as_ref().map(|e| EstimatorVariant {
             kind: e.config.kind,
             disturbance: e.disturbance.selection != crate::experiment::DisturbanceSelection::None,
+            offset_free: exp.controller.offset_free,
             imu: exp.imu.is_some(),
         });
         let estimators = match (raw.estimators, default_estimator) {

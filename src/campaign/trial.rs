@@ -252,7 +252,7 @@ pub fn trial_experiment(
     e
 }
 
-/// The disturbance states (with offset-free control) and the IMU of `variant`, on or off.
+/// The disturbance states, offset-free control and the IMU of `variant`, on or off.
 fn apply_variant(
     est: &mut crate::experiment::EstimatorSpec,
     imu: &mut Option<crate::experiment::ImuSetup>,
@@ -264,11 +264,10 @@ fn apply_variant(
         if est.disturbance.selection == DisturbanceSelection::None {
             est.disturbance.selection = DisturbanceSelection::Observable;
         }
-        controller.offset_free = true;
     } else {
         est.disturbance.selection = DisturbanceSelection::None;
-        controller.offset_free = false;
     }
+    controller.offset_free = variant.offset_free;
     if variant.imu {
         let setup =
             imu.get_or_insert_with(|| crate::experiment::ImuSetup::default_at(DEFAULT_IMU_RATE));

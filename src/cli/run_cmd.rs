@@ -230,6 +230,12 @@ pub struct LinearizeReport {
     /// (re, im) of the sampled closed loop at the control step
     pub closed_loop_eigenvalues_discrete: Vec<(f64, f64)>,
     pub controllability: Controllability,
+    /// The filter's disturbance components kept and left out by the observability test
+    /// (with an estimator that has disturbance states).
+    pub disturbance_observability: Option<crate::estimate::observability::DisturbanceObservability>,
+    /// The LQG prediction of the steady-state RMS control and estimation errors (with an
+    /// estimator).
+    pub noise_floor: Option<crate::prediction::NoiseFloorReport>,
 }
 
 #[derive(Debug, Serialize)]
@@ -290,7 +296,28 @@ pub fn linearize_report(exp: &Experiment, d: &LqrDesign, trim_residual: f64) -> 
             augmented_rank: d.controllability_augmented.rank,
             augmented_states: d.controllability_augmented.states,
         },
+        disturbance_observability: None,
+        noise_floor: None,
     }
+}
+
+/// The estimator's part of `linearize`: observability of the disturbance and the noise
+/// floor.
+fn estimation_analysis(
+    exp: &Experiment,
+    model: &Model,
+    report: &mut LinearizeReport,
+) -> Result<(), Failure> {
+    if exp.estimator.is_none() {
+        return Ok(());
+    }
+    let bad = |e: crate::run::RunError| Failure::BadInput(format!("{}: {e}", exp.source.display()));
+    let mut sensors = crate::run::file_sensors(exp, model).map_err(bad)?;
+    let (_, observability) =
+        crate::run::file_augmentation(exp, model, &mut sensors).map_err(bad)?;
+    report.disturbance_observability = observability;
+    report.noise_floor = Some(crate::prediction::noise_floor(exp).map_err(bad)?);
+    Ok(())
 }
 
 pub(super) fn linearize(path: &Path, json: bool) -> Result<(), Failure> {
@@ -299,11 +326,12 @@ pub(super) fn linearize(path: &Path, json: bool) -> Result<(), Failure> {
     let controller = exp
         .controller(&model)
         .map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
-    let report = linearize_report(
+    let mut report = linearize_report(
         &exp,
         &controller.designs()[0],
         controller.trims()[0].residual,
     );
+    estimation_analysis(&exp, &model, &mut report)?;
     if json {
         print_json(&report)
     } else {
@@ -346,6 +374,48 @@ pub(super) fn linearize(path: &Path, json: bool) -> Result<(), Failure> {
             report.k.len(),
             report.k.first().map_or(0, Vec::len)
         );
+        if let Some(o) = &report.disturbance_observability {
+            let _ = writeln!(
+                s,
+                "  disturbance states: {} (observable with these sensors); left out: {}",
+                o.observable_names.join(", "),
+                if o.left_out_names.is_empty() {
+                    "none".to_string()
+                } else {
+                    o.left_out_names.join(", ")
+                }
+            );
+        }
+        if let Some(f) = &report.noise_floor {
+            let _ = writeln!(
+                s,
+                "  LQG noise floor (steady state of the linearized loop at {} s, sensors {}; filter states beyond x: {}):",
+                f.estimator_period,
+                f.sensors.join(", "),
+                if f.filter_states.is_empty() { "none".to_string() } else { f.filter_states.join(", ") }
+            );
+            let _ = writeln!(
+                s,
+                "    {:<7} {:>14} {:>17}",
+                "channel", "control RMS", "estimation RMS"
+            );
+            for c in &f.channels {
+                let (scale, unit) = match c.unit.as_str() {
+                    "rad" => (1f64.to_degrees(), "deg"),
+                    "rad/s" => (1f64.to_degrees(), "deg/s"),
+                    u => (1.0, u),
+                };
+                let _ = writeln!(
+                    s,
+                    "    {:<7} {:>9.3e} {:<5} {:>10.3e} {:<5}",
+                    c.channel,
+                    c.control_rms * scale,
+                    unit,
+                    c.estimation_rms * scale,
+                    unit
+                );
+            }
+        }
         print!("{s}");
         Ok(())
     }

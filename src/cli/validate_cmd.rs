@@ -4,9 +4,8 @@
 
 use super::{load, print_json, Failure};
 use crate::agreement::{check_agreement, LadderConfig, Verdict};
-use crate::control::lqr::ControllerKind;
 use crate::control::trim::{static_trim, InputLimits};
-use crate::experiment::{load_experiment, Experiment, Feedback};
+use crate::experiment::{load_experiment, Experiment};
 use crate::model::Model;
 use crate::plant::{EnginePlant, PlantConfig};
 use crate::record::Recording;
@@ -35,15 +34,6 @@ pub struct CheckLine {
     pub summary: String,
 }
 
-/// A claim of the paper beside the measured value.
-#[derive(Debug, Serialize)]
-pub struct ClaimRow {
-    pub claim: String,
-    pub paper: String,
-    pub measured: String,
-    pub holds: bool,
-}
-
 #[derive(Debug, Serialize)]
 pub struct ExperimentResult {
     #[serde(flatten)]
@@ -59,7 +49,7 @@ pub struct ValidationReport {
     pub checks: Vec<CheckLine>,
     pub agreement_verdict: Verdict,
     pub experiments: Vec<ExperimentResult>,
-    pub claims: Vec<ClaimRow>,
+    pub claims: Vec<crate::claims::ClaimRow>,
     pub passed: bool,
 }
 
@@ -252,7 +242,9 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let claims = paper_claims(&outcomes)?;
+    let loaded: Vec<&Experiment> = outcomes.iter().map(|(e, _)| *e).collect();
+    let claims = crate::claims::measure(&loaded)
+        .map_err(|e| Failure::BadInput(format!("paper claims: {e}")))?;
     let passed = checks.iter().all(|c| c.passed);
     let report = ValidationReport {
         vehicle: summary,
@@ -276,18 +268,7 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
             );
         }
         if !report.claims.is_empty() {
-            println!("\nthe paper's claims beside the measured values (paper case, UKF-based LQR-I on the engine plant;");
-            println!("findings, not checks: they do not change the exit code):");
-            println!("  {:<46} {:<34} {:<40} holds", "claim", "paper", "measured");
-            for c in &report.claims {
-                println!(
-                    "  {:<46} {:<34} {:<40} {}",
-                    c.claim,
-                    c.paper,
-                    c.measured,
-                    if c.holds { "yes" } else { "NO" }
-                );
-            }
+            print!("{}", claims_table(&report.claims));
         }
         println!(
             "\n{}",
@@ -314,114 +295,42 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
     }
 }
 
-/// The paper's claims, measured on the experiment named `paper_case` (and, for integral
-/// action, `payload_mismatch` flown with plain LQR and with LQR-I).
-fn paper_claims(
-    outcomes: &[(&Experiment, crate::run::RunOutcome)],
-) -> Result<Vec<ClaimRow>, Failure> {
-    let mut rows = Vec::new();
-    let deg = 1f64.to_degrees();
-    if let Some((exp, _)) = outcomes.iter().find(|(e, _)| e.name == "paper_case") {
-        // Over seeds 1..=10 of the paper case: one seed is one noise realization.
-        const SEEDS: u64 = 10;
-        let mut worst = [0.0f64; 6];
-        let mut attitude_ok = 0;
-        for seed in 1..=SEEDS {
-            let mut e = (*exp).clone();
-            if let Some(spec) = e.estimator.as_mut() {
-                spec.seed = seed;
+/// The claims table: one column per configuration, "yes"/"NO" after each measured value.
+fn claims_table(rows: &[crate::claims::ClaimRow]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "\nthe paper's claims beside the measured values (paper case, LQR-I on the engine plant, {} seeds;", crate::claims::SEEDS);
+    let _ = writeln!(
+        s,
+        "findings, not checks: they do not change the exit code):"
+    );
+    let columns: Vec<String> = rows
+        .iter()
+        .flat_map(|r| r.cells.iter().map(|c| c.configuration.clone()))
+        .fold(Vec::new(), |mut v, c| {
+            if !v.contains(&c) {
+                v.push(c);
             }
-            let out = run_experiment(&e, e.feedback, false)
-                .map_err(|err| Failure::BadInput(format!("{}: {err}", exp.source.display())))?;
-            if let Some(m) = &out.estimation {
-                let layout = crate::state::StateLayout::new(exp.model_vehicle.n_joints());
-                let w = |g| m.worst_rmse(&layout, g);
-                worst[0] = worst[0].max(w(crate::state::Group::Position));
-                worst[1] = worst[1].max(w(crate::state::Group::Attitude));
-                worst[2] = worst[2].max(w(crate::state::Group::Joints));
-            }
-            let m = &out.metrics;
-            worst[3] = worst[3].max(m.max_attitude_error_in_window);
-            worst[4] = worst[4].max(m.max_joint_error_in_window);
-            worst[5] = worst[5].max(m.max_position_error_in_window);
-            attitude_ok +=
-                usize::from(m.max_attitude_error_in_window * deg < 2.0 && out.diverged.is_none());
-        }
-        if exp.estimator.is_some() {
-            rows.push(ClaimRow {
-                claim: "position estimation".into(),
-                paper: "centimetre-level".into(),
-                measured: format!("RMSE ≤ {:.2} cm (worst axis, 10 seeds)", worst[0] * 100.0),
-                holds: worst[0] < 0.02,
-            });
-            rows.push(ClaimRow {
-                claim: "attitude estimation".into(),
-                paper: "sub-degree".into(),
-                measured: format!("RMSE ≤ {:.3}° (worst angle, 10 seeds)", worst[1] * deg),
-                holds: worst[1] * deg < 1.0,
-            });
-            rows.push(ClaimRow {
-                claim: "joint estimation".into(),
-                paper: "sub-degree".into(),
-                measured: format!("RMSE ≤ {:.3}° (worst joint, 10 seeds)", worst[2] * deg),
-                holds: worst[2] * deg < 1.0,
-            });
-        }
-        rows.push(ClaimRow {
-            claim: "attitude control (from 15 s)".into(),
-            paper: "better than 2°".into(),
-            measured: format!(
-                "max {:.3}°; below 2° on {attitude_ok}/{SEEDS} seeds",
-                worst[3] * deg
-            ),
-            holds: attitude_ok as u64 == SEEDS,
+            v
         });
-        rows.push(ClaimRow {
-            claim: "joint control (from 15 s)".into(),
-            paper: "better than 1°".into(),
-            measured: format!("max {:.3}° (10 seeds)", worst[4] * deg),
-            holds: worst[4] * deg < 1.0,
-        });
-        rows.push(ClaimRow {
-            claim: "position control (from 15 s)".into(),
-            paper: "within a few centimetres".into(),
-            measured: format!("max {:.2} cm (10 seeds)", worst[5] * 100.0),
-            holds: worst[5] < 0.05,
-        });
+    let _ = write!(s, "  {:<36} {:<30}", "claim", "paper");
+    for c in &columns {
+        let _ = write!(s, " {c:<36}");
     }
-    if let Some((exp, out)) = outcomes.iter().find(|(e, _)| e.name == "payload_mismatch") {
-        let mut plain = (*exp).clone();
-        plain.controller.kind = ControllerKind::Lqr;
-        plain
-            .controller
-            .weights
-            .q
-            .truncate(plain.initial_state.len());
-        let feedback = if plain.estimator.is_some() {
-            plain.feedback
-        } else {
-            Feedback::Truth
-        };
-        let lqr = run_experiment(&plain, feedback, false)
-            .map_err(|e| Failure::BadInput(format!("{}: {e}", exp.source.display())))?;
-        let last = |o: &crate::run::RunOutcome| {
-            o.metrics
-                .channels
-                .iter()
-                .take(3)
-                .map(|c| c.final_error.powi(2))
-                .sum::<f64>()
-                .sqrt()
-        };
-        let (e_lqr, e_lqri) = (last(&lqr), last(out));
-        rows.push(ClaimRow {
-            claim: "integral action, plant links +10 %".into(),
-            paper: "removes the steady-state error".into(),
-            measured: format!("final |Δp| LQR {:.2e} m, LQR-I {:.2e} m", e_lqr, e_lqri),
-            holds: e_lqri < 0.1 * e_lqr,
-        });
+    let _ = writeln!(s);
+    for r in rows {
+        let _ = write!(s, "  {:<36} {:<30}", r.claim, r.paper);
+        for cell in &r.cells {
+            let text = format!(
+                "{} {}",
+                cell.measured,
+                if cell.holds { "yes" } else { "NO" }
+            );
+            let _ = write!(s, " {text:<36}");
+        }
+        let _ = writeln!(s);
     }
-    Ok(rows)
+    s
 }
 
 fn hover_check(vehicle: &Vehicle, path: &Path) -> Result<HoverCheck, Failure> {

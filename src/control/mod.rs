@@ -30,6 +30,7 @@
 
 pub mod controller;
 pub mod linearize;
+pub mod lqg;
 pub mod lqr;
 pub mod riccati;
 pub mod trim;

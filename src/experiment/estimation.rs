@@ -328,8 +328,11 @@ fn initial_estimate(
 }
 
 /// `estimator.disturbance` and `[estimator.disturbance_model]`. Defaults: none; random walks
-/// 0.1 N/√s (force), 0.01 N·m/√s (base and joint torques); initial estimate zero with
-/// standard deviations 2 N, 0.2 N·m and 0.2 N·m.
+/// 0.003 N/√s (force) and 1e-5 N·m/√s (base and joint torques), slow: what they stand for
+/// (a mass, thrust or CoM the model has wrong) does not change in flight; initial estimate
+/// zero with standard deviations 3 N (a 6 % mass error) and 0.02 N·m (a 10 % link-mass
+/// error at the paper's reference). Tuned on the paper case: faster walks or wider torque
+/// priors buy no robustness in the mismatch campaign and cost estimation accuracy.
 fn disturbance_spec(
     ctx: &Ctx,
     e: &RawEstimator,
@@ -388,14 +391,14 @@ fn disturbance_spec(
     let rw = |k: &str, v: Option<f64>, d: f64| ctx.non_negative(&key(k), v.unwrap_or(d));
     let std = |k: &str, v: Option<f64>, d: f64| ctx.positive(&key(k), v.unwrap_or(d));
     let (rf, rt, rj) = (
-        rw("force_random_walk", m.force_random_walk, 0.1)?,
-        rw("torque_random_walk", m.torque_random_walk, 0.01)?,
-        rw("joint_random_walk", m.joint_random_walk, 0.01)?,
+        rw("force_random_walk", m.force_random_walk, 0.003)?,
+        rw("torque_random_walk", m.torque_random_walk, 1e-5)?,
+        rw("joint_random_walk", m.joint_random_walk, 1e-5)?,
     );
     let (sf, st, sj) = (
-        std("initial_std_force", m.initial_std_force, 2.0)?,
-        std("initial_std_torque", m.initial_std_torque, 0.2)?,
-        std("initial_std_joints", m.initial_std_joints, 0.2)?,
+        std("initial_std_force", m.initial_std_force, 3.0)?,
+        std("initial_std_torque", m.initial_std_torque, 0.02)?,
+        std("initial_std_joints", m.initial_std_joints, 0.02)?,
     );
     let mut initial = Vec::with_capacity(nq);
     initial.extend(ctx.vec3(

@@ -57,7 +57,7 @@ pub struct Criteria {
     pub max_attitude_error: Option<f64>,
     /// rad: bound on each |q_j − q_j*|.
     pub max_joint_error: Option<f64>,
-    /// m: bound on the RMS of |p − p*| in the window.
+    /// m: bound on the RMS of each of the X, Y and Z errors in the window.
     pub max_position_rms: Option<f64>,
     /// rad: bound on the RMS of each of the roll, pitch and yaw errors in the window.
     pub max_attitude_rms: Option<f64>,

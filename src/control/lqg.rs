@@ -1,0 +1,519 @@
+//! The LQG prediction of the noise floor: the steady-state RMS of every state's control error
+//! and estimation error that the linearized closed loop of plant, estimator and controller
+//! reaches under the noise actually injected.
+//!
+//! Method. At the reference's equilibrium (x*, F*) the plant is linearized exactly (AD) and
+//! discretized by zero-order hold at the estimator period h: δx⁺ = A_h δx + B_h δu. The
+//! filter is the linear Kalman filter of its own model (the augmented [x; d; b] with the
+//! disturbance and bias random walks), designed with its tuning Q*, R*: its gains L_k are the
+//! periodic steady state of the Riccati recursion, with the sensors due at each tick of the
+//! hyperperiod (multi-rate). The controller is the designed gain on [x̂ − x*; z] (and the
+//! disturbance cancellation when offset-free), held between its updates. The injected noise
+//! is the sensors' own (their physical variances, which may differ from R*) and the random
+//! walk of the true sensor biases; the plant itself has no process noise.
+//!
+//! The closed loop over one tick is linear in s = [δx; b; x̂; z; u_prev] and the noise:
+//! s⁺ = Φ_k s + Γ_k n. Its periodic steady-state covariance solves the discrete Lyapunov
+//! equation of the hyperperiod's monodromy, Σ₀ = Φ_P Σ₀ Φ_Pᵀ + W_P (by doubling), and is
+//! propagated through the phases; the RMS is the root of the variance averaged over them.
+//! What it leaves out: saturation, the nonlinearity away from the reference, dropouts and the
+//! transient from the initial state.
+
+use crate::control::riccati::RiccatiError;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// The linear pieces of one closed loop, all at the estimator period h.
+#[derive(Clone, Debug)]
+pub struct LinearLoop {
+    /// Plant: δx⁺ = a δx + b δu (nx × nx, nx × nu).
+    pub a: DMatrix<f64>,
+    pub b: DMatrix<f64>,
+    /// The filter's model: z⁺ = f z + g u, z = [x; d; b̂] (na), its process noise q (per
+    /// tick).
+    pub f: DMatrix<f64>,
+    pub g: DMatrix<f64>,
+    pub q: DMatrix<f64>,
+    /// Per sensor: measurement Jacobians at the point, with respect to the filter state (h),
+    /// to the plant state (c_x), to the true sensor biases (c_b, nb_true columns); the filter's
+    /// R* and the true noise variances; its period in ticks.
+    pub sensors: Vec<LinearSensor>,
+    /// True sensor biases: random-walk variance per tick (nb_true), and the factor they keep
+    /// per tick (1 for a random walk, which has no stationary state; slightly below 1 for a
+    /// first-order Gauss–Markov process).
+    pub bias_walk: Vec<f64>,
+    pub bias_decay: f64,
+    /// Controller: δu = −k_x x̂ − k_z z − k_d d̂ at every `control_ticks`-th tick;
+    /// z⁺ = z + dt_c e_z x̂ (LQR-I).
+    pub k_x: DMatrix<f64>,
+    pub k_z: DMatrix<f64>,
+    pub k_d: DMatrix<f64>,
+    /// Rows of x integrated by LQR-I (none for LQR).
+    pub integrated: Vec<usize>,
+    pub control_ticks: usize,
+    /// s
+    pub control_dt: f64,
+    /// The estimated disturbance states' positions in z (for k_d).
+    pub disturbance_states: std::ops::Range<usize>,
+}
+
+/// One sensor of a [`LinearLoop`].
+#[derive(Clone, Debug)]
+pub struct LinearSensor {
+    pub h: DMatrix<f64>,
+    pub c_x: DMatrix<f64>,
+    pub c_b: DMatrix<f64>,
+    pub r_star: Vec<f64>,
+    pub noise: Vec<f64>,
+    pub ticks: usize,
+}
+
+/// The predicted steady-state RMS of the control error δx and the estimation error x̂ − x,
+/// per plant state channel (SI, radians).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NoiseFloor {
+    pub control_rms: Vec<f64>,
+    pub estimation_rms: Vec<f64>,
+    /// Ticks of the hyperperiod the statistics average over.
+    pub hyperperiod: usize,
+    /// Spectral radius of the closed loop over one hyperperiod.
+    pub spectral_radius: f64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum LqgError {
+    #[error("the filter's Riccati equation has no steady state ({iterations} doubling steps; its model is not detectable with these sensors)")]
+    FilterNotSettling { iterations: usize },
+    #[error("the innovation covariance is singular at phase {phase}")]
+    Innovation { phase: usize },
+    #[error("the linearized closed loop is not stable (spectral radius {0:.6} over a hyperperiod): it has no noise floor")]
+    Unstable(f64),
+    #[error("{0}")]
+    Riccati(#[from] RiccatiError),
+}
+
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// The sensors due at phase k: stacked H, R*, and their rows' (sensor, row) origin.
+fn due(l: &LinearLoop, phase: usize) -> Vec<usize> {
+    (0..l.sensors.len())
+        .filter(|&s| phase.is_multiple_of(l.sensors[s].ticks))
+        .collect()
+}
+
+fn stack(blocks: &[&DMatrix<f64>], cols: usize) -> DMatrix<f64> {
+    let rows: usize = blocks.iter().map(|b| b.nrows()).sum();
+    let mut m = DMatrix::zeros(rows, cols);
+    let mut r = 0;
+    for b in blocks {
+        m.view_mut((r, 0), (b.nrows(), cols)).copy_from(b);
+        r += b.nrows();
+    }
+    m
+}
+
+/// A Riccati map in the form of the structure-preserving doubling algorithm,
+/// X ↦ Aᵀ X (I + G X)⁻¹ A + H. The Kalman prior recursion P⁺ = F P (I + Hᵀ R⁻¹ H P)⁻¹ Fᵀ + Q
+/// is (A, G, H) = (Fᵀ, Hᵀ R⁻¹ H, Q).
+#[derive(Clone, Debug)]
+struct RiccatiMap {
+    a: DMatrix<f64>,
+    g: DMatrix<f64>,
+    h: DMatrix<f64>,
+}
+
+impl RiccatiMap {
+    #[cfg(test)]
+    fn apply(&self, x: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+        let n = x.nrows();
+        let inner = (DMatrix::<f64>::identity(n, n) + &self.g * x).try_inverse()?;
+        Some(self.a.transpose() * x * inner * &self.a + &self.h)
+    }
+
+    /// The map X ↦ next(self(X)) as one triplet (the doubling algorithm's step is this with
+    /// next = self).
+    fn then(&self, next: &RiccatiMap) -> Option<RiccatiMap> {
+        let n = self.a.nrows();
+        let w = (DMatrix::<f64>::identity(n, n) + &next.g * &self.h).try_inverse()?;
+        let a = &self.a * &w * &next.a;
+        let g = &self.g + &self.a * &w * &next.g * self.a.transpose();
+        let v = (DMatrix::<f64>::identity(n, n) + &self.h * &next.g).try_inverse()?;
+        let h = &next.h + next.a.transpose() * &v * &self.h * &next.a;
+        Some(RiccatiMap {
+            a,
+            g: (&g + g.transpose()) * 0.5,
+            h: (&h + h.transpose()) * 0.5,
+        })
+    }
+}
+
+/// The innovation data of phase k: stacked H, R* (empty when no sensor is due).
+fn phase_measurement(l: &LinearLoop, phase: usize) -> (DMatrix<f64>, Vec<f64>) {
+    let na = l.f.nrows();
+    let sensors = due(l, phase);
+    let hs: Vec<&DMatrix<f64>> = sensors.iter().map(|&s| &l.sensors[s].h).collect();
+    let r: Vec<f64> = sensors
+        .iter()
+        .flat_map(|&s| l.sensors[s].r_star.iter().copied())
+        .collect();
+    (stack(&hs, na), r)
+}
+
+/// The periodic steady-state Kalman gains L_k (na × rows due at k) of the filter's model: the
+/// prior at phase 0 is the fixed point of the hyperperiod's composed Riccati map, found by
+/// the structure-preserving doubling algorithm (quadratic convergence, where iterating the
+/// recursion converges as slowly as the filter's slowest mode); the other phases follow.
+pub fn periodic_kalman_gains(l: &LinearLoop, period: usize) -> Result<Vec<DMatrix<f64>>, LqgError> {
+    let na = l.f.nrows();
+    let mut composed: Option<RiccatiMap> = None;
+    for phase in 0..period {
+        let (h, r) = phase_measurement(l, phase);
+        let g = if r.is_empty() {
+            DMatrix::zeros(na, na)
+        } else {
+            let rinv =
+                DMatrix::from_diagonal(&DVector::from_iterator(r.len(), r.iter().map(|v| 1.0 / v)));
+            h.transpose() * rinv * &h
+        };
+        let map = RiccatiMap {
+            a: l.f.transpose(),
+            g,
+            h: l.q.clone(),
+        };
+        composed = Some(match composed {
+            None => map,
+            Some(c) => c.then(&map).ok_or(LqgError::Innovation { phase })?,
+        });
+    }
+    let mut t = composed.ok_or(LqgError::Innovation { phase: 0 })?;
+    let mut iterations = 0;
+    loop {
+        let next = t.then(&t).ok_or(LqgError::Innovation { phase: 0 })?;
+        iterations += 1;
+        let change = (&next.h - &t.h).amax() / next.h.amax().max(f64::MIN_POSITIVE);
+        t = next;
+        if change < 1e-14 || t.a.amax() < 1e-300 {
+            break;
+        }
+        if iterations > 200 || t.h.iter().any(|v| !v.is_finite()) {
+            return Err(LqgError::FilterNotSettling { iterations });
+        }
+    }
+    let mut prior = t.h;
+    let mut gains = Vec::with_capacity(period);
+    for phase in 0..period {
+        let (h, r) = phase_measurement(l, phase);
+        let posterior = if r.is_empty() {
+            gains.push(DMatrix::zeros(na, 0));
+            prior.clone()
+        } else {
+            let pht = &prior * h.transpose();
+            let s = &h * &pht + DMatrix::from_diagonal(&DVector::from_vec(r));
+            let chol = s.cholesky().ok_or(LqgError::Innovation { phase })?;
+            let k = chol.solve(&pht.transpose()).transpose();
+            let post = &prior - &k * &h * &prior;
+            gains.push(k);
+            (&post + post.transpose()) * 0.5
+        };
+        let next = &l.f * posterior * l.f.transpose() + &l.q;
+        prior = (&next + next.transpose()) * 0.5;
+    }
+    Ok(gains)
+}
+
+/// The noise floor of `l` (see the module documentation).
+pub fn noise_floor(l: &LinearLoop) -> Result<NoiseFloor, LqgError> {
+    let nx = l.a.nrows();
+    let nu = l.b.ncols();
+    let na = l.f.nrows();
+    let nb = l.bias_walk.len();
+    let nz = l.integrated.len();
+    let period = l
+        .sensors
+        .iter()
+        .map(|s| s.ticks)
+        .chain([l.control_ticks])
+        .fold(1, |p, t| p / gcd(p, t) * t);
+    let gains = periodic_kalman_gains(l, period)?;
+    // State blocks of s = [δx; b; x̂; z; u_prev].
+    let (ox, ob, oa, oz, ou) = (0, nx, nx + nb, nx + nb + na, nx + nb + na + nz);
+    let ns = ou + nu;
+    let mut phis = Vec::with_capacity(period);
+    let mut noises = Vec::with_capacity(period);
+    let mut est_maps = Vec::with_capacity(period);
+    for (phase, gain) in gains.iter().enumerate() {
+        let sensors = due(l, phase);
+        let cx = stack(
+            &sensors
+                .iter()
+                .map(|&s| &l.sensors[s].c_x)
+                .collect::<Vec<_>>(),
+            nx,
+        );
+        let cb = stack(
+            &sensors
+                .iter()
+                .map(|&s| &l.sensors[s].c_b)
+                .collect::<Vec<_>>(),
+            nb,
+        );
+        let h = stack(
+            &sensors.iter().map(|&s| &l.sensors[s].h).collect::<Vec<_>>(),
+            na,
+        );
+        let v: Vec<f64> = sensors
+            .iter()
+            .flat_map(|&s| l.sensors[s].noise.iter().copied())
+            .collect();
+        let nv = v.len();
+        let nn = nv + nb;
+        // x̂_k = M s + Mn n.
+        let ilh = DMatrix::<f64>::identity(na, na) - gain * &h;
+        let mut m = DMatrix::zeros(na, ns);
+        m.view_mut((0, ox), (na, nx)).copy_from(&(gain * &cx));
+        m.view_mut((0, ob), (na, nb)).copy_from(&(gain * &cb));
+        m.view_mut((0, oa), (na, na)).copy_from(&(&ilh * &l.f));
+        m.view_mut((0, ou), (na, nu)).copy_from(&(&ilh * &l.g));
+        let mut mn = DMatrix::zeros(na, nn);
+        mn.view_mut((0, 0), (na, nv)).copy_from(gain);
+        // u_k and z_{k+1}.
+        let control = phase % l.control_ticks == 0;
+        let (mut u_s, mut u_n) = (DMatrix::zeros(nu, ns), DMatrix::zeros(nu, nn));
+        let (mut z_s, mut z_n) = (DMatrix::zeros(nz, ns), DMatrix::zeros(nz, nn));
+        for i in 0..nz {
+            z_s[(i, oz + i)] = 1.0;
+        }
+        if control {
+            let mut kfull = DMatrix::zeros(nu, na);
+            kfull.view_mut((0, 0), (nu, nx)).copy_from(&l.k_x);
+            let d = &l.disturbance_states;
+            if !d.is_empty() {
+                kfull
+                    .view_mut((0, d.start), (nu, d.len()))
+                    .copy_from(&l.k_d);
+            }
+            u_s = -(&kfull * &m);
+            u_n = -(&kfull * &mn);
+            let kz = u_s.view((0, oz), (nu, nz)).into_owned() - &l.k_z;
+            u_s.view_mut((0, oz), (nu, nz)).copy_from(&kz);
+            for (i, &row) in l.integrated.iter().enumerate() {
+                for c in 0..ns {
+                    z_s[(i, c)] += l.control_dt * m[(row, c)];
+                }
+                for c in 0..nn {
+                    z_n[(i, c)] += l.control_dt * mn[(row, c)];
+                }
+            }
+        } else {
+            for i in 0..nu {
+                u_s[(i, ou + i)] = 1.0;
+            }
+        }
+        let mut phi = DMatrix::zeros(ns, ns);
+        let mut gamma = DMatrix::zeros(ns, nn);
+        let mut plant = &l.b * &u_s;
+        let with_a = plant.view((0, ox), (nx, nx)).into_owned() + &l.a;
+        plant.view_mut((0, ox), (nx, nx)).copy_from(&with_a);
+        phi.view_mut((ox, 0), (nx, ns)).copy_from(&plant);
+        gamma.view_mut((ox, 0), (nx, nn)).copy_from(&(&l.b * &u_n));
+        for i in 0..nb {
+            phi[(ob + i, ob + i)] = l.bias_decay;
+            gamma[(ob + i, nv + i)] = 1.0;
+        }
+        phi.view_mut((oa, 0), (na, ns)).copy_from(&m);
+        gamma.view_mut((oa, 0), (na, nn)).copy_from(&mn);
+        phi.view_mut((oz, 0), (nz, ns)).copy_from(&z_s);
+        gamma.view_mut((oz, 0), (nz, nn)).copy_from(&z_n);
+        phi.view_mut((ou, 0), (nu, ns)).copy_from(&u_s);
+        gamma.view_mut((ou, 0), (nu, nn)).copy_from(&u_n);
+        let n_cov: Vec<f64> = v
+            .iter()
+            .copied()
+            .chain(l.bias_walk.iter().copied())
+            .collect();
+        let w =
+            &gamma * DMatrix::from_diagonal(&DVector::from_vec(n_cov.clone())) * gamma.transpose();
+        phis.push(phi);
+        noises.push(w);
+        est_maps.push((m, mn, n_cov));
+    }
+    // Monodromy and accumulated noise over one hyperperiod.
+    let mut mono = DMatrix::<f64>::identity(ns, ns);
+    let mut acc = DMatrix::<f64>::zeros(ns, ns);
+    for (phi, w) in phis.iter().zip(&noises) {
+        acc = phi * acc * phi.transpose() + w;
+        mono = phi * mono;
+    }
+    // Doubling: Σ = Σ_j A^j W A^jᵀ with A the monodromy; ‖A^(2^i)‖^(1/2^i) estimates its
+    // spectral radius (an eigen-decomposition of the monodromy is avoided: it is the slowest
+    // and least robust step at this size). The series converges iff the radius is below 1.
+    let mut sigma = acc.clone();
+    let mut a = mono.clone();
+    let mut rho = a.norm().max(f64::MIN_POSITIVE);
+    let mut converged = false;
+    for i in 0..64 {
+        let next = &sigma + &a * &sigma * a.transpose();
+        a = &a * &a;
+        let norm = a.norm();
+        if norm > 0.0 && norm.is_finite() {
+            rho = norm.powf(1.0 / 2f64.powi(i + 1));
+        }
+        let done = (&next - &sigma).amax() <= 1e-15 * next.amax();
+        sigma = next;
+        if !sigma.amax().is_finite() || norm > 1e200 {
+            break;
+        }
+        if done || norm < 1e-300 {
+            converged = true;
+            break;
+        }
+    }
+    if !converged || rho >= 1.0 {
+        return Err(LqgError::Unstable(rho));
+    }
+    // Propagate through the phases and average the output variances.
+    let (mut ctrl, mut est) = (vec![0.0; nx], vec![0.0; nx]);
+    for (phase, phi) in phis.iter().enumerate() {
+        let (m, mn, n_cov) = &est_maps[phase];
+        for i in 0..nx {
+            ctrl[i] += sigma[(ox + i, ox + i)];
+        }
+        // e = x̂ − δx = (M_x − E) s + Mn_x n.
+        let mut e = m.view((0, 0), (nx, ns)).into_owned();
+        for i in 0..nx {
+            e[(i, ox + i)] -= 1.0;
+        }
+        let en = mn.view((0, 0), (nx, mn.ncols())).into_owned();
+        let cov = &e * &sigma * e.transpose()
+            + &en * DMatrix::from_diagonal(&DVector::from_vec(n_cov.clone())) * en.transpose();
+        for i in 0..nx {
+            est[i] += cov[(i, i)];
+        }
+        sigma = phi * &sigma * phi.transpose() + &noises[phase];
+    }
+    let p = period as f64;
+    Ok(NoiseFloor {
+        control_rms: ctrl.iter().map(|v| (v / p).max(0.0).sqrt()).collect(),
+        estimation_rms: est.iter().map(|v| (v / p).max(0.0).sqrt()).collect(),
+        hyperperiod: period,
+        spectral_radius: rho,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scalar_loop(a: f64, k: f64, q: f64, r: f64, noise: f64) -> LinearLoop {
+        let m = |v: f64| DMatrix::from_element(1, 1, v);
+        LinearLoop {
+            a: m(a),
+            b: m(1.0),
+            f: m(a),
+            g: m(1.0),
+            q: m(q),
+            sensors: vec![LinearSensor {
+                h: m(1.0),
+                c_x: m(1.0),
+                c_b: DMatrix::zeros(1, 0),
+                r_star: vec![r],
+                noise: vec![noise],
+                ticks: 1,
+            }],
+            bias_walk: vec![],
+            bias_decay: 1.0,
+            k_x: m(k),
+            k_z: DMatrix::zeros(1, 0),
+            k_d: DMatrix::zeros(1, 0),
+            integrated: vec![],
+            control_ticks: 1,
+            control_dt: 1.0,
+            disturbance_states: 0..0,
+        }
+    }
+
+    /// A single-rate filter's gain equals the one from the dual DARE (the prior P⁻ solves
+    /// P = F (P − P Hᵀ (H P Hᵀ + R)⁻¹ H P) Fᵀ + Q).
+    #[test]
+    fn single_rate_gain_matches_the_dual_dare() {
+        let l = scalar_loop(1.0, 0.5, 0.01, 0.1, 0.1);
+        let gains = periodic_kalman_gains(&l, 1).unwrap();
+        let sol = crate::control::riccati::solve_dare(
+            &l.f.transpose(),
+            &l.sensors[0].h.transpose(),
+            &l.q,
+            &DMatrix::from_element(1, 1, 0.1),
+        )
+        .unwrap();
+        let p = sol.p[(0, 0)];
+        let gain = p / (p + 0.1);
+        assert!(
+            (gains[0][(0, 0)] - gain).abs() < 1e-12,
+            "{} vs {gain}",
+            gains[0][(0, 0)]
+        );
+    }
+
+    /// Closed form of the scalar loop x⁺ = a x − k x̂, x̂ = (1 − L) a_f x̂⁻ … reduced: with a
+    /// filter that trusts the measurement completely (R* → 0, L = 1), x̂ = x + v and
+    /// x⁺ = (a − k) x − k v, so Var x = k² σ² / (1 − (a − k)²) and the estimation error is v.
+    #[test]
+    fn a_filter_that_trusts_its_sensor_passes_the_noise_through_the_gain() {
+        let (a, k, sigma2) = (1.0, 0.4, 0.01);
+        let l = scalar_loop(a, k, 1.0, 1e-12, sigma2);
+        let f = noise_floor(&l).unwrap();
+        let expected = (k * k * sigma2 / (1.0 - (a - k) * (a - k))).sqrt();
+        assert!(
+            (f.control_rms[0] - expected).abs() < 1e-6 * expected,
+            "{:?} vs {expected}",
+            f
+        );
+        assert!(
+            (f.estimation_rms[0] - sigma2.sqrt()).abs() < 1e-6,
+            "{:?}",
+            f
+        );
+    }
+
+    /// The composed map is the composition of the two maps (checked on a random SPD point).
+    #[test]
+    fn a_composed_riccati_map_applies_both() {
+        let n = 3;
+        let m = |seed: usize| {
+            DMatrix::from_fn(n, n, |i, j| {
+                (((i * 7 + j * 3 + seed * 5) % 11) as f64 - 5.0) * 0.1
+            })
+        };
+        let spd = |seed: usize| &m(seed) * m(seed).transpose() + DMatrix::identity(n, n) * 0.1;
+        let t1 = RiccatiMap {
+            a: m(1),
+            g: spd(2),
+            h: spd(3),
+        };
+        let t2 = RiccatiMap {
+            a: m(4),
+            g: spd(5),
+            h: spd(6),
+        };
+        let x = spd(7);
+        let direct = t2.apply(&t1.apply(&x).unwrap()).unwrap();
+        let composed = t1.then(&t2).unwrap().apply(&x).unwrap();
+        assert!(
+            (&direct - &composed).amax() < 1e-10 * direct.amax(),
+            "{direct} vs {composed}"
+        );
+    }
+
+    /// An unstable loop has no floor.
+    #[test]
+    fn an_unstable_loop_is_refused() {
+        let l = scalar_loop(1.5, 0.01, 1.0, 1e-12, 0.01);
+        assert!(matches!(noise_floor(&l), Err(LqgError::Unstable(_))));
+    }
+}

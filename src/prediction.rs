@@ -1,0 +1,226 @@
+//! What the linearized loop predicts for an experiment, to set beside what the engine
+//! measures: the LQG noise floor ([`noise_floor`], method in [`crate::control::lqg`]).
+
+use crate::control::linearize::{discretize, linearize};
+use crate::control::lqg::{self, LinearLoop, LinearSensor, NoiseFloor};
+use crate::control::lqr::ControllerKind;
+use crate::estimate::{AugmentationConfig, FilterLayout};
+use crate::experiment::Experiment;
+use crate::model::Model;
+use crate::run::{file_augmentation, file_sensors, RunError};
+use crate::sensor::Sensor;
+use nalgebra::DMatrix;
+use serde::Serialize;
+
+/// One channel of the prediction (SI, radians).
+#[derive(Clone, Debug, Serialize)]
+pub struct ChannelFloor {
+    pub channel: String,
+    pub unit: String,
+    pub control_rms: f64,
+    pub estimation_rms: f64,
+}
+
+/// The LQG prediction of an experiment at its first reference.
+#[derive(Clone, Debug, Serialize)]
+pub struct NoiseFloorReport {
+    pub channels: Vec<ChannelFloor>,
+    /// s: the estimator period the loop is discretized at.
+    pub estimator_period: f64,
+    /// Ticks of the sensors' and the controller's common period.
+    pub hyperperiod: usize,
+    pub spectral_radius: f64,
+    /// The filter's extra states (disturbance components, biases).
+    pub filter_states: Vec<String>,
+    pub sensors: Vec<String>,
+}
+
+/// s: a random-walk bias has no stationary state, so the prediction takes the true sensor
+/// biases as first-order Gauss–Markov processes with this correlation time (a common
+/// simulator's IMU bias model). It is three orders of magnitude beyond the loop's slowest
+/// mode (~2 s), so over a run the process is the random walk the plant flies, and the floor
+/// it predicts does not depend on it.
+const BIAS_CORRELATION_TIME: f64 = 1000.0;
+
+fn fail(exp: &Experiment, e: impl std::error::Error + Send + Sync + 'static) -> RunError {
+    RunError::Component {
+        component: format!("{}: noise-floor prediction", exp.source.display()),
+        source: Box::new(e),
+    }
+}
+
+/// Central differences of a sensor's measurement model with respect to every state of a
+/// filter with `augmentation` at the point `z` (step 1e-6 relative).
+fn jacobian(
+    augmentation: &AugmentationConfig,
+    model: &Model,
+    sensor: &mut dyn Sensor,
+    index: usize,
+    z: &[f64],
+    inputs: &[f64],
+) -> DMatrix<f64> {
+    let mut layout = FilterLayout::new(&model.layout(), augmentation);
+    let m = sensor.channels().len();
+    let mut out = DMatrix::zeros(m, z.len());
+    let (mut hp, mut hm) = (vec![0.0; m], vec![0.0; m]);
+    let mut zz = z.to_vec();
+    for c in 0..z.len() {
+        let h = 1e-6 * z[c].abs().max(1.0);
+        zz[c] = z[c] + h;
+        layout.predict_measurement(&zz, sensor, index, inputs, &mut hp);
+        zz[c] = z[c] - h;
+        layout.predict_measurement(&zz, sensor, index, inputs, &mut hm);
+        zz[c] = z[c];
+        for r in 0..m {
+            out[(r, c)] = (hp[r] - hm[r]) / (2.0 * h);
+        }
+    }
+    out
+}
+
+/// The LQG noise floor of `exp` with its own components (built from the file).
+pub fn noise_floor(exp: &Experiment) -> Result<NoiseFloorReport, RunError> {
+    let Some(spec) = &exp.estimator else {
+        return Err(RunError::NoEstimator);
+    };
+    let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
+    let layout = model.layout();
+    let (nx, nq, nu) = (layout.nx(), layout.nq(), layout.nu());
+    let mut sensors = file_sensors(exp, &model)?;
+    let (augmentation, _) = file_augmentation(exp, &model, &mut sensors)?;
+    let controller = exp.controller(&model)?;
+    let design = &controller.designs()[0];
+    let trim = &controller.trims()[0];
+    let h = spec.config.dt;
+    // Plant and disturbance input, discretized together at h.
+    let lin = linearize(&model, &trim.state, &trim.inputs).map_err(|e| fail(exp, e))?;
+    let mut bd = DMatrix::zeros(nq, nq);
+    model
+        .acceleration_disturbance_jacobian(&trim.state[..nq], &mut model.data(), &mut bd)
+        .map_err(|e| fail(exp, e))?;
+    let mut b_all = DMatrix::zeros(nx, nu + nq);
+    b_all.view_mut((0, 0), (nx, nu)).copy_from(&lin.b);
+    b_all.view_mut((nq, nu), (nq, nq)).copy_from(&bd);
+    let d = discretize(&lin.a, &b_all, h).map_err(|e| fail(exp, e))?;
+    let (a_h, b_h) = (d.a.clone(), d.b.view((0, 0), (nx, nu)).into_owned());
+    let bd_h = d.b.view((0, nu), (nx, nq)).into_owned();
+    // The filter's model.
+    let sel: Vec<usize> = augmentation.disturbance.iter().map(|(c, _)| *c).collect();
+    let na = nx + augmentation.len();
+    let mut f = DMatrix::<f64>::identity(na, na);
+    f.view_mut((0, 0), (nx, nx)).copy_from(&a_h);
+    for (k, &c) in sel.iter().enumerate() {
+        f.view_mut((0, nx + k), (nx, 1)).copy_from(&bd_h.column(c));
+    }
+    let mut g = DMatrix::zeros(na, nu);
+    g.view_mut((0, 0), (nx, nu)).copy_from(&b_h);
+    let mut q_diag = spec.config.process_noise.clone();
+    q_diag.extend(augmentation.process_noise(h));
+    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(q_diag));
+    // Every sensor's bias, for the truth (estimated or not).
+    let truth_biases = AugmentationConfig {
+        disturbance: Vec::new(),
+        sensor_bias: sensors
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.bias_states() > 0)
+            .map(|(i, s)| (i, s.bias_random_walk().to_vec()))
+            .collect(),
+    };
+    let nb = truth_biases.len();
+    let bias_walk: Vec<f64> = truth_biases.process_noise(h);
+    let mut r_star = spec.config.measurement_noise.clone();
+    if let Some(imu) = &exp.imu {
+        r_star.push(imu.measurement_noise.clone());
+    }
+    let mut z_filter = trim.state.clone();
+    z_filter.resize(na, 0.0);
+    let mut z_truth = trim.state.clone();
+    z_truth.resize(nx + nb, 0.0);
+    let mut linear_sensors = Vec::new();
+    let mut names = Vec::new();
+    for (i, s) in sensors.iter_mut().enumerate() {
+        let hm = jacobian(
+            &augmentation,
+            &model,
+            s.as_mut(),
+            i,
+            &z_filter,
+            &trim.inputs,
+        );
+        let ct = jacobian(&truth_biases, &model, s.as_mut(), i, &z_truth, &trim.inputs);
+        let ticks = (s.period() / h).round().max(1.0) as usize;
+        linear_sensors.push(LinearSensor {
+            h: hm,
+            c_x: ct.view((0, 0), (ct.nrows(), nx)).into_owned(),
+            c_b: ct.view((0, nx), (ct.nrows(), nb)).into_owned(),
+            r_star: r_star.get(i).cloned().unwrap_or_default(),
+            noise: s.noise_variance().to_vec(),
+            ticks,
+        });
+        names.push(s.name().to_string());
+    }
+    // The controller.
+    let k = &design.k;
+    let nz = if design.kind == ControllerKind::LqrI {
+        design.measured.len()
+    } else {
+        0
+    };
+    let k_x = k.view((0, 0), (nu, nx)).into_owned();
+    let k_z = k.view((0, nx), (nu, nz)).into_owned();
+    let k_d = if exp.controller.offset_free {
+        let (correction, _) =
+            crate::control::controller::cancellation_maps(&model, &trim.state[..nq]);
+        DMatrix::from_fn(nu, sel.len(), |r, c| -correction[(r, sel[c])])
+    } else {
+        DMatrix::zeros(nu, sel.len())
+    };
+    let control_dt = exp.controller.control_dt;
+    let linear = LinearLoop {
+        a: a_h,
+        b: b_h,
+        f,
+        g,
+        q,
+        sensors: linear_sensors,
+        bias_walk,
+        bias_decay: 1.0 - h / BIAS_CORRELATION_TIME,
+        k_x,
+        k_z,
+        k_d,
+        integrated: if nz > 0 {
+            design.measured.clone()
+        } else {
+            Vec::new()
+        },
+        control_ticks: (control_dt / h).round().max(1.0) as usize,
+        control_dt,
+        disturbance_states: nx..nx + sel.len(),
+    };
+    let NoiseFloor {
+        control_rms,
+        estimation_rms,
+        hyperperiod,
+        spectral_radius,
+    } = lqg::noise_floor(&linear).map_err(|e| fail(exp, e))?;
+    let described = augmentation.describe(
+        &layout,
+        &names.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    Ok(NoiseFloorReport {
+        channels: (0..nx)
+            .map(|i| ChannelFloor {
+                channel: layout.channel_name(i),
+                unit: layout.channel_unit(i).to_string(),
+                control_rms: control_rms[i],
+                estimation_rms: estimation_rms[i],
+            })
+            .collect(),
+        estimator_period: h,
+        hyperperiod,
+        spectral_radius,
+        filter_states: described.names,
+        sensors: names,
+    })
+}

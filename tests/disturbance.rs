@@ -1,0 +1,424 @@
+//! Estimate feedback that survives model mismatch: disturbance states, the IMU, offset-free
+//! control, and the failure of the paper's filter kept visible.
+
+mod common;
+
+use common::experiment;
+use muav_validate::experiment::{DisturbanceSelection, Experiment, Feedback};
+use muav_validate::integrate::Rk4;
+use muav_validate::model::{Model, ModelData};
+use muav_validate::run::{build_flight, run_experiment, FromFile, RunOutcome};
+use muav_validate::sim::closed_loop::{fly, LoopError, LoopOptions, LoopPlant};
+use muav_validate::state::{Group, StateLayout};
+
+/// The analytic model as a plant with a constant generalized-force disturbance (component
+/// form): the disturbance the filters model, exactly.
+struct DisturbedModel {
+    model: Model,
+    data: ModelData<f64>,
+    rk: Rk4,
+    x: Vec<f64>,
+    disturbance: Vec<f64>,
+    acceleration: Option<[f64; 3]>,
+}
+
+impl LoopPlant for DisturbedModel {
+    fn state(&mut self) -> Vec<f64> {
+        self.x.clone()
+    }
+    fn base_acceleration(&self) -> Option<[f64; 3]> {
+        self.acceleration
+    }
+    fn gravity(&self) -> f64 {
+        self.model.gravity()
+    }
+    fn step(&mut self, u: &[f64]) -> Result<(), LoopError> {
+        let v = self.model.layout().linear_velocity();
+        let before: Vec<f64> = self.x[v.clone()].to_vec();
+        self.rk
+            .step_disturbed(
+                &self.model,
+                &mut self.data,
+                &mut self.x,
+                u,
+                &self.disturbance,
+                1e-3,
+            )
+            .map_err(LoopError::Model)?;
+        self.acceleration = Some(std::array::from_fn(|k| {
+            (self.x[v.start + k] - before[k]) / 1e-3
+        }));
+        Ok(())
+    }
+    fn dt(&self) -> f64 {
+        1e-3
+    }
+}
+
+fn disturbance_aware(mut exp: Experiment) -> Experiment {
+    exp.estimator.as_mut().unwrap().disturbance.selection =
+        DisturbanceSelection::Listed(vec![2, 4, 5, 6, 7]);
+    exp
+}
+
+/// On a plant that is the model plus a constant wrench, the filter's disturbance states
+/// recover every component of it: the machinery (model input path, augmented propagation
+/// and update) is exact. The paper case's flight, 20 s, wide priors; within 2 % by 10 s
+/// (the estimate's own noise: σ ≈ 0.02 N, 0.01 N·m).
+#[test]
+fn disturbance_states_recover_a_wrench_the_model_can_represent() {
+    let mut exp = experiment("paper_case.toml");
+    let spec = exp.estimator.as_mut().unwrap();
+    spec.disturbance.selection = DisturbanceSelection::Observable;
+    spec.disturbance.initial_std = vec![5.0, 5.0, 5.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+    spec.disturbance.random_walk = vec![0.003, 0.003, 0.003, 1e-4, 1e-4, 1e-4, 1e-4, 1e-4];
+    let model = Model::new(&exp.model_vehicle, 9.81);
+    let truth = vec![0.0, 0.0, -4.9, 0.0, 1.0, 0.0, 1.0, 1.0];
+    let mut plant = DisturbedModel {
+        data: model.data(),
+        rk: Rk4::new(16),
+        x: exp.initial_state.clone(),
+        disturbance: truth.clone(),
+        model: model.clone(),
+        acceleration: None,
+    };
+    let mut flight = build_flight(&exp, &model, &FromFile, Feedback::Truth).unwrap();
+    let trace = fly(
+        &mut plant,
+        &mut flight,
+        model.layout(),
+        exp.duration,
+        LoopOptions { consistency: false },
+    )
+    .unwrap();
+    let est = trace.estimation.as_ref().unwrap();
+    assert!(
+        est.failure.is_none() && trace.diverged.is_none(),
+        "{:?} {:?}",
+        est.failure,
+        trace.diverged
+    );
+    let k = trace.time.iter().position(|t| *t >= 10.0).unwrap();
+    let names = &est.augmented_names;
+    println!("{names:?} at 10 s: {:?}", est.augmented[k]);
+    for (name, value) in names.iter().zip(&est.augmented[k]) {
+        let c = [
+            "force_x", "force_y", "force_z", "torque_x", "torque_y", "torque_z", "joint_1",
+            "joint_2",
+        ]
+        .iter()
+        .position(|n| n == name)
+        .unwrap();
+        assert!(
+            (value - truth[c]).abs() < 0.02 * truth[c].abs().max(1.0),
+            "{name}: {value} vs {}",
+            truth[c]
+        );
+    }
+}
+
+fn heavier_base(exp: &mut Experiment, factor: f64) {
+    exp.plant_vehicle.bodies[0].inertial.mass *= factor;
+}
+
+/// The failure stays visible: with the plant's base 3 % heavier than the model's, the
+/// paper's filter (no disturbance state) explains the missing lift as tilt and the paper
+/// case misses its criteria; the disturbance-aware UKF estimates the vertical force and
+/// meets them.
+#[test]
+fn a_three_percent_heavier_base_defeats_the_papers_filter_not_the_disturbance_aware_one() {
+    let mut paper = experiment("paper_case.toml");
+    heavier_base(&mut paper, 1.03);
+    let aware = disturbance_aware(paper.clone());
+    let (a, b) = (
+        run_experiment(&paper, Feedback::Estimate, false).unwrap(),
+        run_experiment(&aware, Feedback::Estimate, false).unwrap(),
+    );
+    let fz = {
+        let tr = b.engine.estimation.as_ref().unwrap();
+        let k = tr
+            .augmented_names
+            .iter()
+            .position(|n| n == "force_z")
+            .unwrap();
+        tr.augmented.last().unwrap()[k]
+    };
+    let excess = -0.03 * paper.model_vehicle.bodies[0].inertial.mass * 9.81;
+    println!(
+        "base +3 %: paper's filter attitude {:.2}° (passed {}); disturbance-aware {:.3}° (passed {}), force_z {fz:.3} N vs {excess:.3} N",
+        a.metrics.max_attitude_error_in_window.to_degrees(),
+        a.passed,
+        b.metrics.max_attitude_error_in_window.to_degrees(),
+        b.passed
+    );
+    assert!(!a.passed, "the paper's filter should miss the criteria");
+    assert!(b.passed, "{:?}", b.criteria);
+    assert!(
+        (fz - excess).abs() < 0.1 * excess.abs(),
+        "force_z {fz} vs {excess}"
+    );
+}
+
+/// The unmodelled payload (0.5 kg at the end effector, plant only), six seeds: after 10 s
+/// the estimated disturbance (its mean over 10–20 s) matches the payload's gravity wrench
+/// at the reference within 10 % (4.9 N down; 0.98 N·m on the base's pitch and on each joint:
+/// 0.5 kg · g at 0.2 m), and the run meets the experiment's criteria. The paper's filter
+/// diverges on the same plant.
+#[test]
+fn an_unmodelled_payload_is_estimated_as_its_gravity_wrench() {
+    let exp = experiment("unmodelled_payload.toml");
+    let weight = 0.5 * 9.81;
+    let truth = [
+        ("force_z", -weight),
+        ("torque_y", -0.2 * weight),
+        ("joint_1", -0.2 * weight),
+        ("joint_2", -0.2 * weight),
+    ];
+    for seed in 1..=6 {
+        let mut e = exp.clone();
+        e.estimator.as_mut().unwrap().seed = seed;
+        let out = run_experiment(&e, Feedback::Estimate, false).unwrap();
+        assert!(
+            out.passed,
+            "seed {seed}: {:?}",
+            out.criteria
+                .iter()
+                .filter(|c| !c.passed)
+                .collect::<Vec<_>>()
+        );
+        let tr = out.engine.estimation.as_ref().unwrap();
+        let after: Vec<usize> = (0..out.engine.time.len())
+            .filter(|&k| out.engine.time[k] >= 10.0)
+            .collect();
+        for (name, value) in truth {
+            let i = tr.augmented_names.iter().position(|n| n == name).unwrap();
+            let est = after.iter().map(|&k| tr.augmented[k][i]).sum::<f64>() / after.len() as f64;
+            println!("seed {seed}: {name} {est:.3} vs {value:.3}");
+            assert!(
+                (est - value).abs() < 0.1 * value.abs(),
+                "seed {seed}: {name} {est} vs {value}"
+            );
+        }
+    }
+    let mut paper = exp.clone();
+    paper.imu = None;
+    let spec = paper.estimator.as_mut().unwrap();
+    spec.disturbance.selection = DisturbanceSelection::None;
+    spec.config.process_noise = muav_validate::estimate::paper_process_noise(16);
+    spec.config.dt = 0.01;
+    paper.controller.offset_free = false;
+    let out = run_experiment(&paper, Feedback::Estimate, false).unwrap();
+    println!(
+        "the paper's filter on the payload plant: {:?}",
+        out.diverged
+    );
+    assert!(
+        out.diverged.is_some(),
+        "the paper's filter should lose the estimate"
+    );
+}
+
+fn worst(out: &RunOutcome, g: Group) -> f64 {
+    out.estimation
+        .as_ref()
+        .unwrap()
+        .worst_rmse(&StateLayout::new(2), g)
+}
+
+/// What the disturbance states cost when nothing is wrong (nominal paper case, 10 seeds,
+/// RMS over seeds of the worst channel): position and joints within 10 % of the paper's
+/// filter. The attitude is not: learning the base's pitch torque from position alone takes
+/// the first seconds (+24 % over the 2–20 s window), after which the cost is a few percent
+/// (from 5 s, within 10 %). The IMU removes it.
+#[test]
+fn the_disturbance_states_cost_little_when_nothing_is_wrong() {
+    let mut sums = [[0.0f64; 4]; 2];
+    for seed in 1..=10 {
+        for (i, aware) in [false, true].into_iter().enumerate() {
+            let mut e = experiment("paper_case.toml");
+            e.estimator.as_mut().unwrap().seed = seed;
+            if aware {
+                e = disturbance_aware(e);
+            }
+            let out = run_experiment(&e, Feedback::Estimate, false).unwrap();
+            sums[i][0] += worst(&out, Group::Position).powi(2);
+            sums[i][1] += worst(&out, Group::Attitude).powi(2);
+            sums[i][2] += worst(&out, Group::Joints).powi(2);
+            e.estimator.as_mut().unwrap().rmse_from_time = 5.0;
+            let late = run_experiment(&e, Feedback::Estimate, false).unwrap();
+            sums[i][3] += worst(&late, Group::Attitude).powi(2);
+        }
+    }
+    let ratio = |k: usize| (sums[1][k] / sums[0][k]).sqrt();
+    println!(
+        "disturbance-aware / paper: position {:.3}, attitude {:.3} (from 5 s {:.3}), joints {:.3}",
+        ratio(0),
+        ratio(1),
+        ratio(3),
+        ratio(2)
+    );
+    assert!(ratio(0) < 1.1 && ratio(2) < 1.1 && ratio(3) < 1.1);
+    assert!(ratio(1) < 1.3, "attitude cost {}", ratio(1));
+}
+
+/// A CI-sized mismatch campaign (the shipped campaign's draws, 8 samples, LQR-I): the
+/// paper's UKF fails on most mismatched plants, the disturbance-aware UKF converges on
+/// nearly all (at most one below its count on the nominal plants with the same noise), the
+/// IMU on all, like true-state feedback.
+#[test]
+fn the_mismatch_campaign_in_small() {
+    use muav_validate::campaign::{run_campaign, CampaignSpec, Outcome};
+    let exp = muav_validate::experiment::load_experiment(&common::manifest(
+        "experiments/campaigns/paper_case_mismatch.toml",
+    ))
+    .unwrap();
+    let mut spec = CampaignSpec::from_experiment(&exp).unwrap();
+    spec.samples = 8;
+    spec.configurations
+        .retain(|c| c.controller == muav_validate::control::lqr::ControllerKind::LqrI);
+    let labels: Vec<String> = spec.configurations.iter().map(|c| c.label()).collect();
+    let count = |spec: &CampaignSpec| -> Vec<usize> {
+        let trials = run_campaign(&exp, spec, None, None, &|| {}).unwrap();
+        (0..spec.configurations.len())
+            .map(|c| {
+                trials
+                    .iter()
+                    .filter(|t| t.plan.configuration == c && t.outcome == Outcome::Converged)
+                    .count()
+            })
+            .collect()
+    };
+    let mismatched = count(&spec);
+    let mut nominal_spec = spec.clone();
+    nominal_spec.mismatch = Default::default();
+    let nominal = count(&nominal_spec);
+    for (l, (m, n)) in labels.iter().zip(mismatched.iter().zip(&nominal)) {
+        println!("{l:<30} mismatched {m}/8, nominal {n}/8");
+    }
+    let of = |name: &str| labels.iter().position(|l| l == name).unwrap();
+    let (truth, paper, aware, imu) = (
+        of("lqr_i / truth"),
+        of("lqr_i / ukf"),
+        of("lqr_i / ukf+disturbance"),
+        of("lqr_i / ukf+disturbance+imu"),
+    );
+    assert_eq!(mismatched[truth], 8);
+    assert!(
+        mismatched[paper] <= 2,
+        "the paper's filter: {}",
+        mismatched[paper]
+    );
+    assert!(mismatched[aware] >= 7 && mismatched[aware] + 1 >= nominal[aware]);
+    assert_eq!(mismatched[imu], 8);
+    assert_eq!(nominal[paper], 8);
+}
+
+/// With the IMU (and the weights the LQG prediction chose), the closed loop from 15 s over
+/// ten seeds meets the bounds the paper's sensors cannot: position < 1 cm RMS per axis,
+/// attitude < 0.3°, joints < 0.2°; and "attitude better than 2°" (maximum) on every seed.
+/// The paper's sensors' figures are printed beside them.
+#[test]
+fn with_the_imu_the_closed_loop_meets_the_rms_bounds() {
+    let mut worst = [[0.0f64; 4]; 2];
+    let mut below_two = [0; 2];
+    for seed in 1..=10 {
+        for (i, name) in ["paper_case_imu.toml", "paper_case.toml"]
+            .iter()
+            .enumerate()
+        {
+            let mut e = experiment(name);
+            e.estimator.as_mut().unwrap().seed = seed;
+            let out = run_experiment(&e, Feedback::Estimate, false).unwrap();
+            let m = &out.metrics;
+            let w = &mut worst[i];
+            w[0] = w[0].max(m.rms_position_error_in_window);
+            w[1] = w[1].max(m.rms_attitude_error_in_window);
+            w[2] = w[2].max(m.rms_joint_error_in_window);
+            w[3] = w[3].max(m.max_attitude_error_in_window);
+            below_two[i] += usize::from(m.max_attitude_error_in_window < 2f64.to_radians());
+        }
+    }
+    for (i, label) in ["IMU", "paper's sensors"].iter().enumerate() {
+        println!(
+            "{label}: worst of 10 seeds from 15 s: position RMS {:.2} cm, attitude RMS {:.3}°, joints RMS {:.3}°, attitude max {:.2}° (below 2° on {}/10)",
+            worst[i][0] * 100.0,
+            worst[i][1].to_degrees(),
+            worst[i][2].to_degrees(),
+            worst[i][3].to_degrees(),
+            below_two[i]
+        );
+    }
+    assert!(worst[0][0] < 0.01);
+    assert!(worst[0][1] < 0.3f64.to_radians());
+    assert!(worst[0][2] < 0.2f64.to_radians());
+    assert_eq!(below_two[0], 10);
+}
+
+/// Bad disturbance and IMU settings are refused before anything runs, exit 2 with the key
+/// named: negative, non-finite or misnamed values, and an IMU rate that is not a whole number
+/// of engine steps.
+#[test]
+fn bad_disturbance_and_imu_settings_exit_2_naming_the_key() {
+    let text =
+        std::fs::read_to_string(common::manifest("experiments/paper_case_imu.toml")).unwrap();
+    let dir = common::tempdir().unwrap();
+    let cases = [
+        (
+            "force_random_walk = 0.003",
+            "force_random_walk = -0.1",
+            "estimator.disturbance_model.force_random_walk",
+        ),
+        (
+            "initial_std_torque = 0.02",
+            "initial_std_torque = nan",
+            "estimator.disturbance_model.initial_std_torque",
+        ),
+        (
+            "estimate_biases = true",
+            "estimate_biases = true\ngyro_noise_density = -1e-4",
+            "imu.gyro_noise_density",
+        ),
+        (
+            "estimate_biases = true",
+            "estimate_biases = true\naccel_bias_random_walk = inf",
+            "imu.accel_bias_random_walk",
+        ),
+        (
+            "estimate_biases = true",
+            "estimate_biases = true\ngyro_noise = 1e-4",
+            "gyro_noise",
+        ),
+        (
+            "rate = 200.0                      # Hz\n",
+            "rate = 300.0                      # Hz\n",
+            "imu.rate",
+        ),
+        (
+            "disturbance = \"observable\"",
+            "disturbance = \"some\"",
+            "estimator.disturbance",
+        ),
+        (
+            "disturbance = \"observable\"",
+            "disturbance = [\"force_w\"]",
+            "estimator.disturbance",
+        ),
+    ];
+    for (from, to, key) in cases {
+        assert!(text.contains(from), "{from}");
+        let path = dir.path().join("bad.toml");
+        let edited = text.replacen(from, to, 1).replace(
+            "../urdf/muav.urdf",
+            &common::manifest("urdf/muav.urdf").display().to_string(),
+        );
+        std::fs::write(&path, edited).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_muav-validate"))
+            .args(["run", "--experiment"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{to}: {err}");
+        assert!(err.contains(key) && err.contains("bad.toml"), "{to}: {err}");
+    }
+}

@@ -1,0 +1,95 @@
+//! The LQG prediction of the noise floor holds on the engine: the measured RMS of the pose
+//! channels' control and estimation errors agree with the prediction within 25 %.
+//!
+//! The prediction is the stochastic steady state of the linearized loop; a run adds the
+//! deterministic transient from its initial state. So the control error measured here is
+//! the run's minus that of its noise-free twin (same run, sensors' noise and bias drift off):
+//! the noise-driven part. The estimation error is measured as is (its transient is the
+//! filter's own, which the noise-free twin does not remove).
+
+mod common;
+
+use common::experiment;
+use muav_validate::experiment::{Experiment, Feedback};
+use muav_validate::metrics::tracking_error;
+use muav_validate::run::run_experiment;
+use muav_validate::state::StateLayout;
+
+/// The same run without sensor noise and IMU bias drift.
+fn noise_free(e: &Experiment) -> Experiment {
+    let mut q = e.clone();
+    if let Some(s) = q.estimator.as_mut() {
+        s.sensor_noise.iter_mut().for_each(|v| *v = 0.0);
+    }
+    if let Some(i) = q.imu.as_mut() {
+        i.spec.gyro_noise_density = 0.0;
+        i.spec.accel_noise_density = 0.0;
+        i.spec.gyro_bias_random_walk = 0.0;
+        i.spec.accel_bias_random_walk = 0.0;
+    }
+    q
+}
+
+/// Measured (control, estimation) RMS per channel over `seeds`, from `from`.
+fn measured(exp: &Experiment, seeds: u64, from: f64) -> (Vec<f64>, Vec<f64>) {
+    let layout = StateLayout::new(exp.model_vehicle.n_joints());
+    let nx = layout.nx();
+    let (mut ctl, mut est, mut n) = (vec![0.0; nx], vec![0.0; nx], 0.0);
+    for seed in 1..=seeds {
+        let mut e = exp.clone();
+        e.estimator.as_mut().unwrap().seed = seed;
+        let out = run_experiment(&e, Feedback::Estimate, false).unwrap();
+        let twin = run_experiment(&noise_free(&e), Feedback::Estimate, false).unwrap();
+        let tr = out.engine.estimation.as_ref().unwrap();
+        for k in (0..out.engine.time.len()).filter(|&k| out.engine.time[k] >= from) {
+            n += 1.0;
+            for i in 0..nx {
+                let noise = tracking_error(&layout, &out.engine, k, i)
+                    - tracking_error(&layout, &twin.engine, k, i);
+                ctl[i] += noise * noise;
+                est[i] += (tr.estimate[k][i] - out.engine.truth[k][i]).powi(2);
+            }
+        }
+    }
+    let rms = |v: Vec<f64>| v.into_iter().map(|s| (s / n).sqrt()).collect();
+    (rms(ctl), rms(est))
+}
+
+fn compare(exp: &Experiment, seeds: u64, from: f64) {
+    let p = muav_validate::prediction::noise_floor(exp).unwrap();
+    let (ctl, est) = measured(exp, seeds, from);
+    let layout = StateLayout::new(exp.model_vehicle.n_joints());
+    let mut misses = Vec::new();
+    for i in layout.coordinates() {
+        let c = &p.channels[i];
+        let (rc, re) = (ctl[i] / c.control_rms, est[i] / c.estimation_rms);
+        println!(
+            "{}: {:<6} control predicted {:.4e} measured {:.4e} ({rc:.3}); estimation predicted {:.4e} measured {:.4e} ({re:.3})",
+            exp.name, c.channel, c.control_rms, ctl[i], c.estimation_rms, est[i]
+        );
+        for (what, r) in [("control", rc), ("estimation", re)] {
+            if !(0.75..=1.25).contains(&r) {
+                misses.push(format!("{} {what} {r:.3}", c.channel));
+            }
+        }
+    }
+    assert!(misses.is_empty(), "{}: {misses:?}", exp.name);
+}
+
+/// The paper case with the paper's sensors: ten seeds, from 5 s.
+#[test]
+fn the_noise_floor_of_the_paper_case_is_predicted() {
+    compare(&experiment("paper_case.toml"), 10, 5.0);
+}
+
+/// With the IMU the filter's slowest states (the gyroscope biases, learnt from the yaw
+/// measurement) take longer than the 20 s run to settle, so the comparison flies 60 s and
+/// measures from 40 s (four seeds). From 5 s of the 20 s run, yaw (1.7×) and Y (1.27×) still
+/// carry the filter's convergence.
+#[test]
+fn the_noise_floor_with_the_imu_is_predicted() {
+    let mut e = experiment("paper_case_imu.toml");
+    e.duration = 60.0;
+    e.criteria.from_time = 40.0;
+    compare(&e, 4, 40.0);
+}
