@@ -14,6 +14,8 @@ EXPECTED = {
         "/initial/lqr_i_truth",
         "/report",
     ],
+    "windy_hover.rrd": ["/plots/wind/x", "/plots/wind/z", "/plots/inputs/rotor_1/achieved"],
+    "realistic_actuators.rrd": ["/plots/inputs/rotor_1/achieved", "/plots/inputs/rotor_1/value"],
     "hover.rrd": ["/world/engine/base_link", "/plots/position/Z"],
     "paper_case.rrd": [
         "/world/engine/base_link",

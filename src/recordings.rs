@@ -7,7 +7,9 @@
 //! - `plots/state/<channel>/{truth,estimate,reference}` for every state channel (SI, rad);
 //! - `plots/estimation_error/<channel>/{error,plus_3_sigma,minus_3_sigma}` from the filter's
 //!   covariance; `plots/nis`;
-//! - `plots/inputs/<input>/{value,lower,upper}`; `plots/engine_vs_model/<channel>`;
+//! - `plots/inputs/<input>/{value,lower,upper}` (and `achieved`, the thrust the rotors
+//!   delivered, when the plant models its actuators); `plots/wind/{x,y,z}` (m/s);
+//!   `plots/engine_vs_model/<channel>`;
 //! - `plots/clearance/{arm_to_base,ground}` (m);
 //! - `events`: saturation on and off, dropped measurements, each criterion's verdict.
 
@@ -88,6 +90,17 @@ pub fn record_run(
             rec.log_scalar(&format!("plots/inputs/{name}/value"), *u);
             rec.log_scalar(&format!("plots/inputs/{name}/lower"), limits.lower[j]);
             rec.log_scalar(&format!("plots/inputs/{name}/upper"), limits.upper[j]);
+        }
+        if let Some(a) = tr.actuators.get(k) {
+            for (j, thrust) in a.thrust.iter().enumerate() {
+                rec.log_scalar(
+                    &format!("plots/inputs/{}/achieved", limits.names[j]),
+                    *thrust,
+                );
+            }
+            for (axis, w) in ["x", "y", "z"].iter().zip(a.wind) {
+                rec.log_scalar(&format!("plots/wind/{axis}"), w);
+            }
         }
         if let Some(c) = outcome.clearance.get(k) {
             rec.log_scalar("plots/clearance/arm_to_base", c.arm_to_base);

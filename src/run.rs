@@ -51,9 +51,7 @@ use crate::plant::{EnginePlant, PlantError};
 use crate::sensor::imu::Imu;
 use crate::sensor::pose::PoseSensor;
 use crate::sensor::Sensor;
-use crate::sim::closed_loop::{
-    fly, DisturbedPlant, EstimatorSetup, Flight, LoopError, LoopOptions, ModelPlant,
-};
+use crate::sim::closed_loop::{fly, EstimatorSetup, Flight, LoopError, LoopOptions, ModelPlant};
 use crate::sim::trace::{Divergence, Trace};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -348,12 +346,17 @@ pub fn build_flight(
     if feedback == Feedback::Estimate && estimator.is_none() {
         return Err(RunError::NoEstimator);
     }
+    let sensor_latency = sensors
+        .iter()
+        .map(|s| exp.plant_effects.latency_of(s.name()))
+        .collect();
     Ok(Flight {
         controller,
         sensors,
         estimator,
         feedback,
         reference: exp.reference.clone(),
+        sensor_latency,
     })
 }
 
@@ -369,13 +372,17 @@ pub fn run_experiment_with(
     let mut flight = build_flight(exp, &model, components, options.feedback)?;
     let mut engine_plant = EnginePlant::new(&exp.plant_vehicle, exp.plant)?;
     engine_plant.set_state(&exp.initial_state)?;
-    let actuator_limits = crate::control::trim::InputLimits::from_vehicle(&exp.plant_vehicle);
-    let mut plant = DisturbedPlant {
-        plant: &mut engine_plant,
-        disturbances: &exp.disturbances,
-        actuator_limits: &actuator_limits,
-        clipped: Vec::with_capacity(actuator_limits.lower.len()),
-    };
+    // The rotors start delivering the plant's hover thrust (it is flying at t = 0).
+    let hover = exp.plant_vehicle.total_mass() * exp.plant.gravity / crate::vehicle::ROTORS as f64;
+    let mut initial_inputs = vec![0.0; layout.nu()];
+    initial_inputs[..crate::vehicle::ROTORS].fill(hover);
+    let mut plant = crate::plant::actuated::ActuatedPlant::new(
+        &mut engine_plant,
+        &exp.plant_vehicle,
+        &exp.disturbances,
+        &exp.plant_effects,
+        &initial_inputs,
+    );
     let loop_options = LoopOptions {
         consistency: options.consistency,
     };

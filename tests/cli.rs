@@ -39,7 +39,7 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
     assert_eq!(report["checks"][1]["name"], "engine hover");
     assert_eq!(report["checks"][1]["passed"], true);
     assert_eq!(report["agreement_verdict"], "agree");
-    assert_eq!(report["experiments"].as_array().unwrap().len(), 8);
+    assert_eq!(report["experiments"].as_array().unwrap().len(), 11);
     assert_eq!(report["claims"].as_array().unwrap().len(), 7);
     // One column per configuration of the paper case (the integral-action claim has one).
     assert_eq!(report["claims"][0]["cells"].as_array().unwrap().len(), 3);
@@ -48,12 +48,15 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
         "hover.rrd",
         "arm_swing.rrd",
         "hover_gust.rrd",
+        "near_ground.rrd",
         "paper_case.rrd",
         "paper_case_imu.rrd",
         "payload_mismatch.rrd",
+        "realistic_actuators.rrd",
         "sensor_dropouts.rrd",
         "unmodelled_payload.rrd",
         "waypoint_tour.rrd",
+        "windy_hover.rrd",
     ];
     for name in expected {
         let len = std::fs::metadata(rec.join(name)).unwrap().len();

@@ -26,6 +26,9 @@ pub struct LadderConfig {
     /// Comparison grid (s); a multiple of every step.
     pub sample_period: f64,
     pub gravity: f64,
+    /// What the engine plant has beyond the model (none for the agreement check proper; a
+    /// planted structural defect otherwise).
+    pub plant_effects: crate::plant::actuated::PlantEffects,
 }
 
 impl Default for LadderConfig {
@@ -36,6 +39,7 @@ impl Default for LadderConfig {
             model_step: 1e-4,
             sample_period: 0.01,
             gravity: crate::vehicle::STANDARD_GRAVITY,
+            plant_effects: Default::default(),
         }
     }
 }
@@ -92,16 +96,36 @@ pub fn simulate_engine(
     let samples = (profile.duration / cfg.sample_period).round() as usize;
     let mut traj = Trajectory::default();
     let mut inputs = profile.trim_inputs.clone();
+    use crate::sim::closed_loop::{LoopError, LoopPlant};
+    let mut actuated;
+    let stepper: &mut dyn LoopPlant = if cfg.plant_effects.is_none() {
+        &mut plant
+    } else {
+        actuated = crate::plant::actuated::ActuatedPlant::new(
+            &mut plant,
+            vehicle,
+            &[],
+            &cfg.plant_effects,
+            &profile.trim_inputs,
+        );
+        &mut actuated
+    };
+    let step_err = |e: LoopError| match e {
+        LoopError::Plant(p) => err(p),
+        other => err(PlantError::Build {
+            joint: other.to_string(),
+        }),
+    };
     for s in 0..=samples {
         traj.time.push(s as f64 * cfg.sample_period);
-        traj.states.push(plant.state());
+        traj.states.push(stepper.state());
         if s == samples {
             break;
         }
         for k in 0..per_sample {
             let t = (s * per_sample + k) as f64 * dt;
             profile.inputs_at(t, &mut inputs);
-            plant.step(&inputs).map_err(err)?;
+            stepper.step(&inputs).map_err(step_err)?;
         }
     }
     Ok(traj)

@@ -261,7 +261,7 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
         println!();
         for c in &report.checks {
             println!(
-                "[{}] {:<28} {}",
+                "[{}] {:<31} {}",
                 if c.passed { "PASS" } else { "FAIL" },
                 c.name,
                 c.summary

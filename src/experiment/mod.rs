@@ -6,6 +6,7 @@
 //! README and in `experiments/paper_case.toml`.
 
 mod estimation;
+mod plant;
 mod raw;
 
 pub use estimation::{DisturbanceSelection, DisturbanceSpec, EstimatorSpec, ImuSetup};
@@ -110,7 +111,9 @@ pub struct Experiment {
     /// The IMU, when the experiment has one (with an estimator).
     pub imu: Option<ImuSetup>,
     /// External force/torque pulses on the engine base (the model does not know them).
-    pub disturbances: Vec<crate::sim::closed_loop::Disturbance>,
+    pub disturbances: Vec<crate::plant::actuated::Disturbance>,
+    /// What the engine plant has beyond the model (every effect off by default).
+    pub plant_effects: crate::plant::actuated::PlantEffects,
     /// The `[campaign]` table as written; validated by [`crate::campaign::CampaignSpec`].
     pub campaign: Option<toml::Table>,
 }
@@ -652,7 +655,7 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
                 format!("{start} s is outside the run (0 to {duration} s)"),
             ));
         }
-        disturbances.push(crate::sim::closed_loop::Disturbance {
+        disturbances.push(crate::plant::actuated::Disturbance {
             start,
             duration: dur,
             force: ctx.vec3(
@@ -665,6 +668,22 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
             )?,
         });
     }
+    let sensor_names: Vec<&str> = match (&estimator, &imu) {
+        (None, _) => Vec::new(),
+        (Some(_), None) => vec!["pose"],
+        (Some(_), Some(_)) => vec!["pose", "imu"],
+    };
+    let plant_effects = match &raw.plant {
+        None => crate::plant::actuated::PlantEffects::default(),
+        Some(p) => plant::plant_effects(
+            &ctx,
+            p,
+            engine_dt,
+            n,
+            reference.waypoints[0].pose.position[2],
+            &sensor_names,
+        )?,
+    };
     let has_rmse = criteria.max_position_rmse.is_some()
         || criteria.max_attitude_rmse.is_some()
         || criteria.max_joint_rmse.is_some();
@@ -706,6 +725,7 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
         estimator,
         imu,
         disturbances,
+        plant_effects,
         campaign: raw.campaign.clone(),
     })
 }

@@ -19,6 +19,7 @@ pub struct RawExperiment {
     pub criteria: RawCriteria,
     pub estimator: Option<RawEstimator>,
     pub imu: Option<RawImu>,
+    pub plant: Option<RawPlant>,
     #[serde(default)]
     pub disturbance: Vec<RawDisturbance>,
     /// Validated by the campaign module (strictly, with its own schema).
@@ -61,6 +62,36 @@ pub struct RawEstimator {
     pub measurement_rate: Option<f64>,
     pub disturbance: Option<RawSelection>,
     pub disturbance_model: Option<RawDisturbanceModel>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlant {
+    pub rotor_time_constant_up: Option<f64>,
+    pub rotor_time_constant_down: Option<f64>,
+    pub thrust_rate_limit: Option<f64>,
+    pub actuator_delay: Option<f64>,
+    #[serde(default)]
+    pub sensor_latency: std::collections::BTreeMap<String, f64>,
+    pub rotor_drag_in_plane: Option<f64>,
+    pub rotor_drag_axial: Option<f64>,
+    pub rotor_thrust_coefficient: Option<f64>,
+    pub body_drag: Option<Vec<f64>>,
+    pub wind: Option<Vec<f64>>,
+    pub turbulence: Option<RawTurbulence>,
+    pub ground_effect: Option<bool>,
+    pub joint_viscous_friction: Option<Weight>,
+    pub joint_coulomb_friction: Option<Weight>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTurbulence {
+    pub intensity: Option<Vec<f64>>,
+    pub scale_length: Option<Vec<f64>>,
+    pub wind_speed_20ft: Option<f64>,
+    pub airspeed: Option<f64>,
+    pub seed: Option<u64>,
 }
 
 /// `disturbance = "none" | "observable"` or a list of component names.

@@ -9,12 +9,12 @@
 //! with each measurement in sensor order; at a control update, feed the controller; record;
 //! step the plant to the next sample.
 
-use crate::control::trim::InputLimits;
 use crate::control::{ControlInput, ControlStatus, Controller, ControllerError};
 use crate::estimate::{Estimate, EstimateError, Estimator, Measurement, TrueState, UpdateInfo};
 use crate::experiment::Feedback;
 use crate::integrate::Rk4;
 use crate::model::{Model, ModelData, ModelError};
+use crate::plant::actuated::{ActuatedPlant, ActuatorSample};
 use crate::plant::{EnginePlant, PlantError};
 use crate::reference::ReferenceSchedule;
 use crate::sensor::full_state::FullState;
@@ -35,6 +35,10 @@ pub trait LoopPlant {
     fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError>;
     /// Plant step (s).
     fn dt(&self) -> f64;
+    /// What the actuators delivered and the wind, for plants that model them.
+    fn actuator_sample(&self) -> Option<ActuatorSample> {
+        None
+    }
 }
 
 impl LoopPlant for EnginePlant {
@@ -55,28 +59,7 @@ impl LoopPlant for EnginePlant {
     }
 }
 
-/// A world-frame force (N, at the base CoM) and torque (N·m) on the base during
-/// [start, start + duration).
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
-pub struct Disturbance {
-    pub start: f64,
-    pub duration: f64,
-    pub force: [f64; 3],
-    pub torque: [f64; 3],
-}
-
-/// The engine plant with a schedule of external disturbances (gusts) applied step by step,
-/// and its actuators: each input is clipped to the plant vehicle's own limits (which differ
-/// from the controller's when a campaign perturbs the rotors' thrust limits).
-pub struct DisturbedPlant<'a> {
-    pub plant: &'a mut EnginePlant,
-    pub disturbances: &'a [Disturbance],
-    pub actuator_limits: &'a InputLimits,
-    /// Scratch for the clipped inputs (no allocation per step).
-    pub clipped: Vec<f64>,
-}
-
-impl LoopPlant for DisturbedPlant<'_> {
+impl LoopPlant for ActuatedPlant<'_> {
     fn state(&mut self) -> Vec<f64> {
         self.plant.state()
     }
@@ -87,27 +70,13 @@ impl LoopPlant for DisturbedPlant<'_> {
         self.plant.config().gravity
     }
     fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError> {
-        let t = self.plant.time() + 0.5 * self.plant.config().dt;
-        let (mut f, mut m) = (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
-        for d in self.disturbances {
-            if t >= d.start && t < d.start + d.duration {
-                f += nalgebra::Vector3::from(d.force);
-                m += nalgebra::Vector3::from(d.torque);
-            }
-        }
-        self.plant.set_external_wrench(f, m);
-        let limits = self.actuator_limits;
-        self.clipped.clear();
-        self.clipped.extend(
-            inputs
-                .iter()
-                .zip(limits.lower.iter().zip(&limits.upper))
-                .map(|(u, (lo, hi))| u.clamp(*lo, *hi)),
-        );
-        EnginePlant::step(self.plant, &self.clipped).map_err(LoopError::Plant)
+        ActuatedPlant::step(self, inputs).map_err(LoopError::Plant)
     }
     fn dt(&self) -> f64 {
         self.plant.config().dt
+    }
+    fn actuator_sample(&self) -> Option<ActuatorSample> {
+        ActuatedPlant::actuator_sample(self)
     }
 }
 
@@ -215,6 +184,9 @@ pub struct Flight {
     /// What the controller is fed: the filter's estimate, or the truth.
     pub feedback: Feedback,
     pub reference: ReferenceSchedule,
+    /// Per sensor: engine steps between taking a measurement and handing it to the
+    /// estimator (a plant-side effect; empty for none).
+    pub sensor_latency: Vec<usize>,
 }
 
 /// What the loop records besides the trace.
@@ -378,6 +350,15 @@ pub fn fly<P: LoopPlant + ?Sized>(
     let mut reference = vec![0.0; nx];
     let mut disturbance = vec![0.0; layout.nq()];
     let mut status = ControlStatus::default();
+    // Sensor latency: the plant's recent samples, newest last (kept only when some sensor
+    // has a latency).
+    let latency: Vec<usize> = (0..flight.sensors.len())
+        .map(|s| flight.sensor_latency.get(s).copied().unwrap_or(0))
+        .collect();
+    let max_latency = latency.iter().copied().max().unwrap_or(0);
+    let mut history: std::collections::VecDeque<(f64, Vec<f64>, Option<[f64; 3]>)> =
+        std::collections::VecDeque::with_capacity(max_latency + 1);
+    let gravity = plant.gravity();
     for k in 0..=ticks {
         let t = k as f64 * tick;
         let x = plant.state();
@@ -389,12 +370,27 @@ pub fn fly<P: LoopPlant + ?Sized>(
             time: t,
             state: &x,
             base_acceleration: plant.base_acceleration(),
-            gravity: plant.gravity(),
+            gravity,
         };
+        if max_latency > 0 && history.is_empty() {
+            history.push_back((t, x.clone(), sample.base_acceleration));
+        }
         for (s, sensor) in flight.sensors.iter_mut().enumerate() {
             sampled[s] = k % per_sample[s] == 0;
             if sampled[s] {
-                sensor.sample(&sample, &mut y[s]);
+                if latency[s] > 0 {
+                    let i = history.len().saturating_sub(1 + latency[s]);
+                    let (time, state, acceleration) = &history[i];
+                    let late = PlantSample {
+                        time: *time,
+                        state,
+                        base_acceleration: *acceleration,
+                        gravity,
+                    };
+                    sensor.sample(&late, &mut y[s]);
+                } else {
+                    sensor.sample(&sample, &mut y[s]);
+                }
                 let expected = sensor.channels().len();
                 if y[s].len() != expected {
                     return Err(LoopError::SensorChannels {
@@ -483,10 +479,13 @@ pub fn fly<P: LoopPlant + ?Sized>(
         trace.inputs.push(inputs.clone());
         trace.saturated.push(status.saturated);
         trace.uncancelled.push(status.uncancelled);
+        if let Some(a) = plant.actuator_sample() {
+            trace.actuators.push(a);
+        }
         if k == ticks {
             break;
         }
-        for _ in 0..per_tick {
+        for step in 0..per_tick {
             if let Err(e) = plant.step(&inputs) {
                 trace.diverged = Some(Divergence {
                     time: t,
@@ -495,6 +494,13 @@ pub fn fly<P: LoopPlant + ?Sized>(
                     reason: DivergenceReason::Plant(e.to_string()),
                 });
                 return Ok(finish(trace, filter));
+            }
+            if max_latency > 0 {
+                let time = t + (step + 1) as f64 * plant_dt;
+                history.push_back((time, plant.state(), plant.base_acceleration()));
+                if history.len() > max_latency + 1 {
+                    history.pop_front();
+                }
             }
         }
     }

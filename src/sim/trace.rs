@@ -104,6 +104,9 @@ pub struct Trace {
     pub diverged: Option<Divergence>,
     /// The filter's estimate, when one runs (in the loop or beside it).
     pub estimation: Option<EstimationTrace>,
-    /// Every sensor's measurements.
+    /// Every sensor's measurements (at the samples they were handed to the estimator).
     pub measurements: Vec<SensorTrace>,
+    /// The thrust the rotors delivered and the wind, per sample, when the plant models its
+    /// actuators and environment (empty otherwise).
+    pub actuators: Vec<crate::plant::actuated::ActuatorSample>,
 }

@@ -25,6 +25,24 @@ use nalgebra::{DMatrix, Matrix3, UnitQuaternion, Vector3};
 use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
 
+pub mod actuated;
+pub mod effects;
+
+/// The base's motion in the world frame, read from the engine.
+#[derive(Clone, Copy, Debug)]
+pub struct BaseKinematics {
+    /// Base origin (m).
+    pub position: Vector3<f64>,
+    /// Base frame → world.
+    pub rotation: Matrix3<f64>,
+    /// Velocity of the base origin (m/s).
+    pub velocity: Vector3<f64>,
+    /// Angular velocity (rad/s).
+    pub angular_velocity: Vector3<f64>,
+    /// The base CoM in the base frame (m).
+    pub com_offset: Vector3<f64>,
+}
+
 /// Step size, substeps and gravity of the engine.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlantConfig {
@@ -396,6 +414,33 @@ impl EnginePlant {
         let rot =
             UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(rq.w, rq.x, rq.y, rq.z));
         *rot.to_rotation_matrix().matrix()
+    }
+
+    /// The base's position, orientation and velocities (world frame).
+    pub fn base_kinematics(&self) -> BaseKinematics {
+        let rotation = self.base_rotation();
+        let root = nv(self.world.bodies[self.bodies[0]].translation());
+        let vel = self.multibody().generalized_velocity();
+        let omega = Vector3::new(vel[3], vel[4], vel[5]);
+        BaseKinematics {
+            position: root - rotation * self.base_com,
+            rotation,
+            velocity: self.base_origin_velocity(&rotation),
+            angular_velocity: omega,
+            com_offset: self.base_com,
+        }
+    }
+
+    /// Joint friction by the engine's own machinery: per joint, a viscous damping
+    /// coefficient (N·m·s/rad, the multibody's implicit per-DOF damping) and a Coulomb limit
+    /// (N·m, its dry-friction constraint, MuJoCo's `frictionloss`). Missing entries are zero.
+    pub fn set_joint_friction(&mut self, viscous: &[f64], coulomb: &[f64]) {
+        let dofs = self.joint_dofs.clone();
+        let mb = self.multibody_mut();
+        for (j, &dof) in dofs.iter().enumerate() {
+            mb.damping_mut()[dof] = viscous.get(j).copied().unwrap_or(0.0);
+            mb.frictions_mut()[dof] = coulomb.get(j).copied().unwrap_or(0.0);
+        }
     }
 
     /// World-frame acceleration of the base origin over the last step (m/s²): the engine's
