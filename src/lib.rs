@@ -17,6 +17,7 @@ pub mod estimate;
 pub mod experiment;
 pub mod export;
 pub mod integrate;
+pub mod margins;
 pub mod metrics;
 pub mod model;
 pub mod plant;

@@ -78,8 +78,23 @@ fn jacobian(
     out
 }
 
-/// The LQG noise floor of `exp` with its own components (built from the file).
-pub fn noise_floor(exp: &Experiment) -> Result<NoiseFloorReport, RunError> {
+/// The linear closed loop of `exp` with its own components (built from the file), at its
+/// first reference, and what describes it.
+pub struct LinearisedLoop {
+    pub linear: LinearLoop,
+    /// The continuous plant at the trim (nx × nx, nx × nu), for other discretizations.
+    pub a_continuous: DMatrix<f64>,
+    pub b_continuous: DMatrix<f64>,
+    /// s: the loop's tick (the estimator period).
+    pub period: f64,
+    /// The filter's extra states and the sensors' names.
+    pub filter_states: Vec<String>,
+    pub sensors: Vec<String>,
+}
+
+/// The linear closed loop of `exp` (it needs an estimator: see the module documentation of
+/// [`crate::control::lqg`]).
+pub fn linear_loop(exp: &Experiment) -> Result<LinearisedLoop, RunError> {
     let Some(spec) = &exp.estimator else {
         return Err(RunError::NoEstimator);
     };
@@ -198,16 +213,31 @@ pub fn noise_floor(exp: &Experiment) -> Result<NoiseFloorReport, RunError> {
         control_dt,
         disturbance_states: nx..nx + sel.len(),
     };
+    let described = augmentation.describe(
+        &layout,
+        &names.iter().map(String::as_str).collect::<Vec<_>>(),
+    );
+    Ok(LinearisedLoop {
+        linear,
+        a_continuous: lin.a,
+        b_continuous: lin.b,
+        period: h,
+        filter_states: described.names,
+        sensors: names,
+    })
+}
+
+/// The LQG noise floor of `exp` with its own components (built from the file).
+pub fn noise_floor(exp: &Experiment) -> Result<NoiseFloorReport, RunError> {
+    let l = linear_loop(exp)?;
+    let layout = crate::state::StateLayout::new(exp.model_vehicle.n_joints());
+    let nx = layout.nx();
     let NoiseFloor {
         control_rms,
         estimation_rms,
         hyperperiod,
         spectral_radius,
-    } = lqg::noise_floor(&linear).map_err(|e| fail(exp, e))?;
-    let described = augmentation.describe(
-        &layout,
-        &names.iter().map(String::as_str).collect::<Vec<_>>(),
-    );
+    } = lqg::noise_floor(&l.linear).map_err(|e| fail(exp, e))?;
     Ok(NoiseFloorReport {
         channels: (0..nx)
             .map(|i| ChannelFloor {
@@ -217,10 +247,10 @@ pub fn noise_floor(exp: &Experiment) -> Result<NoiseFloorReport, RunError> {
                 estimation_rms: estimation_rms[i],
             })
             .collect(),
-        estimator_period: h,
+        estimator_period: l.period,
         hyperperiod,
         spectral_radius,
-        filter_states: described.names,
-        sensors: names,
+        filter_states: l.filter_states,
+        sensors: l.sensors,
     })
 }

@@ -390,3 +390,57 @@ fn a_campaign_without_offsets_is_one_nominal_study_from_the_reference_hover() {
     assert_eq!(c.largest_offset_95, None);
     assert_eq!(c.pooled_trials, 3, "the nominal study pools every trial");
 }
+
+/// A campaign draws plant-side effects like mismatch factors: each trial flies its own rotor
+/// time constant, and the outcomes split where `margins` puts the paper case's limit on
+/// true-state feedback (98–99 ms: converged below 90 ms, failed above 110 ms).
+#[test]
+fn a_campaign_over_rotor_lag_splits_at_the_margin() {
+    let dir = common::tempdir().unwrap();
+    let criteria = "from_time = 15.0\nmax_position_error = 0.05\nmax_attitude_error_deg = 2.0\n\
+                    max_joint_error_deg = 1.0";
+    let path = campaign_file(
+        dir.path(),
+        "lag",
+        20.0,
+        criteria,
+        "samples = 6\nseed = 3\nbins = 1\ncontrollers = [\"lqr_i\"]\nfeedbacks = [\"truth\"]\n\
+         [campaign.effects]\nrotor_time_constant = [0.0, 0.3]",
+    );
+    let (exp, spec) = load(&path);
+    let trials = run_campaign(&exp, &spec, None, Some(2), &|| {}).unwrap();
+    let mut seen = (false, false);
+    for t in &trials {
+        let (effect, tau) = t.plan.effects[0];
+        assert_eq!(effect, muav_validate::margins::Effect::RotorTimeConstant);
+        assert!((0.0..=0.3).contains(&tau));
+        if tau < 0.09 {
+            assert_eq!(t.outcome, Outcome::Converged, "τ = {tau}");
+            seen.0 = true;
+        } else if tau > 0.11 {
+            assert_ne!(t.outcome, Outcome::Converged, "τ = {tau}");
+            seen.1 = true;
+        }
+    }
+    assert!(seen.0 && seen.1, "both sides of the margin sampled");
+    let csv = muav_validate::campaign::report::trials_csv(
+        &muav_validate::state::StateLayout::new(2),
+        &trials,
+    );
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",rotor_time_constant [s]"));
+    // An unknown effect is refused, naming it.
+    let bad = campaign_file(
+        dir.path(),
+        "bad_effect",
+        20.0,
+        criteria,
+        "samples = 2\n[campaign.effects]\nrotor_lag = [0.0, 0.1]",
+    );
+    let exp = load_experiment(&bad).unwrap();
+    let err = CampaignSpec::from_experiment(&exp).unwrap_err().to_string();
+    assert!(err.contains("campaign.effects.rotor_lag"), "{err}");
+}

@@ -13,7 +13,7 @@ pub mod spec;
 pub mod trial;
 
 pub use report::{build_report, CampaignReport, Shard, ShardFile, SHARD_FORMAT};
-pub use spec::{CampaignError, CampaignSpec, Configuration, Study};
+pub use spec::{CampaignError, CampaignSpec, Configuration, EstimatorVariant, Study};
 pub use trial::{Outcome, TrialResult};
 
 use crate::experiment::Experiment;

@@ -272,8 +272,16 @@ pub fn trials_csv(layout: &StateLayout, trials: &[TrialResult]) -> String {
         ",base_mass_factor,link_mass_factor,inertia_factor,yaw_coefficient_factor,thrust_limit_factor,\
          noise_seed,outcome,diverged_time [s],diverged_channel,simulated [s],final_position_error [m],\
          final_attitude_error [rad],final_joint_error [rad],peak_position_error [m],\
-         peak_attitude_error [rad],peak_joint_error [rad],settling_time [s],saturation_time [s]\n",
+         peak_attitude_error [rad],peak_joint_error [rad],settling_time [s],saturation_time [s]",
     );
+    let effects: Vec<crate::margins::Effect> = trials
+        .first()
+        .map(|t| t.plan.effects.iter().map(|(e, _)| *e).collect())
+        .unwrap_or_default();
+    for e in &effects {
+        let _ = write!(s, ",{} [{}]", e.key(), e.unit());
+    }
+    s.push('\n');
     for t in trials {
         let p = &t.plan;
         let _ = write!(
@@ -289,7 +297,7 @@ pub fn trials_csv(layout: &StateLayout, trials: &[TrialResult]) -> String {
             .ok()
             .and_then(|v| v.as_str().map(str::to_string))
             .unwrap_or_default();
-        let _ = writeln!(
+        let _ = write!(
             s,
             ",{:e},{:e},{:e},{:e},{:e},{},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},{:e}",
             m.base_mass,
@@ -311,6 +319,10 @@ pub fn trials_csv(layout: &StateLayout, trials: &[TrialResult]) -> String {
             opt(t.settling_time),
             t.saturation_time,
         );
+        for (_, v) in &p.effects {
+            let _ = write!(s, ",{v:e}");
+        }
+        s.push('\n');
     }
     s
 }

@@ -22,11 +22,16 @@
 //!
 //! [campaign.reference]              # reference perturbations, uniform in [−a, a] per trial
 //! joints_deg = [10.0, 10.0]
+//!
+//! [campaign.effects]                # plant-side effects, uniform in [low, high] per trial
+//! rotor_time_constant = [0.005, 0.05]   # s (the names and units of `margins`' effects)
+//! wind_speed = [0.0, 3.0]               # m/s along +X
 //! ```
 
 use crate::control::lqr::ControllerKind;
 use crate::estimate::EstimatorKind;
 use crate::experiment::{Experiment, Feedback};
+use crate::margins::Effect;
 use crate::state::StateLayout;
 use serde::Deserialize;
 use std::path::PathBuf;
@@ -75,6 +80,9 @@ struct RawCampaign {
     mismatch: RawMismatch,
     #[serde(default)]
     reference: RawReferencePerturbation,
+    /// Plant-side effects, each uniform in [low, high] per trial.
+    #[serde(default)]
+    effects: std::collections::BTreeMap<String, Vec<f64>>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -154,6 +162,36 @@ impl EstimatorVariant {
             disturbance: false,
             offset_free: false,
             imu: false,
+        }
+    }
+    /// Sets the filter kind, the disturbance states, offset-free control and the IMU of
+    /// this variant, on or off, on an experiment's estimator, IMU and controller.
+    pub fn apply(
+        self,
+        est: &mut crate::experiment::EstimatorSpec,
+        imu: &mut Option<crate::experiment::ImuSetup>,
+        controller: &mut crate::experiment::ControllerSpec,
+    ) {
+        use crate::experiment::DisturbanceSelection;
+        est.config.kind = self.kind;
+        if self.disturbance {
+            if est.disturbance.selection == DisturbanceSelection::None {
+                est.disturbance.selection = DisturbanceSelection::Observable;
+            }
+        } else {
+            est.disturbance.selection = DisturbanceSelection::None;
+        }
+        controller.offset_free = self.offset_free;
+        if self.imu {
+            let setup = imu.get_or_insert_with(|| {
+                crate::experiment::ImuSetup::default_at(super::trial::DEFAULT_IMU_RATE)
+            });
+            // The estimator runs at the IMU's rate; the paper's sensors keep theirs.
+            if est.config.dt > 1.0 / setup.spec.rate {
+                est.config.dt = 1.0 / setup.spec.rate;
+            }
+        } else {
+            *imu = None;
         }
     }
 }
@@ -299,12 +337,15 @@ pub struct CampaignSpec {
     pub reference_position: [f64; 3],
     pub reference_yaw: f64,
     pub reference_joints: Vec<f64>,
+    /// Plant-side effects drawn per trial: (effect, low, high), in [`Effect::ALL`]'s order.
+    pub effects: Vec<(Effect, f64, f64)>,
 }
 
 /// Unit-cube dimensions a trial draws: offset size, sign, sphere direction (nx), five
-/// mismatch factors, three reference positions, reference yaw, n reference joints.
-pub fn sample_dimensions(layout: &StateLayout) -> usize {
-    2 + layout.nx() + 5 + 4 + layout.joints().len()
+/// mismatch factors, three reference positions, reference yaw, n reference joints, then one
+/// per plant-side effect (none unless the campaign has `[campaign.effects]`).
+pub fn sample_dimensions(layout: &StateLayout, effects: usize) -> usize {
+    2 + layout.nx() + 5 + 4 + layout.joints().len() + effects
 }
 
 impl CampaignSpec {
@@ -581,8 +622,29 @@ impl CampaignSpec {
                 }
             }
         }
+        let mut effects = Vec::new();
+        for (key, range) in &raw.effects {
+            let effect: Effect = key
+                .parse()
+                .map_err(|problem| invalid(&format!("effects.{key}"), problem))?;
+            match range[..] {
+                [lo, hi] if lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi => {
+                    effects.push((effect, lo, hi));
+                }
+                _ => {
+                    return Err(invalid(
+                        &format!("effects.{key}"),
+                        format!(
+                            "needs [low, high] with 0 ≤ low ≤ high ({}), got {range:?}",
+                            effect.unit()
+                        ),
+                    ))
+                }
+            }
+        }
+        effects.sort_by_key(|(e, _, _)| Effect::ALL.iter().position(|x| x == e));
         let sampling = raw.sampling.unwrap_or(Sampling::LatinHypercube);
-        let dims = sample_dimensions(&layout);
+        let dims = sample_dimensions(&layout, effects.len());
         sampling
             .check(raw.samples, dims)
             .map_err(|problem| invalid("sampling", problem))?;
@@ -599,6 +661,7 @@ impl CampaignSpec {
             reference_position,
             reference_yaw,
             reference_joints,
+            effects,
         })
     }
 

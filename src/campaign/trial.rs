@@ -46,6 +46,9 @@ pub struct TrialPlan {
     pub reference_joints: Vec<f64>,
     /// Seed of the sensor noise.
     pub noise_seed: u64,
+    /// The plant-side effects of this trial (none without `[campaign.effects]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub effects: Vec<(crate::margins::Effect, f64)>,
 }
 
 /// How a trial ended.
@@ -102,7 +105,7 @@ pub fn mix_seed(seed: u64, stream: u64) -> u64 {
 
 /// The unit-cube samples of every study (one block of `samples × dims` per study).
 pub fn study_points(spec: &CampaignSpec, layout: &StateLayout) -> Vec<Vec<f64>> {
-    let dims = sample_dimensions(layout);
+    let dims = sample_dimensions(layout, spec.effects.len());
     (0..spec.flown_studies().len())
         .map(|s| {
             spec.sampling
@@ -122,7 +125,7 @@ pub fn plan(
     let configuration = index % nc;
     let sample = (index / nc) % spec.samples;
     let study = index / nc / spec.samples;
-    let dims = sample_dimensions(layout);
+    let dims = sample_dimensions(layout, spec.effects.len());
     let u = &points[study][sample * dims..(sample + 1) * dims];
     let nx = layout.nx();
     let n = layout.joints().len();
@@ -177,6 +180,12 @@ pub fn plan(
             spec.seed,
             0x5EED_0000 + (study * spec.samples + sample) as u64,
         ),
+        effects: spec
+            .effects
+            .iter()
+            .enumerate()
+            .map(|(k, &(effect, lo, hi))| (effect, lo + (hi - lo) * u[r + 4 + n + k]))
+            .collect(),
     }
 }
 
@@ -238,46 +247,20 @@ pub fn trial_experiment(
         r.yaw_moment_coefficient *= m.yaw_coefficient;
         r.thrust_max *= m.thrust_limit;
     }
+    for &(effect, value) in &plan.effects {
+        e = effect.apply(&e, value);
+    }
     match configuration.feedback {
         Feedback::Truth => e.estimator = None,
         Feedback::Estimate => {
             if let (Some(est), Some(variant)) = (e.estimator.as_mut(), configuration.estimator) {
-                est.config.kind = variant.kind;
                 est.seed = plan.noise_seed;
-                apply_variant(est, &mut e.imu, &mut e.controller, variant);
+                variant.apply(est, &mut e.imu, &mut e.controller);
             }
         }
     }
     e.feedback = configuration.feedback;
     e
-}
-
-/// The disturbance states, offset-free control and the IMU of `variant`, on or off.
-fn apply_variant(
-    est: &mut crate::experiment::EstimatorSpec,
-    imu: &mut Option<crate::experiment::ImuSetup>,
-    controller: &mut crate::experiment::ControllerSpec,
-    variant: super::spec::EstimatorVariant,
-) {
-    use crate::experiment::DisturbanceSelection;
-    if variant.disturbance {
-        if est.disturbance.selection == DisturbanceSelection::None {
-            est.disturbance.selection = DisturbanceSelection::Observable;
-        }
-    } else {
-        est.disturbance.selection = DisturbanceSelection::None;
-    }
-    controller.offset_free = variant.offset_free;
-    if variant.imu {
-        let setup =
-            imu.get_or_insert_with(|| crate::experiment::ImuSetup::default_at(DEFAULT_IMU_RATE));
-        // The estimator runs at the IMU's rate; the paper's sensors keep theirs.
-        if est.config.dt > 1.0 / setup.spec.rate {
-            est.config.dt = 1.0 / setup.spec.rate;
-        }
-    } else {
-        *imu = None;
-    }
 }
 
 /// Hz: the IMU a `+imu` configuration adds when the experiment has none (a whole number of

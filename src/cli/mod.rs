@@ -49,6 +49,7 @@ struct Cli {
 
 mod agree;
 mod campaign_cmd;
+mod margins_cmd;
 mod model_cmd;
 mod run_cmd;
 mod validate_cmd;
@@ -133,6 +134,34 @@ enum Command {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+    },
+    /// Find, by bisection on the engine plant with the experiment's own criteria, the largest
+    /// rotor time constant, actuator delay, wind speed, turbulence intensity, drag scale and
+    /// joint friction the configuration still passes, beside the linearized loop's delay and
+    /// lag margins and each input's crossover and phase margin. Exit 0 when it ran (the
+    /// margins are results), 2 on bad input.
+    Margins {
+        /// Experiment file (TOML).
+        #[arg(long, value_name = "FILE")]
+        experiment: PathBuf,
+        /// What the controller is fed; overrides the experiment's `simulation.feedback`.
+        #[arg(long, value_enum)]
+        feedback: Option<FeedbackArg>,
+        /// The estimator, written as in a campaign: `kind[+disturbance][+offset_free][+imu]`
+        /// (e.g. `ukf`, `ukf+disturbance`); implies estimate feedback.
+        #[arg(long, value_name = "VARIANT")]
+        estimator: Option<crate::campaign::EstimatorVariant>,
+        /// Only these effects (repeatable; default all): rotor_time_constant, actuator_delay,
+        /// wind_speed, turbulence_intensity, drag_scale, joint_viscous_friction,
+        /// joint_coulomb_friction.
+        #[arg(long, value_name = "EFFECT")]
+        effect: Vec<crate::margins::Effect>,
+        /// Worker threads (default: one per core). Results do not depend on it.
+        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+        threads: Option<u32>,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
     },
     /// Merge the shard files of one campaign into the report a single run gives.
     Merge {
@@ -265,6 +294,21 @@ where
             shard,
             json,
             quiet,
+        }),
+        Some(Command::Margins {
+            experiment,
+            feedback,
+            estimator,
+            effect,
+            threads,
+            json,
+        }) => margins_cmd::run(&margins_cmd::Options {
+            experiment,
+            feedback: feedback.map(Into::into),
+            estimator,
+            effects: effect,
+            threads: threads.map(|n| n as usize),
+            json,
         }),
         Some(Command::Merge {
             experiment,

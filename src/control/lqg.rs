@@ -26,7 +26,9 @@ use serde::Serialize;
 /// The linear pieces of one closed loop, all at the estimator period h.
 #[derive(Clone, Debug)]
 pub struct LinearLoop {
-    /// Plant: δx⁺ = a δx + b δu (nx × nx, nx × nu).
+    /// Plant: δp⁺ = a δp + b δu (np × np, np × nu). δp is the physical state δx (nx, the
+    /// controller's and the filter's) or δx extended by actuator states (np > nx: lag,
+    /// delayed commands), which the sensors do not see.
     pub a: DMatrix<f64>,
     pub b: DMatrix<f64>,
     /// The filter's model: z⁺ = f z + g u, z = [x; d; b̂] (na), its process noise q (per
@@ -36,7 +38,7 @@ pub struct LinearLoop {
     pub q: DMatrix<f64>,
     /// Per sensor: measurement Jacobians at the point, with respect to the filter state (h),
     /// to the plant state (c_x), to the true sensor biases (c_b, nb_true columns); the filter's
-    /// R* and the true noise variances; its period in ticks.
+    /// R* and the true noise variances; its period in ticks. c_x has np columns.
     pub sensors: Vec<LinearSensor>,
     /// True sensor biases: random-walk variance per tick (nb_true), and the factor they keep
     /// per tick (1 for a random walk, which has no stationary state; slightly below 1 for a
@@ -98,6 +100,15 @@ fn gcd(a: usize, b: usize) -> usize {
     } else {
         gcd(b, a % b)
     }
+}
+
+/// Ticks of the common period of the sensors and the controller.
+pub fn hyperperiod(l: &LinearLoop) -> usize {
+    l.sensors
+        .iter()
+        .map(|s| s.ticks)
+        .chain([l.control_ticks])
+        .fold(1, |p, t| p / gcd(p, t) * t)
 }
 
 /// The sensors due at phase k: stacked H, R*, and their rows' (sensor, row) origin.
@@ -227,126 +238,180 @@ pub fn periodic_kalman_gains(l: &LinearLoop, period: usize) -> Result<Vec<DMatri
     Ok(gains)
 }
 
+/// The closed loop of a [`LinearLoop`] over each tick of its hyperperiod, in the state
+/// s = [δp; b; x̂; z; u_prev] (δp the plant's state, which may extend the physical δx by
+/// actuator states) and the noise n = [v; w_b]: s⁺ = Φ_k s + Γ_k n.
+#[derive(Clone, Debug)]
+pub struct ClosedLoop {
+    /// Per phase: Φ_k, the noise covariance Γ_k W Γ_kᵀ, and the estimate map
+    /// x̂_k = M_k s + Mn_k n with the noise variances.
+    phis: Vec<DMatrix<f64>>,
+    noises: Vec<DMatrix<f64>>,
+    est_maps: Vec<(DMatrix<f64>, DMatrix<f64>, Vec<f64>)>,
+    /// Per phase: the command u_k = U_k s (what the controller outputs, held or new).
+    commands: Vec<DMatrix<f64>>,
+    /// ns × nu: where the plant's input enters s (the rows of δp).
+    plant_input: DMatrix<f64>,
+    /// The physical states (the leading rows of δp the controller and the filter see).
+    physical: usize,
+}
+
+impl ClosedLoop {
+    /// Builds the phases of `l` (the filter's periodic steady-state gains included).
+    pub fn new(l: &LinearLoop) -> Result<Self, LqgError> {
+        let gains = periodic_kalman_gains(l, hyperperiod(l))?;
+        Self::with_gains(l, &gains)
+    }
+
+    /// Builds the phases of `l` with the filter's gains given (they depend on the filter's
+    /// model and tuning only, not on the plant: loops that differ in the plant share them).
+    pub fn with_gains(l: &LinearLoop, gains: &[DMatrix<f64>]) -> Result<Self, LqgError> {
+        let np = l.a.nrows();
+        let nxp = l.k_x.ncols();
+        let nu = l.b.ncols();
+        let na = l.f.nrows();
+        let nb = l.bias_walk.len();
+        let nz = l.integrated.len();
+        let period = hyperperiod(l);
+        if gains.len() != period {
+            return Err(LqgError::Innovation { phase: gains.len() });
+        }
+        let (ox, ob, oa, oz, ou) = (0, np, np + nb, np + nb + na, np + nb + na + nz);
+        let ns = ou + nu;
+        let mut out = Self {
+            phis: Vec::with_capacity(period),
+            noises: Vec::with_capacity(period),
+            est_maps: Vec::with_capacity(period),
+            commands: Vec::with_capacity(period),
+            plant_input: DMatrix::zeros(ns, nu),
+            physical: nxp,
+        };
+        out.plant_input.view_mut((ox, 0), (np, nu)).copy_from(&l.b);
+        for (phase, gain) in gains.iter().enumerate() {
+            let sensors = due(l, phase);
+            let pick = |f: &dyn Fn(&LinearSensor) -> &DMatrix<f64>, cols: usize| {
+                stack(
+                    &sensors
+                        .iter()
+                        .map(|&s| f(&l.sensors[s]))
+                        .collect::<Vec<_>>(),
+                    cols,
+                )
+            };
+            let cx = pick(&|s| &s.c_x, np);
+            let cb = pick(&|s| &s.c_b, nb);
+            let h = pick(&|s| &s.h, na);
+            let v: Vec<f64> = sensors
+                .iter()
+                .flat_map(|&s| l.sensors[s].noise.iter().copied())
+                .collect();
+            let nv = v.len();
+            let nn = nv + nb;
+            // x̂_k = M s + Mn n.
+            let ilh = DMatrix::<f64>::identity(na, na) - gain * &h;
+            let mut m = DMatrix::zeros(na, ns);
+            m.view_mut((0, ox), (na, np)).copy_from(&(gain * &cx));
+            m.view_mut((0, ob), (na, nb)).copy_from(&(gain * &cb));
+            m.view_mut((0, oa), (na, na)).copy_from(&(&ilh * &l.f));
+            m.view_mut((0, ou), (na, nu)).copy_from(&(&ilh * &l.g));
+            let mut mn = DMatrix::zeros(na, nn);
+            mn.view_mut((0, 0), (na, nv)).copy_from(gain);
+            // u_k and z_{k+1}.
+            let control = phase % l.control_ticks == 0;
+            let (mut u_s, mut u_n) = (DMatrix::zeros(nu, ns), DMatrix::zeros(nu, nn));
+            let (mut z_s, mut z_n) = (DMatrix::zeros(nz, ns), DMatrix::zeros(nz, nn));
+            for i in 0..nz {
+                z_s[(i, oz + i)] = 1.0;
+            }
+            if control {
+                let mut kfull = DMatrix::zeros(nu, na);
+                kfull.view_mut((0, 0), (nu, nxp)).copy_from(&l.k_x);
+                let d = &l.disturbance_states;
+                if !d.is_empty() {
+                    kfull
+                        .view_mut((0, d.start), (nu, d.len()))
+                        .copy_from(&l.k_d);
+                }
+                u_s = -(&kfull * &m);
+                u_n = -(&kfull * &mn);
+                let kz = u_s.view((0, oz), (nu, nz)).into_owned() - &l.k_z;
+                u_s.view_mut((0, oz), (nu, nz)).copy_from(&kz);
+                for (i, &row) in l.integrated.iter().enumerate() {
+                    for c in 0..ns {
+                        z_s[(i, c)] += l.control_dt * m[(row, c)];
+                    }
+                    for c in 0..nn {
+                        z_n[(i, c)] += l.control_dt * mn[(row, c)];
+                    }
+                }
+            } else {
+                for i in 0..nu {
+                    u_s[(i, ou + i)] = 1.0;
+                }
+            }
+            let mut phi = DMatrix::zeros(ns, ns);
+            let mut gamma = DMatrix::zeros(ns, nn);
+            let mut plant = &l.b * &u_s;
+            let with_a = plant.view((0, ox), (np, np)).into_owned() + &l.a;
+            plant.view_mut((0, ox), (np, np)).copy_from(&with_a);
+            phi.view_mut((ox, 0), (np, ns)).copy_from(&plant);
+            gamma.view_mut((ox, 0), (np, nn)).copy_from(&(&l.b * &u_n));
+            for i in 0..nb {
+                phi[(ob + i, ob + i)] = l.bias_decay;
+                gamma[(ob + i, nv + i)] = 1.0;
+            }
+            phi.view_mut((oa, 0), (na, ns)).copy_from(&m);
+            gamma.view_mut((oa, 0), (na, nn)).copy_from(&mn);
+            phi.view_mut((oz, 0), (nz, ns)).copy_from(&z_s);
+            gamma.view_mut((oz, 0), (nz, nn)).copy_from(&z_n);
+            phi.view_mut((ou, 0), (nu, ns)).copy_from(&u_s);
+            gamma.view_mut((ou, 0), (nu, nn)).copy_from(&u_n);
+            let n_cov: Vec<f64> = v
+                .iter()
+                .copied()
+                .chain(l.bias_walk.iter().copied())
+                .collect();
+            let w = &gamma
+                * DMatrix::from_diagonal(&DVector::from_vec(n_cov.clone()))
+                * gamma.transpose();
+            out.phis.push(phi);
+            out.noises.push(w);
+            out.est_maps.push((m, mn, n_cov));
+            out.commands.push(u_s);
+        }
+        Ok(out)
+    }
+
+    /// Ticks of the hyperperiod.
+    pub fn period(&self) -> usize {
+        self.phis.len()
+    }
+
+    /// The closed loop over one hyperperiod, Φ_{P−1} ⋯ Φ_0.
+    pub fn monodromy(&self) -> DMatrix<f64> {
+        let ns = self.plant_input.nrows();
+        self.phis
+            .iter()
+            .fold(DMatrix::identity(ns, ns), |mono, phi| phi * mono)
+    }
+
+    /// For a single-rate loop (hyperperiod one tick): (Φ, the plant-input matrix, the command
+    /// map U), the pieces of the loop transfer at the plant input.
+    pub fn single_rate(&self) -> Option<(&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>)> {
+        (self.phis.len() == 1).then(|| (&self.phis[0], &self.plant_input, &self.commands[0]))
+    }
+}
+
 /// The noise floor of `l` (see the module documentation).
 pub fn noise_floor(l: &LinearLoop) -> Result<NoiseFloor, LqgError> {
-    let nx = l.a.nrows();
-    let nu = l.b.ncols();
-    let na = l.f.nrows();
-    let nb = l.bias_walk.len();
-    let nz = l.integrated.len();
-    let period = l
-        .sensors
-        .iter()
-        .map(|s| s.ticks)
-        .chain([l.control_ticks])
-        .fold(1, |p, t| p / gcd(p, t) * t);
-    let gains = periodic_kalman_gains(l, period)?;
-    // State blocks of s = [δx; b; x̂; z; u_prev].
-    let (ox, ob, oa, oz, ou) = (0, nx, nx + nb, nx + nb + na, nx + nb + na + nz);
-    let ns = ou + nu;
-    let mut phis = Vec::with_capacity(period);
-    let mut noises = Vec::with_capacity(period);
-    let mut est_maps = Vec::with_capacity(period);
-    for (phase, gain) in gains.iter().enumerate() {
-        let sensors = due(l, phase);
-        let cx = stack(
-            &sensors
-                .iter()
-                .map(|&s| &l.sensors[s].c_x)
-                .collect::<Vec<_>>(),
-            nx,
-        );
-        let cb = stack(
-            &sensors
-                .iter()
-                .map(|&s| &l.sensors[s].c_b)
-                .collect::<Vec<_>>(),
-            nb,
-        );
-        let h = stack(
-            &sensors.iter().map(|&s| &l.sensors[s].h).collect::<Vec<_>>(),
-            na,
-        );
-        let v: Vec<f64> = sensors
-            .iter()
-            .flat_map(|&s| l.sensors[s].noise.iter().copied())
-            .collect();
-        let nv = v.len();
-        let nn = nv + nb;
-        // x̂_k = M s + Mn n.
-        let ilh = DMatrix::<f64>::identity(na, na) - gain * &h;
-        let mut m = DMatrix::zeros(na, ns);
-        m.view_mut((0, ox), (na, nx)).copy_from(&(gain * &cx));
-        m.view_mut((0, ob), (na, nb)).copy_from(&(gain * &cb));
-        m.view_mut((0, oa), (na, na)).copy_from(&(&ilh * &l.f));
-        m.view_mut((0, ou), (na, nu)).copy_from(&(&ilh * &l.g));
-        let mut mn = DMatrix::zeros(na, nn);
-        mn.view_mut((0, 0), (na, nv)).copy_from(gain);
-        // u_k and z_{k+1}.
-        let control = phase % l.control_ticks == 0;
-        let (mut u_s, mut u_n) = (DMatrix::zeros(nu, ns), DMatrix::zeros(nu, nn));
-        let (mut z_s, mut z_n) = (DMatrix::zeros(nz, ns), DMatrix::zeros(nz, nn));
-        for i in 0..nz {
-            z_s[(i, oz + i)] = 1.0;
-        }
-        if control {
-            let mut kfull = DMatrix::zeros(nu, na);
-            kfull.view_mut((0, 0), (nu, nx)).copy_from(&l.k_x);
-            let d = &l.disturbance_states;
-            if !d.is_empty() {
-                kfull
-                    .view_mut((0, d.start), (nu, d.len()))
-                    .copy_from(&l.k_d);
-            }
-            u_s = -(&kfull * &m);
-            u_n = -(&kfull * &mn);
-            let kz = u_s.view((0, oz), (nu, nz)).into_owned() - &l.k_z;
-            u_s.view_mut((0, oz), (nu, nz)).copy_from(&kz);
-            for (i, &row) in l.integrated.iter().enumerate() {
-                for c in 0..ns {
-                    z_s[(i, c)] += l.control_dt * m[(row, c)];
-                }
-                for c in 0..nn {
-                    z_n[(i, c)] += l.control_dt * mn[(row, c)];
-                }
-            }
-        } else {
-            for i in 0..nu {
-                u_s[(i, ou + i)] = 1.0;
-            }
-        }
-        let mut phi = DMatrix::zeros(ns, ns);
-        let mut gamma = DMatrix::zeros(ns, nn);
-        let mut plant = &l.b * &u_s;
-        let with_a = plant.view((0, ox), (nx, nx)).into_owned() + &l.a;
-        plant.view_mut((0, ox), (nx, nx)).copy_from(&with_a);
-        phi.view_mut((ox, 0), (nx, ns)).copy_from(&plant);
-        gamma.view_mut((ox, 0), (nx, nn)).copy_from(&(&l.b * &u_n));
-        for i in 0..nb {
-            phi[(ob + i, ob + i)] = l.bias_decay;
-            gamma[(ob + i, nv + i)] = 1.0;
-        }
-        phi.view_mut((oa, 0), (na, ns)).copy_from(&m);
-        gamma.view_mut((oa, 0), (na, nn)).copy_from(&mn);
-        phi.view_mut((oz, 0), (nz, ns)).copy_from(&z_s);
-        gamma.view_mut((oz, 0), (nz, nn)).copy_from(&z_n);
-        phi.view_mut((ou, 0), (nu, ns)).copy_from(&u_s);
-        gamma.view_mut((ou, 0), (nu, nn)).copy_from(&u_n);
-        let n_cov: Vec<f64> = v
-            .iter()
-            .copied()
-            .chain(l.bias_walk.iter().copied())
-            .collect();
-        let w =
-            &gamma * DMatrix::from_diagonal(&DVector::from_vec(n_cov.clone())) * gamma.transpose();
-        phis.push(phi);
-        noises.push(w);
-        est_maps.push((m, mn, n_cov));
-    }
+    let cl = ClosedLoop::new(l)?;
+    let nxp = cl.physical;
+    let ns = cl.plant_input.nrows();
+    let period = cl.period();
     // Monodromy and accumulated noise over one hyperperiod.
     let mut mono = DMatrix::<f64>::identity(ns, ns);
     let mut acc = DMatrix::<f64>::zeros(ns, ns);
-    for (phi, w) in phis.iter().zip(&noises) {
+    for (phi, w) in cl.phis.iter().zip(&cl.noises) {
         acc = phi * acc * phi.transpose() + w;
         mono = phi * mono;
     }
@@ -377,25 +442,26 @@ pub fn noise_floor(l: &LinearLoop) -> Result<NoiseFloor, LqgError> {
     if !converged || rho >= 1.0 {
         return Err(LqgError::Unstable(rho));
     }
-    // Propagate through the phases and average the output variances.
-    let (mut ctrl, mut est) = (vec![0.0; nx], vec![0.0; nx]);
-    for (phase, phi) in phis.iter().enumerate() {
-        let (m, mn, n_cov) = &est_maps[phase];
-        for i in 0..nx {
-            ctrl[i] += sigma[(ox + i, ox + i)];
+    // Propagate through the phases and average the output variances (δx is the leading
+    // block of s).
+    let (mut ctrl, mut est) = (vec![0.0; nxp], vec![0.0; nxp]);
+    for (phase, phi) in cl.phis.iter().enumerate() {
+        let (m, mn, n_cov) = &cl.est_maps[phase];
+        for (i, c) in ctrl.iter_mut().enumerate() {
+            *c += sigma[(i, i)];
         }
         // e = x̂ − δx = (M_x − E) s + Mn_x n.
-        let mut e = m.view((0, 0), (nx, ns)).into_owned();
-        for i in 0..nx {
-            e[(i, ox + i)] -= 1.0;
+        let mut e = m.view((0, 0), (nxp, ns)).into_owned();
+        for i in 0..nxp {
+            e[(i, i)] -= 1.0;
         }
-        let en = mn.view((0, 0), (nx, mn.ncols())).into_owned();
+        let en = mn.view((0, 0), (nxp, mn.ncols())).into_owned();
         let cov = &e * &sigma * e.transpose()
             + &en * DMatrix::from_diagonal(&DVector::from_vec(n_cov.clone())) * en.transpose();
-        for i in 0..nx {
-            est[i] += cov[(i, i)];
+        for (i, v) in est.iter_mut().enumerate() {
+            *v += cov[(i, i)];
         }
-        sigma = phi * &sigma * phi.transpose() + &noises[phase];
+        sigma = phi * &sigma * phi.transpose() + &cl.noises[phase];
     }
     let p = period as f64;
     Ok(NoiseFloor {

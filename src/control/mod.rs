@@ -33,6 +33,7 @@ pub mod linearize;
 pub mod lqg;
 pub mod lqr;
 pub mod riccati;
+pub mod robustness;
 pub mod trim;
 
 use crate::control::lqr::DesignError;

@@ -1024,6 +1024,19 @@ fn complex_schur(m: &DMatrix<f64>) -> Option<(CMat, CMat)> {
     None
 }
 
+/// The eigenvalues of a real square matrix (the diagonal of its complex Schur form, with the
+/// shifted retries that make it robust where nalgebra's QR iteration stalls); `None` when no
+/// retry converged or an entry is not finite.
+pub fn eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    let (_, t) = complex_schur(m)?;
+    Some((0..t.nrows()).map(|i| t[(i, i)]).collect())
+}
+
+/// The spectral radius of a real square matrix ([`eigenvalues`]).
+pub fn spectral_radius(m: &DMatrix<f64>) -> Option<f64> {
+    eigenvalues(m).map(|e| e.iter().map(|c| c.norm()).fold(0.0, f64::max))
+}
+
 /// Turns a real Schur pair (U, T), T quasi-triangular, into a complex one.
 fn triangularize_real_schur(u: &DMatrix<f64>, t: &DMatrix<f64>) -> Option<(CMat, CMat)> {
     let n = t.nrows();

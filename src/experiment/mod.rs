@@ -10,6 +10,7 @@ mod plant;
 mod raw;
 
 pub use estimation::{DisturbanceSelection, DisturbanceSpec, EstimatorSpec, ImuSetup};
+pub use plant::DEFAULT_THRUST_COEFFICIENT;
 
 use crate::control::lqr::{integrated_outputs, ControllerKind, DesignDomain, LqrWeights};
 use crate::error::VehicleError;

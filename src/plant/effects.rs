@@ -25,7 +25,7 @@ use rand::{rngs::StdRng, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
 
 /// First-order rotor lag with separate spin-up and spin-down time constants and a rate limit.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct RotorDynamics {
     /// s
     pub tau_up: f64,
@@ -120,7 +120,7 @@ pub fn ground_effect_factor(z: f64, r: f64) -> f64 {
 /// Dryden turbulence parameters for one run: intensities σ_u, σ_v, σ_w (m/s), scale lengths
 /// L_u, L_v, L_w (m) and the airspeed V (m/s) that turns them into time (Taylor's frozen
 /// field).
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct DrydenSpec {
     pub intensity: [f64; 3],
     pub scale_length: [f64; 3],

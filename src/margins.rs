@@ -1,0 +1,733 @@
+//! How much of each effect the model leaves out a configuration tolerates: measured on the
+//! engine plant by bisection with the experiment's own criteria, and beside it the linear
+//! prediction where one exists ([`crate::control::robustness`]).
+//!
+//! Method. For each effect, the experiment is flown with only that effect changed (the rest
+//! of its `[plant]` as configured): first at zero (the effect off), which must pass; then at
+//! a starting value doubled until a flight fails (or the cap passes: the margin is at least
+//! the cap); then bisected between the last pass and the first failure to 2 % (whole engine
+//! steps for the delay). The margin is the largest value that passed. This assumes one
+//! pass/fail boundary along the effect; a non-monotone configuration (passing again beyond a
+//! failure) is not searched for. Effects are flown in parallel, one bisection per thread.
+//!
+//! Wind and turbulence act on the vehicle only through drag; an experiment without drag
+//! gets the reference drag for their margins (RotorPy's rotor drag, 1.19e-4 N per m/s per
+//! rad/s in-plane and 2.32e-4 axial, and body drag 5e-3, 5e-3, 1e-2 N/(m/s)²), and the drag
+//! scale multiplies the experiment's drag (or that reference).
+
+use crate::campaign::EstimatorVariant;
+use crate::control::robustness::{
+    Actuation, ChannelMargin, ContinuousPlant, LinearFeedback, RobustnessError,
+};
+use crate::experiment::{Experiment, Feedback};
+use crate::model::Model;
+use crate::plant::actuated::RotorDragSpec;
+use crate::plant::effects::{DrydenSpec, RotorDynamics};
+use crate::run::{run_experiment_with, FromFile, RunError, RunOptions};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// The reference drag wind and turbulence act through when the experiment has none.
+pub const REFERENCE_ROTOR_DRAG: RotorDragSpec = RotorDragSpec {
+    in_plane: 1.19e-4,
+    axial: 2.32e-4,
+    thrust_coefficient: crate::experiment::DEFAULT_THRUST_COEFFICIENT,
+};
+/// N/(m/s)² per body axis.
+pub const REFERENCE_BODY_DRAG: [f64; 3] = [5e-3, 5e-3, 1e-2];
+
+/// A relative disagreement beyond which the report flags a measured margin against its
+/// linear prediction.
+pub const DISAGREEMENT: f64 = 0.2;
+
+/// An effect `margins` searches (and a campaign can draw, `[campaign.effects]`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Effect {
+    /// s: the rotors' first-order lag, spin-up and spin-down alike.
+    RotorTimeConstant,
+    /// s: transport delay from the controller to every actuator (whole engine steps).
+    ActuatorDelay,
+    /// m/s: constant wind along +X.
+    WindSpeed,
+    /// m/s: Dryden turbulence intensity σ, every component (the low-altitude scale lengths
+    /// at the first reference's height).
+    TurbulenceIntensity,
+    /// ×: a factor on every drag coefficient (rotor and body).
+    DragScale,
+    /// N·m·s/rad: viscous friction of every arm joint.
+    JointViscousFriction,
+    /// N·m: Coulomb friction of every arm joint.
+    JointCoulombFriction,
+}
+
+impl Effect {
+    pub const ALL: [Effect; 7] = [
+        Effect::RotorTimeConstant,
+        Effect::ActuatorDelay,
+        Effect::WindSpeed,
+        Effect::TurbulenceIntensity,
+        Effect::DragScale,
+        Effect::JointViscousFriction,
+        Effect::JointCoulombFriction,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Effect::RotorTimeConstant => "rotor time constant",
+            Effect::ActuatorDelay => "actuator delay",
+            Effect::WindSpeed => "wind speed",
+            Effect::TurbulenceIntensity => "turbulence intensity",
+            Effect::DragScale => "drag scale",
+            Effect::JointViscousFriction => "joint viscous friction",
+            Effect::JointCoulombFriction => "joint Coulomb friction",
+        }
+    }
+
+    /// Its name on the command line and in JSON.
+    pub fn key(self) -> &'static str {
+        match self {
+            Effect::RotorTimeConstant => "rotor_time_constant",
+            Effect::ActuatorDelay => "actuator_delay",
+            Effect::WindSpeed => "wind_speed",
+            Effect::TurbulenceIntensity => "turbulence_intensity",
+            Effect::DragScale => "drag_scale",
+            Effect::JointViscousFriction => "joint_viscous_friction",
+            Effect::JointCoulombFriction => "joint_coulomb_friction",
+        }
+    }
+
+    pub fn unit(self) -> &'static str {
+        match self {
+            Effect::RotorTimeConstant | Effect::ActuatorDelay => "s",
+            Effect::WindSpeed | Effect::TurbulenceIntensity => "m/s",
+            Effect::DragScale => "×",
+            Effect::JointViscousFriction => "N·m·s/rad",
+            Effect::JointCoulombFriction => "N·m",
+        }
+    }
+
+    /// (first value tried, cap): the search doubles from the first up to the cap.
+    fn range(self) -> (f64, f64) {
+        match self {
+            Effect::RotorTimeConstant => (0.01, 1.0),
+            Effect::ActuatorDelay => (0.004, 1.0),
+            Effect::WindSpeed => (2.0, 64.0),
+            Effect::TurbulenceIntensity => (0.5, 32.0),
+            Effect::DragScale => (4.0, 1024.0),
+            Effect::JointViscousFriction => (0.01, 16.0),
+            Effect::JointCoulombFriction => (0.02, 16.0),
+        }
+    }
+
+    /// Whether this effect's flights of `base` carry the reference drag (wind, turbulence and
+    /// the drag scale on an experiment without drag).
+    pub fn uses_reference_drag(self, base: &Experiment) -> bool {
+        matches!(
+            self,
+            Effect::WindSpeed | Effect::TurbulenceIntensity | Effect::DragScale
+        ) && base.plant_effects.rotor_drag.is_none()
+            && base.plant_effects.body_drag.is_none()
+    }
+
+    /// `base` with this effect at `value` (the rest of its plant effects as configured).
+    pub fn apply(self, base: &Experiment, value: f64) -> Experiment {
+        let mut e = base.clone();
+        let p = &mut e.plant_effects;
+        let with_drag = |p: &mut crate::plant::actuated::PlantEffects| {
+            if p.rotor_drag.is_none() && p.body_drag.is_none() {
+                p.rotor_drag = Some(REFERENCE_ROTOR_DRAG);
+                p.body_drag = Some(REFERENCE_BODY_DRAG);
+            }
+        };
+        match self {
+            Effect::RotorTimeConstant => {
+                let rate_limit = p.rotor_dynamics.and_then(|r| r.rate_limit);
+                p.rotor_dynamics = (value > 0.0 || rate_limit.is_some()).then_some(RotorDynamics {
+                    tau_up: value,
+                    tau_down: value,
+                    rate_limit,
+                });
+            }
+            Effect::ActuatorDelay => {
+                p.actuator_delay_steps = (value / base.plant.dt).round() as usize;
+            }
+            Effect::WindSpeed => {
+                with_drag(p);
+                p.wind = [value, 0.0, 0.0];
+            }
+            Effect::TurbulenceIntensity => {
+                with_drag(p);
+                let height = base
+                    .reference
+                    .waypoints
+                    .first()
+                    .map_or(1.0, |w| w.pose.position[2]);
+                let mean = p.wind.iter().map(|w| w * w).sum::<f64>().sqrt();
+                let mut spec = p.turbulence.unwrap_or_else(|| {
+                    DrydenSpec::low_altitude(height.max(0.1), 1.0, mean.max(1.0), 1)
+                });
+                spec.intensity = [value; 3];
+                p.turbulence = (value > 0.0).then_some(spec);
+            }
+            Effect::DragScale => {
+                with_drag(p);
+                if let Some(r) = p.rotor_drag.as_mut() {
+                    r.in_plane *= value;
+                    r.axial *= value;
+                }
+                if let Some(b) = p.body_drag.as_mut() {
+                    for c in b.iter_mut() {
+                        *c *= value;
+                    }
+                }
+            }
+            Effect::JointViscousFriction => {
+                p.joint_viscous_friction = vec![value; base.plant_vehicle.n_joints()];
+            }
+            Effect::JointCoulombFriction => {
+                p.joint_coulomb_friction = vec![value; base.plant_vehicle.n_joints()];
+            }
+        }
+        e
+    }
+}
+
+impl std::str::FromStr for Effect {
+    type Err = String;
+    fn from_str(text: &str) -> Result<Self, String> {
+        Effect::ALL
+            .into_iter()
+            .find(|e| e.key() == text)
+            .ok_or_else(|| {
+                format!(
+                    "\"{text}\" is not an effect ({})",
+                    Effect::ALL.map(Effect::key).join(", ")
+                )
+            })
+    }
+}
+
+/// What bounds a measured margin.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Bound {
+    /// The configuration fails even with the effect off: no margin.
+    FailsWithout,
+    /// Passed at `passing`, failed at `failing` (the margin lies between).
+    Between { passing: f64, failing: f64 },
+    /// Passed up to the search's cap.
+    AtLeast { passing: f64 },
+}
+
+/// One effect's measured margin.
+#[derive(Clone, Debug, Serialize)]
+pub struct MeasuredMargin {
+    pub effect: Effect,
+    pub unit: &'static str,
+    pub bound: Bound,
+    /// Flights it took.
+    pub trials: usize,
+    /// What failed at the first failing value: the criteria not met, or the divergence.
+    pub failed_by: Vec<String>,
+    /// The flights carry the reference drag (the experiment has none).
+    pub reference_drag: bool,
+    /// The criteria the flights were judged by.
+    #[serde(skip)]
+    pub judged: Vec<String>,
+}
+
+impl MeasuredMargin {
+    /// The largest value that passed.
+    pub fn passing(&self) -> Option<f64> {
+        match self.bound {
+            Bound::FailsWithout => None,
+            Bound::Between { passing, .. } | Bound::AtLeast { passing } => Some(passing),
+        }
+    }
+}
+
+/// A linear stability limit.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "kind")]
+pub enum Limit {
+    /// The loop loses stability at `value`.
+    At { value: f64 },
+    /// Stable up to the search's cap.
+    Beyond { cap: f64 },
+}
+
+impl Limit {
+    fn of(found: Option<f64>) -> Self {
+        found.map_or(Limit::Beyond { cap: LINEAR_CAP }, |value| Limit::At {
+            value,
+        })
+    }
+
+    pub fn value(self) -> Option<f64> {
+        match self {
+            Limit::At { value } => Some(value),
+            Limit::Beyond { .. } => None,
+        }
+    }
+}
+
+/// One input channel's linear margins.
+#[derive(Clone, Debug, Serialize)]
+pub struct ChannelPrediction {
+    pub input: String,
+    #[serde(flatten)]
+    pub loop_transfer: ChannelMargin,
+    /// s: the delay on this input alone and the lag of this rotor alone (none for a joint) at
+    /// which the linearized loop loses stability (closed-loop eigenvalues).
+    pub delay_margin_eigen: Limit,
+    pub lag_margin_eigen: Option<Limit>,
+}
+
+/// The linear predictions of the configuration's loop.
+#[derive(Clone, Debug, Serialize)]
+pub struct LinearPrediction {
+    /// s: the loop's tick (the control period for truth feedback, the estimator's otherwise).
+    pub tick: f64,
+    pub spectral_radius: f64,
+    /// s: every input delayed alike; every rotor lagged alike (what the engine's effects do).
+    pub delay_margin: Limit,
+    pub lag_margin: Limit,
+    /// Per input (single-rate loops only).
+    pub channels: Option<Vec<ChannelPrediction>>,
+}
+
+/// A measured margin beside its linear prediction.
+#[derive(Clone, Debug, Serialize)]
+pub struct Comparison {
+    pub effect: Effect,
+    /// The measured margin (the midpoint of its bracket) and the linear stability limit.
+    pub measured: f64,
+    pub predicted: f64,
+    /// measured / predicted
+    pub ratio: f64,
+    pub disagrees: bool,
+    /// The linear loop's slowest mode at the measured margin: its spectral radius per tick
+    /// and time constant (s).
+    pub radius_at_measured: f64,
+    pub slowest_time_constant: f64,
+    pub nominal_slowest_time_constant: f64,
+    pub note: String,
+}
+
+/// The `margins` report.
+#[derive(Clone, Debug, Serialize)]
+pub struct MarginsReport {
+    pub experiment: String,
+    pub source: String,
+    pub feedback: Feedback,
+    pub estimator: Option<String>,
+    /// s: the criteria's window starts here.
+    pub criteria_from: f64,
+    /// The criteria every flight is judged by (those of the experiment that apply to this
+    /// configuration).
+    pub criteria: Vec<String>,
+    pub measured: Vec<MeasuredMargin>,
+    pub linear: Option<LinearPrediction>,
+    /// Why there is no linear prediction, when there is none.
+    pub linear_unavailable: Option<String>,
+    pub comparisons: Vec<Comparison>,
+    pub trials: usize,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum MarginsError {
+    #[error("{0}")]
+    Run(#[from] RunError),
+    #[error(
+        "--estimator applies to estimate feedback: the experiment needs an [estimator] section"
+    )]
+    NoEstimator,
+    #[error(
+        "--estimator chooses the filter the controller is fed: it does not go with truth feedback"
+    )]
+    EstimatorWithTruth,
+    #[error("cannot start the worker threads: {0}")]
+    Threads(String),
+}
+
+/// The configuration `margins` measures: `exp` with `feedback`, and `variant` applied.
+pub fn configure(
+    exp: &Experiment,
+    feedback: Feedback,
+    variant: Option<EstimatorVariant>,
+) -> Result<Experiment, MarginsError> {
+    let mut e = exp.clone();
+    e.feedback = feedback;
+    if let Some(v) = variant {
+        let est = e.estimator.as_mut().ok_or(MarginsError::NoEstimator)?;
+        v.apply(est, &mut e.imu, &mut e.controller);
+    }
+    match feedback {
+        Feedback::Estimate if e.estimator.is_none() => return Err(RunError::NoEstimator.into()),
+        // The estimator is not in the loop: it is not flown and its criteria do not apply
+        // (as in a campaign's truth-feedback trials).
+        Feedback::Truth => {
+            if variant.is_some() {
+                return Err(MarginsError::EstimatorWithTruth);
+            }
+            e.estimator = None;
+            e.imu = None;
+            e.controller.offset_free = false;
+        }
+        Feedback::Estimate => {}
+    }
+    Ok(e)
+}
+
+/// One flight: passed, what failed, and the criteria judged.
+fn fly(exp: &Experiment) -> Result<(bool, Vec<String>, Vec<String>), RunError> {
+    let out = run_experiment_with(
+        exp,
+        &FromFile,
+        RunOptions {
+            feedback: exp.feedback,
+            shadow: false,
+            clearance: false,
+            consistency: false,
+        },
+    )?;
+    let mut failed: Vec<String> = out
+        .criteria
+        .iter()
+        .filter(|c| !c.passed)
+        .map(|c| format!("{} ({:.4} > {:.4} {})", c.name, c.value, c.limit, c.unit))
+        .collect();
+    if let Some(d) = &out.diverged {
+        failed.insert(0, format!("diverged at {:.2} s ({:?})", d.time, d.reason));
+    }
+    let judged = out.criteria.iter().map(|c| c.name.clone()).collect();
+    Ok((out.passed, failed, judged))
+}
+
+/// Bisects one effect (see the module documentation).
+pub fn measure(exp: &Experiment, effect: Effect) -> Result<MeasuredMargin, RunError> {
+    let mut trials = 0usize;
+    let mut try_value = |v: f64| -> Result<(bool, Vec<String>), RunError> {
+        trials += 1;
+        fly(&effect.apply(exp, v)).map(|(ok, failed, _)| (ok, failed))
+    };
+    let (ok, failed, judged) = fly(&effect.apply(exp, 0.0))?;
+    let done = |bound, trials: usize, failed_by| MeasuredMargin {
+        effect,
+        unit: effect.unit(),
+        bound,
+        trials: trials + 1,
+        failed_by,
+        reference_drag: effect.uses_reference_drag(exp),
+        judged: judged.clone(),
+    };
+    if !ok {
+        return Ok(done(Bound::FailsWithout, 0, failed));
+    }
+    let delay = effect == Effect::ActuatorDelay;
+    let step = exp.plant.dt;
+    let snap = |v: f64| {
+        if delay {
+            (v / step).round().max(1.0) * step
+        } else {
+            v
+        }
+    };
+    let (start, cap) = effect.range();
+    let (mut lo, mut v) = (0.0, snap(start));
+    let mut failing: Option<(f64, Vec<String>)> = None;
+    while failing.is_none() {
+        let (ok, failed) = try_value(v)?;
+        if ok {
+            lo = v;
+            if v >= cap {
+                return Ok(done(Bound::AtLeast { passing: lo }, trials, Vec::new()));
+            }
+            v = snap((2.0 * v).min(cap));
+        } else {
+            failing = Some((v, failed));
+        }
+    }
+    let (mut hi, mut failed_by) = failing.unwrap_or_default();
+    loop {
+        let mid = if delay {
+            let (a, b) = ((lo / step).round(), (hi / step).round());
+            if b - a <= 1.0 {
+                break;
+            }
+            ((a + b) / 2.0).floor() * step
+        } else {
+            if hi - lo <= 0.02 * hi {
+                break;
+            }
+            if lo > 0.0 {
+                (lo * hi).sqrt()
+            } else {
+                0.5 * hi
+            }
+        };
+        let (ok, failed) = try_value(mid)?;
+        if ok {
+            lo = mid;
+        } else {
+            (hi, failed_by) = (mid, failed);
+        }
+    }
+    Ok(done(
+        Bound::Between {
+            passing: lo,
+            failing: hi,
+        },
+        trials,
+        failed_by,
+    ))
+}
+
+/// The linear loop of the configuration (truth: state feedback at the control period;
+/// estimate: the LQG loop at the estimator period).
+pub fn linear_feedback(exp: &Experiment) -> Result<LinearFeedback, MarginsError> {
+    let rotors = crate::vehicle::ROTORS;
+    match exp.feedback {
+        Feedback::Truth => {
+            let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
+            let controller = exp.controller(&model).map_err(RunError::from)?;
+            let design = &controller.designs()[0];
+            let integrated = if design.k.ncols() > design.continuous.a.nrows() {
+                design.measured.clone()
+            } else {
+                Vec::new()
+            };
+            Ok(LinearFeedback::State {
+                plant: ContinuousPlant {
+                    a: design.continuous.a.clone(),
+                    b: design.continuous.b.clone(),
+                    rotors,
+                },
+                k: design.k.clone(),
+                integrated,
+                dt: exp.controller.control_dt,
+            })
+        }
+        Feedback::Estimate => {
+            let l = crate::prediction::linear_loop(exp)?;
+            let plant = ContinuousPlant {
+                a: l.a_continuous,
+                b: l.b_continuous,
+                rotors,
+            };
+            LinearFeedback::estimate(plant, l.linear, l.period).map_err(|e| {
+                MarginsError::Run(RunError::Component {
+                    component: format!("{}: linear margins", exp.source.display()),
+                    source: Box::new(e),
+                })
+            })
+        }
+    }
+}
+
+/// s: the delays and lags the linear search goes up to.
+const LINEAR_CAP: f64 = 2.0;
+
+/// The linear predictions of `f`, the linear loop of `exp` ([`linear_feedback`]).
+pub fn linear_prediction(
+    exp: &Experiment,
+    f: &LinearFeedback,
+) -> Result<LinearPrediction, RobustnessError> {
+    let names = crate::control::trim::InputLimits::from_vehicle(&exp.model_vehicle).names;
+    let tick = match f {
+        LinearFeedback::State { dt, .. } => *dt,
+        LinearFeedback::Estimate { tick, .. } => *tick,
+    };
+    let channels = match f.channel_margins()? {
+        Some(margins) => Some(
+            margins
+                .into_iter()
+                .enumerate()
+                .map(|(i, m)| {
+                    Ok(ChannelPrediction {
+                        input: names.get(i).cloned().unwrap_or_else(|| format!("u{i}")),
+                        loop_transfer: m,
+                        delay_margin_eigen: Limit::of(f.delay_margin(Some(i), LINEAR_CAP)?),
+                        lag_margin_eigen: (i < crate::vehicle::ROTORS)
+                            .then(|| f.lag_margin(Some(i), LINEAR_CAP).map(Limit::of))
+                            .transpose()?,
+                    })
+                })
+                .collect::<Result<Vec<_>, RobustnessError>>()?,
+        ),
+        None => None,
+    };
+    Ok(LinearPrediction {
+        tick,
+        spectral_radius: f.spectral_radius(Actuation::default())?,
+        delay_margin: Limit::of(f.delay_margin(None, LINEAR_CAP)?),
+        lag_margin: Limit::of(f.lag_margin(None, LINEAR_CAP)?),
+        channels,
+    })
+}
+
+fn compare(
+    exp: &Experiment,
+    f: &LinearFeedback,
+    m: &MeasuredMargin,
+    predicted: f64,
+) -> Result<Comparison, RobustnessError> {
+    let measured = match m.bound {
+        Bound::Between { passing, failing } => 0.5 * (passing + failing),
+        Bound::AtLeast { passing } => passing,
+        Bound::FailsWithout => 0.0,
+    };
+    let act = match m.effect {
+        Effect::ActuatorDelay => Actuation {
+            delay: measured,
+            ..Actuation::default()
+        },
+        _ => Actuation {
+            rotor_time_constant: measured,
+            ..Actuation::default()
+        },
+    };
+    let tick = match f {
+        LinearFeedback::State { dt, .. } => *dt,
+        LinearFeedback::Estimate { tick, .. } => *tick,
+    };
+    let rho = f.spectral_radius(act)?;
+    let period = match f {
+        LinearFeedback::Estimate { linear, .. } => {
+            crate::control::lqg::hyperperiod(linear) as f64 * tick
+        }
+        LinearFeedback::State { .. } => tick,
+    };
+    let nominal = f.spectral_radius(Actuation::default())?;
+    let time_constant = |rho: f64| {
+        if rho < 1.0 {
+            -period / rho.ln()
+        } else {
+            f64::INFINITY
+        }
+    };
+    let nominal_slowest = time_constant(nominal);
+    let slowest = time_constant(rho);
+    let ratio = measured / predicted;
+    let disagrees = (ratio - 1.0).abs() > DISAGREEMENT;
+    let from = exp.criteria.from_time;
+    let what = m.effect.name();
+    let first = m.failed_by.first().map_or("", String::as_str);
+    let note = if !disagrees {
+        format!(
+            "within {:.0} %: the engine's limit is the linearized loop's stability limit",
+            DISAGREEMENT * 100.0
+        )
+    } else if ratio < 1.0 && first.contains("rmse") {
+        format!(
+            "the first failure is the estimation error ({first}): the filter's model has no \
+             {what}, so it mispredicts the motion and its estimate drifts while the loop is \
+             far from unstable; a stability margin does not bound estimation accuracy, so \
+             the linear margin overstates what this configuration tolerates {:.1}-fold",
+            1.0 / ratio
+        )
+    } else if ratio < 1.0 {
+        format!(
+            "the control errors leave the criteria while the linearized loop is still \
+             stable (its slowest mode's time constant is {slowest:.2} s at the engine's \
+             limit, {nominal_slowest:.2} s without the {what}; criteria from {from} s): the \
+             criteria bound performance, not stability, so the linear margin overstates \
+             what this configuration tolerates {:.1}-fold",
+            1.0 / ratio
+        )
+    } else {
+        format!(
+            "the engine passes beyond the linear stability limit ({:.0} %): the loop's \
+             nonlinearity (saturation, a bounded oscillation) keeps the errors inside the \
+             criteria where the linearized loop grows without bound",
+            ratio * 100.0
+        )
+    };
+    Ok(Comparison {
+        effect: m.effect,
+        measured,
+        predicted,
+        ratio,
+        disagrees,
+        radius_at_measured: rho,
+        slowest_time_constant: slowest,
+        nominal_slowest_time_constant: nominal_slowest,
+        note,
+    })
+}
+
+/// Measures the margins of `effects` of `exp` (configured by [`configure`]) on `threads`
+/// threads (all cores if `None`), with the linear predictions.
+pub fn margins(
+    exp: &Experiment,
+    effects: &[Effect],
+    threads: Option<usize>,
+) -> Result<MarginsReport, MarginsError> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        builder = builder.num_threads(n);
+    }
+    let pool = builder
+        .build()
+        .map_err(|e| MarginsError::Threads(e.to_string()))?;
+    let (measured, linear) = pool.install(|| {
+        rayon::join(
+            || {
+                effects
+                    .par_iter()
+                    .map(|&e| measure(exp, e))
+                    .collect::<Result<Vec<_>, RunError>>()
+            },
+            || linear_feedback(exp).map(|f| (linear_prediction(exp, &f), f)),
+        )
+    });
+    let measured = measured?;
+    let (linear, linear_unavailable, comparisons) = match linear {
+        Ok((Ok(prediction), f)) => {
+            let mut comparisons = Vec::new();
+            for m in &measured {
+                let predicted = match m.effect {
+                    Effect::ActuatorDelay => prediction.delay_margin.value(),
+                    Effect::RotorTimeConstant => prediction.lag_margin.value(),
+                    _ => None,
+                };
+                if let (Some(p), Some(_)) = (predicted, m.passing()) {
+                    if let Ok(c) = compare(exp, &f, m, p) {
+                        comparisons.push(c);
+                    }
+                }
+            }
+            (Some(prediction), None, comparisons)
+        }
+        Ok((Err(e), _)) => (None, Some(e.to_string()), Vec::new()),
+        Err(e) => (None, Some(e.to_string()), Vec::new()),
+    };
+    Ok(MarginsReport {
+        experiment: exp.name.clone(),
+        source: exp.source.display().to_string(),
+        feedback: exp.feedback,
+        estimator: exp
+            .estimator
+            .as_ref()
+            .filter(|_| exp.feedback == Feedback::Estimate)
+            .map(|e| {
+                let mut v = EstimatorVariant::plain(e.config.kind);
+                v.disturbance =
+                    e.disturbance.selection != crate::experiment::DisturbanceSelection::None;
+                v.offset_free = exp.controller.offset_free;
+                v.imu = exp.imu.is_some();
+                v.to_string()
+            }),
+        criteria_from: exp.criteria.from_time,
+        criteria: measured
+            .first()
+            .map(|m| m.judged.clone())
+            .unwrap_or_default(),
+        trials: measured.iter().map(|m| m.trials).sum(),
+        measured,
+        linear,
+        linear_unavailable,
+        comparisons,
+    })
+}
