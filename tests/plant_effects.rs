@@ -433,3 +433,49 @@ fn bad_plant_input_exits_2_naming_the_key() {
         );
     }
 }
+
+/// A sensor latency of k engine steps makes the sensor read the state of k steps ago: with
+/// true-state feedback (the flight itself unchanged) and the same noise, the latent pose
+/// sensor's samples differ from the prompt one's by exactly the truth's change over the
+/// latency (here one 10 ms control period, the trace's sample period).
+#[test]
+fn a_sensor_latency_of_k_steps_reads_the_state_of_k_steps_ago() {
+    use muav_validate::experiment::Feedback;
+    use muav_validate::run::run_experiment;
+    let exp = common::experiment("paper_case.toml");
+    let mut late = exp.clone();
+    late.plant_effects.sensor_latency_steps = vec![("pose".to_string(), 10)];
+    let a = run_experiment(&exp, Feedback::Truth, false).unwrap().engine;
+    let b = run_experiment(&late, Feedback::Truth, false)
+        .unwrap()
+        .engine;
+    assert_eq!(
+        a.truth, b.truth,
+        "truth feedback: the flight does not change"
+    );
+    assert!((a.sample_period - 0.01).abs() < 1e-12);
+    let (pa, pb) = (&a.measurements[0], &b.measurements[0]);
+    assert_eq!(pa.sensor, "pose");
+    // The pose sensor measures X, Y, Z, ψ and the joints.
+    let layout = muav_validate::state::StateLayout::new(2);
+    let rows: Vec<usize> = [0, 1, 2, layout.yaw()]
+        .into_iter()
+        .chain(layout.joints())
+        .collect();
+    let mut worst = 0.0f64;
+    let mut checked = 0;
+    for (i, t) in pa.time.iter().enumerate() {
+        let k = (t / a.sample_period).round() as usize;
+        if k == 0 || k >= a.truth.len() {
+            continue;
+        }
+        for (c, &row) in rows.iter().enumerate() {
+            let expected = a.truth[k - 1][row] - a.truth[k][row];
+            worst = worst.max((pb.values[i][c] - pa.values[i][c] - expected).abs());
+        }
+        checked += 1;
+    }
+    println!("{checked} samples, worst deviation {worst:e}");
+    // Only rounding: the samples are the same noise on states 10 steps apart.
+    assert!(checked > 1000 && worst < 1e-12, "{worst}");
+}
