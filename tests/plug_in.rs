@@ -133,8 +133,8 @@ fn a_user_controller_flies_the_paper_case_with_criteria_metrics_and_a_recording(
         .all(|d| d.max_difference.is_finite()));
     let dir = common::tempdir().unwrap();
     let path = dir.path().join("user.rrd");
-    let written = muav_validate::recordings::record_run(&exp, &out, &path, 5).unwrap();
-    let contents = muav_validate::record::read_recording(&written).unwrap();
+    let written = muav_validate::run_recording::record_run(&exp, &out, &path, 5).unwrap();
+    let contents = muav_validate::rrd::read_recording(&written).unwrap();
     for entity in ["/world/engine/base_link", "/plots/state/X/truth", "/events"] {
         assert!(contents.entity_paths.contains(entity), "{entity} missing");
     }

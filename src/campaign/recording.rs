@@ -7,7 +7,7 @@
 
 use super::report::{report_text, CampaignReport};
 use super::trial::{Outcome, TrialResult};
-use crate::record::{RecordError, Recording};
+use crate::rrd::{RecordError, Recording};
 use std::path::{Path, PathBuf};
 
 /// Colour of an outcome: converged green, diverged red, saturated orange, failed grey.

@@ -3,7 +3,7 @@
 use super::{print_json, Failure};
 use crate::agreement::{check_agreement, AgreementCheck, LadderConfig, Verdict};
 use crate::model::Model;
-use crate::record::Recording;
+use crate::rrd::Recording;
 use crate::vehicle::world_poses;
 use crate::vehicle::{load_urdf, Vehicle, STANDARD_GRAVITY};
 use std::fmt::Write;

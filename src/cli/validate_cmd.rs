@@ -8,7 +8,7 @@ use crate::control::trim::{static_trim, InputLimits};
 use crate::experiment::{load_experiment, Experiment};
 use crate::model::Model;
 use crate::plant::{EnginePlant, PlantConfig};
-use crate::record::Recording;
+use crate::rrd::Recording;
 use crate::run::run_experiment;
 use crate::sim::fly_constant_inputs;
 use crate::summary::VehicleSummary;
@@ -193,7 +193,7 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
             .map_err(|e| Failure::BadInput(format!("{}: {e}", exp.source.display())))?;
         let report = super::run_cmd::RunReport::new(exp, exp.feedback, &outcome);
         let rrd = opts.out.join(format!("{}.rrd", exp.name));
-        let written = crate::recordings::record_run(exp, &outcome, &rrd, every(exp))
+        let written = crate::run_recording::record_run(exp, &outcome, &rrd, every(exp))
             .map_err(|e| Failure::BadInput(e.to_string()))?;
         let csv = match &opts.csv {
             Some(dir) => {

@@ -1,4 +1,4 @@
-//! What an experiment's recording shows (composed through [`crate::record::Recording`], the
+//! What an experiment's recording shows (composed through [`crate::rrd::Recording`], the
 //! only user of rerun): one `sim_time` timeline, and
 //! - `world/engine/<body>`: the engine vehicle drawn from the URDF; `world/model/<body>` the
 //!   analytic model's shadow run (green ghost); `world/estimate/<body>` the estimate (blue
@@ -14,7 +14,7 @@
 //! - `events`: saturation on and off, dropped measurements, each criterion's verdict.
 
 use crate::experiment::Experiment;
-use crate::record::{RecordError, Recording};
+use crate::rrd::{RecordError, Recording};
 use crate::run::RunOutcome;
 use crate::state::StateLayout;
 use crate::vehicle::world_poses;

@@ -1,4 +1,4 @@
-//! Rerun recordings: the only module that touches rerun. Recordings are written to a
+//! The rerun writer (`.rrd` files): the only module that touches rerun. Recordings are written to a
 //! temporary file beside their destination and renamed only once complete and flushed, so a
 //! crash never leaves a truncated `.rrd` under the final name.
 //!
