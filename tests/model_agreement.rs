@@ -73,3 +73,42 @@ fn correct_model_agrees_with_the_engine() {
         report.mismatched_channels
     );
 }
+
+/// The profiles are generated for the vehicle at hand (joint count, masses, limits): the
+/// correct model agrees with the engine for a 1-joint and a 3-joint arm too, with no
+/// inconclusive profile (each profile's feedback keeps the motion resolved by the ladder).
+#[test]
+fn correct_model_agrees_for_one_and_three_joints() {
+    for file in ["tests/data/arm_1dof.urdf", "tests/data/arm_3dof.urdf"] {
+        let v = load(file);
+        let model = Model::new(&v, 9.81);
+        let cfg = LadderConfig::default();
+        let profiles = standard_profiles(&v, &model).unwrap();
+        let ladder = engine_ladder(&v, &profiles, &cfg).unwrap();
+        let report = judge_model(&model, &profiles, &ladder, &cfg).unwrap();
+        let worst = report
+            .profiles
+            .iter()
+            .flat_map(|p| p.channels.iter())
+            .map(|c| c.extrapolated.abs() / c.tolerance)
+            .fold(0.0, f64::max);
+        println!(
+            "{file}: verdict {:?}, worst |D0|/tol {worst:.3e}",
+            report.verdict
+        );
+        for p in &report.profiles {
+            assert!(
+                p.inconclusive.is_none(),
+                "{file} {}: {:?}",
+                p.profile,
+                p.inconclusive
+            );
+        }
+        assert_eq!(
+            report.verdict,
+            Verdict::Agree,
+            "{file}: mismatched {:?}",
+            report.mismatched_channels
+        );
+    }
+}

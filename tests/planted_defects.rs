@@ -141,3 +141,31 @@ fn per_term_checks_catch_inertia_and_coriolis_defects() {
         );
     }
 }
+
+/// The profiles generated for a 3-joint arm still catch every planted defect (the trajectory
+/// verdict, not only the per-term checks): a Mismatch at ≥ 10× the tolerance on some channel.
+#[test]
+fn every_planted_defect_is_caught_on_a_three_joint_arm() {
+    let v =
+        load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/arm_3dof.urdf")).unwrap();
+    let cfg = LadderConfig::default();
+    let profiles = standard_profiles(&v, &Model::new(&v, 9.81)).unwrap();
+    let ladder = engine_ladder(&v, &profiles, &cfg).unwrap();
+    for defect in PlantedDefect::ALL {
+        let r = judge_model(&defect.model(&v, 9.81), &profiles, &ladder, &cfg).unwrap();
+        let ratio = detection_ratio(&r);
+        println!(
+            "arm_3dof {defect:?}: verdict {:?}, max |D0|/tol = {ratio:.3e}",
+            r.verdict
+        );
+        assert_eq!(
+            r.verdict,
+            Verdict::Mismatch,
+            "{defect:?} went unnoticed on 3 joints"
+        );
+        assert!(
+            ratio >= 10.0,
+            "{defect:?}: only {ratio:.2}× the tolerance on 3 joints"
+        );
+    }
+}

@@ -7,7 +7,6 @@ pub mod defects;
 pub mod per_term;
 pub mod profiles;
 
-use crate::integrate::Rk4;
 use crate::model::{Model, ModelError};
 use crate::plant::{EnginePlant, PlantConfig, PlantError};
 use crate::state::StateLayout;
@@ -124,15 +123,22 @@ pub fn simulate_engine(
         }
         for k in 0..per_sample {
             let t = (s * per_sample + k) as f64 * dt;
-            profile.inputs_at(t, &mut inputs);
+            // The profile's feedback from the state at the step's start, held over it.
+            let x = if k == 0 {
+                traj.states[s].clone()
+            } else {
+                stepper.state()
+            };
+            profile.inputs_at(t, &x, &mut inputs);
             stepper.step(&inputs).map_err(step_err)?;
         }
     }
     Ok(traj)
 }
 
-/// Flies `profile` on the analytic model with RK4 at `cfg.model_step`, inputs evaluated at the
-/// RK4 stage times (the continuous-time profile the engine converges to).
+/// Flies `profile` on the analytic model with RK4 at `cfg.model_step`, the inputs (and the
+/// profile's feedback) evaluated at every stage's time and state: the continuous-time closed
+/// loop the engine converges to.
 pub fn simulate_model(
     model: &Model,
     profile: &InputProfile,
@@ -140,12 +146,18 @@ pub fn simulate_model(
 ) -> Result<Trajectory, AgreementError> {
     let dt = cfg.model_step;
     let mut data = model.data::<f64>();
-    let mut rk = Rk4::new(model.layout().nx());
+    let nx = model.layout().nx();
     let mut x = profile.initial_state.clone();
     let per_sample = steps_per(cfg.sample_period, dt);
     let samples = (profile.duration / cfg.sample_period).round() as usize;
     let nu = model.layout().nu();
-    let (mut u0, mut u1, mut u2) = (vec![0.0; nu], vec![0.0; nu], vec![0.0; nu]);
+    let mut u = vec![0.0; nu];
+    let mut k: [Vec<f64>; 4] = std::array::from_fn(|_| vec![0.0; nx]);
+    let mut stage = vec![0.0; nx];
+    let fail = |source| AgreementError::Model {
+        profile: profile.name.clone(),
+        source,
+    };
     let mut traj = Trajectory::default();
     for s in 0..=samples {
         let time = s as f64 * cfg.sample_period;
@@ -154,16 +166,28 @@ pub fn simulate_model(
         if s == samples {
             break;
         }
-        for k in 0..per_sample {
-            let t = (s * per_sample + k) as f64 * dt;
-            profile.inputs_at(t, &mut u0);
-            profile.inputs_at(t + 0.5 * dt, &mut u1);
-            profile.inputs_at(t + dt, &mut u2);
-            rk.step_varying(model, &mut data, &mut x, [&u0, &u1, &u2], dt)
-                .map_err(|source| AgreementError::Model {
-                    profile: profile.name.clone(),
-                    source,
-                })?;
+        for step in 0..per_sample {
+            let t = (s * per_sample + step) as f64 * dt;
+            // Classical RK4 on ẋ = f(x, F(t, x)).
+            for (i, (c, h)) in [(0.0, 0.0), (0.5, 0.5), (0.5, 0.5), (1.0, 1.0)]
+                .into_iter()
+                .enumerate()
+            {
+                if i == 0 {
+                    stage.copy_from_slice(&x);
+                } else {
+                    for j in 0..nx {
+                        stage[j] = x[j] + h * dt * k[i - 1][j];
+                    }
+                }
+                profile.inputs_at(t + c * dt, &stage, &mut u);
+                model
+                    .derivative(&stage, &u, &mut data, &mut k[i])
+                    .map_err(fail)?;
+            }
+            for j in 0..nx {
+                x[j] += dt / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j]);
+            }
         }
         if x.iter().any(|v| !v.is_finite()) {
             return Err(AgreementError::ModelDiverged {
@@ -181,6 +205,24 @@ pub fn simulate_model(
 pub enum Verdict {
     Agree,
     Mismatch,
+    /// The comparison cannot decide: the engine's own trajectories do not converge with its
+    /// step (the motion is too sensitive to compare at these steps). Never a pass.
+    Inconclusive,
+}
+
+impl Verdict {
+    /// The verdict of several: a mismatch wins, then an inconclusive part.
+    pub fn combine(verdicts: impl IntoIterator<Item = Verdict>) -> Verdict {
+        let mut out = Verdict::Agree;
+        for v in verdicts {
+            match (out, v) {
+                (_, Verdict::Mismatch) => return Verdict::Mismatch,
+                (_, Verdict::Inconclusive) => out = Verdict::Inconclusive,
+                _ => {}
+            }
+        }
+        out
+    }
 }
 
 /// One channel of one profile.
@@ -195,6 +237,9 @@ pub struct ChannelAgreement {
     /// Discrepancy extrapolated to dt → 0 (intercept of D = D₀ + C dt).
     pub extrapolated: f64,
     pub tolerance: f64,
+    /// Fitted order of the engine's own successive differences max_t |x(dt_k) − x(dt_k+1)|
+    /// (None below the noise floor): about one for a trajectory the engine resolves.
+    pub engine_self_order: Option<f64>,
     pub verdict: Verdict,
 }
 
@@ -204,6 +249,8 @@ pub struct ProfileAgreement {
     pub profile: String,
     /// Why the model run could not be completed (a diverging or singular model), if it failed.
     pub failure: Option<String>,
+    /// Why the profile is inconclusive, if it is.
+    pub inconclusive: Option<String>,
     pub engine_steps: Vec<f64>,
     pub channels: Vec<ChannelAgreement>,
     pub verdict: Verdict,
@@ -264,7 +311,41 @@ fn extrapolate(dts: &[f64], d: &[f64]) -> f64 {
     }
 }
 
+/// max_t |a − b| on channel `i`.
+fn max_difference(a: &Trajectory, b: &Trajectory, i: usize) -> f64 {
+    a.states
+        .iter()
+        .zip(&b.states)
+        .map(|(x, y)| (x[i] - y[i]).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The engine's self-convergence order on channel `i`: the slope of the successive
+/// differences of its ladder against the step (None when unresolved or fewer than three
+/// steps).
+fn self_order(dts: &[f64], engine: &[Trajectory], i: usize) -> Option<f64> {
+    if engine.len() < 3 {
+        return None;
+    }
+    let diffs: Vec<f64> = engine
+        .windows(2)
+        .map(|w| max_difference(&w[0], &w[1], i))
+        .collect();
+    diffs
+        .iter()
+        .all(|d| *d > NOISE_FLOOR && d.is_finite())
+        .then(|| fitted_order(&dts[..diffs.len()], &diffs))
+}
+
+/// Self-convergence orders below this mean the engine's own trajectory is not resolved by
+/// the ladder (a first-order engine gives 1; chaotic motion, where a step change of dt moves
+/// the trajectory by O(1), gives ~0).
+const SELF_ORDER_MIN: f64 = 0.6;
+
 /// Judges one profile: engine trajectories (one per step of `dts`) against the model's.
+/// A channel that does not agree while the engine's own ladder does not converge is
+/// inconclusive, not a mismatch: the comparison cannot tell model error from the engine's
+/// unresolved motion.
 pub fn judge(
     profile: &str,
     layout: &StateLayout,
@@ -275,16 +356,7 @@ pub fn judge(
     let nx = layout.nx();
     let mut channels = Vec::with_capacity(nx);
     for i in 0..nx {
-        let discrepancy: Vec<f64> = engine
-            .iter()
-            .map(|e| {
-                e.states
-                    .iter()
-                    .zip(&model.states)
-                    .map(|(a, b)| (a[i] - b[i]).abs())
-                    .fold(0.0, f64::max)
-            })
-            .collect();
+        let discrepancy: Vec<f64> = engine.iter().map(|e| max_difference(e, model, i)).collect();
         let tol = tolerance(layout, i);
         let excited = discrepancy.iter().all(|d| *d > NOISE_FLOOR);
         let order = excited.then(|| fitted_order(dts, &discrepancy));
@@ -302,8 +374,11 @@ pub fn judge(
         let resolved = discrepancy.first().is_some_and(|d| *d > tol);
         let order_ok = !resolved || order.is_some_and(|p| (0.8..=1.25).contains(&p));
         let finite = discrepancy.iter().all(|d| d.is_finite());
+        let engine_self_order = self_order(dts, engine, i);
         let verdict = if finite && order_ok && extrapolated.abs() < tol {
             Verdict::Agree
+        } else if engine_self_order.is_some_and(|p| p < SELF_ORDER_MIN) {
+            Verdict::Inconclusive
         } else {
             Verdict::Mismatch
         };
@@ -314,17 +389,45 @@ pub fn judge(
             order,
             extrapolated,
             tolerance: tol,
+            engine_self_order,
             verdict,
         });
     }
-    let verdict = if channels.iter().all(|c| c.verdict == Verdict::Agree) {
-        Verdict::Agree
-    } else {
-        Verdict::Mismatch
-    };
+    // The engine's own ladder not converging on any channel means the profile's motion is not
+    // resolved at these steps: none of its disagreements can be blamed on the model.
+    if channels
+        .iter()
+        .any(|c| c.engine_self_order.is_some_and(|p| p < SELF_ORDER_MIN))
+    {
+        for c in channels.iter_mut() {
+            if c.verdict == Verdict::Mismatch {
+                c.verdict = Verdict::Inconclusive;
+            }
+        }
+    }
+    let verdict = Verdict::combine(channels.iter().map(|c| c.verdict));
+    let inconclusive = (verdict == Verdict::Inconclusive).then(|| {
+        let worst = channels
+            .iter()
+            .filter(|c| c.engine_self_order.is_some_and(|p| p < SELF_ORDER_MIN))
+            .map(|c| {
+                format!(
+                    "{} (order {:.2})",
+                    c.channel,
+                    c.engine_self_order.unwrap_or(0.0)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        format!(
+            "the engine's own trajectories do not converge with its step on {worst}: the \
+             profile's motion is too sensitive to compare at these steps"
+        )
+    });
     ProfileAgreement {
         profile: profile.to_string(),
         failure: None,
+        inconclusive,
         engine_steps: dts.to_vec(),
         channels,
         verdict,
@@ -346,12 +449,14 @@ fn failed_profile(
             order: None,
             extrapolated: f64::INFINITY,
             tolerance: tolerance(layout, i),
+            engine_self_order: None,
             verdict: Verdict::Mismatch,
         })
         .collect();
     ProfileAgreement {
         profile: profile.to_string(),
         failure: Some(reason),
+        inconclusive: None,
         engine_steps: dts.to_vec(),
         channels,
         verdict: Verdict::Mismatch,
@@ -407,11 +512,7 @@ pub fn judge_model(
         })
         .collect();
     Ok(AgreementReport {
-        verdict: if mismatched_channels.is_empty() {
-            Verdict::Agree
-        } else {
-            Verdict::Mismatch
-        },
+        verdict: Verdict::combine(results.iter().map(|p| p.verdict)),
         model_step: cfg.model_step,
         profiles: results,
         mismatched_channels,
@@ -477,11 +578,7 @@ pub fn check_agreement(
         let finest = engine.into_iter().last().unwrap_or_default();
         runs.push((p, finest, model_run));
     }
-    let verdict = if per_term.verdict == Verdict::Agree && trajectories.verdict == Verdict::Agree {
-        Verdict::Agree
-    } else {
-        Verdict::Mismatch
-    };
+    let verdict = Verdict::combine([per_term.verdict, trajectories.verdict]);
     Ok(AgreementCheck {
         verdict,
         per_term,
@@ -491,12 +588,99 @@ pub fn check_agreement(
 }
 
 /// Why the agreement check could not run.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum CheckError {
     #[error(transparent)]
     Plant(#[from] PlantError),
     #[error(transparent)]
     Trim(#[from] crate::control::trim::TrimError),
     #[error(transparent)]
+    Profile(#[from] profiles::ProfileError),
+    #[error(transparent)]
     Agreement(#[from] AgreementError),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DTS: [f64; 3] = [4e-3, 2e-3, 1e-3];
+
+    /// A synthetic trajectory: every channel follows `f(t)`, sampled at 101 points over 1 s.
+    fn trajectory(nx: usize, f: impl Fn(f64) -> f64) -> Trajectory {
+        let time: Vec<f64> = (0..=100).map(|k| k as f64 * 0.01).collect();
+        let states = time.iter().map(|t| vec![f(*t); nx]).collect();
+        Trajectory { time, states }
+    }
+
+    fn layout() -> StateLayout {
+        StateLayout::new(1)
+    }
+
+    /// An engine that converges at first order (error 0.5·dt·t) onto the model's motion.
+    fn converging_engine(nx: usize, offset: f64) -> Vec<Trajectory> {
+        DTS.iter()
+            .map(|dt| trajectory(nx, |t| t.sin() + offset + 0.5 * dt * t))
+            .collect()
+    }
+
+    #[test]
+    fn a_model_the_engine_converges_to_agrees() {
+        let l = layout();
+        let model = trajectory(l.nx(), f64::sin);
+        let p = judge(
+            "synthetic",
+            &l,
+            &DTS,
+            &converging_engine(l.nx(), 0.0),
+            &model,
+        );
+        assert_eq!(p.verdict, Verdict::Agree, "{:?}", p.channels[0]);
+        assert!(p.inconclusive.is_none());
+        let order = p.channels[0].engine_self_order.unwrap();
+        assert!((order - 1.0).abs() < 1e-6, "self order {order}");
+    }
+
+    #[test]
+    fn a_floor_the_engine_converges_past_is_a_mismatch() {
+        // The engine converges on sin t + 0.01, the model says sin t: a 0.01 floor, 100×
+        // the 1e-4 tolerance of every channel kind.
+        let l = layout();
+        let model = trajectory(l.nx(), f64::sin);
+        let p = judge(
+            "synthetic",
+            &l,
+            &DTS,
+            &converging_engine(l.nx(), 0.01),
+            &model,
+        );
+        assert_eq!(p.verdict, Verdict::Mismatch);
+        assert!(p.inconclusive.is_none());
+    }
+
+    #[test]
+    fn an_engine_ladder_that_does_not_converge_is_inconclusive_with_the_reason() {
+        // Each step's engine run lands somewhere else by O(1) (as chaotic motion does):
+        // successive differences do not shrink with dt, so nothing can be blamed on the model.
+        let l = layout();
+        let model = trajectory(l.nx(), f64::sin);
+        let engine: Vec<Trajectory> = [0.3, -0.4, 0.35]
+            .iter()
+            .map(|a| trajectory(l.nx(), |t| t.sin() + a * t))
+            .collect();
+        let p = judge("synthetic", &l, &DTS, &engine, &model);
+        assert_eq!(p.verdict, Verdict::Inconclusive);
+        assert!(p.channels.iter().all(|c| c.verdict != Verdict::Mismatch));
+        let reason = p.inconclusive.expect("a reason");
+        assert!(reason.contains("do not converge"), "{reason}");
+        assert!(reason.contains(&l.channel_name(0)), "{reason}");
+    }
+
+    #[test]
+    fn verdicts_combine_worst_first() {
+        use Verdict::*;
+        assert_eq!(Verdict::combine([Agree, Agree]), Agree);
+        assert_eq!(Verdict::combine([Agree, Inconclusive]), Inconclusive);
+        assert_eq!(Verdict::combine([Inconclusive, Mismatch, Agree]), Mismatch);
+    }
 }

@@ -2,23 +2,52 @@
 //! perturbations (translation, roll, pitch, yaw), arm torque chirps through large angles
 //! (coupling, Coriolis, link inertia), and a yaw manoeuvre with the arm bent (yaw moment,
 //! rotated link inertia). Each starts at rest at a static trim and lasts 5 s.
+//!
+//! The profiles are generated for the vehicle at hand, so that any arm is excited alike and
+//! none tumbles: thrust amplitudes are fractions of the hover thrust per rotor; each joint's
+//! chirp torque is its own inertia (the mass matrix's diagonal at the pose) times the angular
+//! acceleration of a 0.2 rad swing at the middle of its band; the rotor patterns of pure
+//! moments come from the vehicle's rotor mixer; poses keep a tenth of each joint's range from
+//! its limits. An open-loop floating base drifts and, once an arm's reactions are large
+//! enough, tumbles (a 3-joint arm with a roll joint does within 5 s), and a tumbling motion
+//! cannot be compared. So every profile carries a weak stabilizing state feedback on the
+//! rotors, the same law on both sides: an LQR on the base's tilt and position about the
+//! initial trim, with yaw and the joints left nearly free so that the excitation is not
+//! undone, and a damping torque on each joint (damping ratio 0.3 at the middle of its band,
+//! so that a chirp passing a hanging link's pendulum frequency does not swing it over the
+//! top). The engine applies it from its state at each of its steps (held over the step),
+//! the model continuously (at every RK4 stage), so their trajectories still converge at the
+//! engine's first order; a wrong model still flies a different closed loop.
 
+use crate::control::linearize::{discretize, linearize, LinearizeError};
+use crate::control::riccati::{solve_dare, RiccatiError};
 use crate::control::trim::{static_trim, InputLimits, TrimError};
 use crate::model::Model;
 use crate::vehicle::Vehicle;
+use nalgebra::{DMatrix, DVector};
+use nalgebra::{Vector3, Vector4};
 use std::f64::consts::TAU;
 
 /// What is added to the trim inputs over time.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Excitation {
-    /// δT_i = 0.08 N · sin(2π f_i t + i), f = 0.7, 1.1, 1.3, 1.7 Hz.
+    /// δT_i = a sin(2π f_i t + i), f = 0.7, 1.1, 1.3, 1.7 Hz, a = 0.7 % of the hover thrust.
     ThrustPerturbation,
-    /// δτ_1 = 0.15 N·m · sin(chirp 0.3 → 1.5 Hz), δτ_2 = 0.03 N·m · sin(chirp 0.5 → 2 Hz),
-    /// with a rotor pitch pair cancelling δτ_1's reaction on the base.
+    /// δτ_j = a_j sin(chirp through joint j's band), with a rotor moment couple cancelling
+    /// the first joint's reaction on the base.
     ArmChirp,
-    /// δT = 3 N · sin(2π 0.3 t) · [1, −1, 1, −1] (pure yaw moment) plus a 0.03 N roll pair.
+    /// A pure yaw couple of 26 % of the hover thrust at 0.3 Hz plus a 0.26 % roll couple at
+    /// 0.9 Hz.
     YawManoeuvre,
 }
+
+/// Chirp bands (Hz) of the joints, in turn.
+const BANDS: [(f64, f64); 4] = [(0.3, 1.5), (0.5, 2.0), (0.4, 1.7), (0.6, 2.2)];
+/// rad: the swing each joint's chirp torque aims at, at the middle of its band.
+const SWING: f64 = 0.2;
+
+/// s: the step the stabilizing feedback is designed at.
+const FEEDBACK_STEP: f64 = 1e-3;
 
 /// One open-loop experiment for the agreement check.
 #[derive(Clone, Debug)]
@@ -31,8 +60,20 @@ pub struct InputProfile {
     pub trim_inputs: Vec<f64>,
     /// s
     pub duration: f64,
-    /// Distance of rotors 1 and 3 from the base origin along X (m), for the pitch pair.
-    pub rotor_arm: f64,
+    /// The stabilizing feedback: δF = −K (x − x(0)) (nu × nx: the rotors' LQR rows, the
+    /// joints' damping).
+    pub feedback: DMatrix<f64>,
+    /// N: amplitude of the thrust perturbation (per rotor) or of the yaw couple.
+    pub thrust_amplitude: f64,
+    /// N: amplitude of the roll couple of the yaw manoeuvre.
+    pub roll_amplitude: f64,
+    /// N·m, per joint: the chirp torques.
+    pub joint_amplitudes: Vec<f64>,
+    /// Rotor thrusts (N) of a unit moment couple (N·m) about the first joint's axis, yaw
+    /// and roll, with no net thrust (zero where the mixer cannot make it).
+    pub couple_first_joint: [f64; 4],
+    pub couple_yaw: [f64; 4],
+    pub couple_roll: [f64; 4],
 }
 
 fn chirp(t: f64, f0: f64, f1: f64, duration: f64) -> f64 {
@@ -40,62 +81,208 @@ fn chirp(t: f64, f0: f64, f1: f64, duration: f64) -> f64 {
 }
 
 impl InputProfile {
-    /// F(t) into `out`.
-    pub fn inputs_at(&self, t: f64, out: &mut [f64]) {
+    /// F(t, x) into `out`: the excitation plus the stabilizing feedback.
+    pub fn inputs_at(&self, t: f64, x: &[f64], out: &mut [f64]) {
+        self.excitation_at(t, out);
+        for (r, o) in out.iter_mut().enumerate().take(self.feedback.nrows()) {
+            let mut d = 0.0;
+            for (c, (xi, x0)) in x.iter().zip(&self.initial_state).enumerate() {
+                d += self.feedback[(r, c)] * (xi - x0);
+            }
+            *o -= d;
+        }
+    }
+
+    /// The open-loop excitation: F* plus the profile's perturbation at `t`.
+    pub fn excitation_at(&self, t: f64, out: &mut [f64]) {
         out.copy_from_slice(&self.trim_inputs);
+        let rotors = self.couple_yaw.len();
         match self.excitation {
             Excitation::ThrustPerturbation => {
                 for (i, f) in [0.7, 1.1, 1.3, 1.7].iter().enumerate() {
-                    out[i] += 0.08 * (TAU * f * t + i as f64).sin();
+                    out[i] += self.thrust_amplitude * (TAU * f * t + i as f64).sin();
                 }
             }
             Excitation::ArmChirp => {
-                let amplitudes = [0.15, 0.03];
-                let bands = [(0.3, 1.5), (0.5, 2.0)];
-                for j in 0..out.len() - 4 {
-                    let (f0, f1) = bands[j % 2];
-                    out[4 + j] += amplitudes[j % 2] * chirp(t, f0, f1, self.duration);
-                }
-                // Rotor pitch pair cancelling the shoulder's reaction torque on the base
-                // (pitch row of Ω: [−l, 0, l, 0]), so the base does not tumble.
-                if out.len() > 4 {
-                    let d = amplitudes[0] * chirp(t, bands[0].0, bands[0].1, self.duration)
-                        / (2.0 * self.rotor_arm);
-                    out[0] -= d;
-                    out[2] += d;
+                for (j, a) in self.joint_amplitudes.iter().enumerate() {
+                    let (f0, f1) = BANDS[j % BANDS.len()];
+                    let tau = a * chirp(t, f0, f1, self.duration);
+                    out[rotors + j] += tau;
+                    if j == 0 {
+                        // The first joint reacts on the base with −τ about its axis: the
+                        // rotors add the opposite couple, so the base does not tumble.
+                        for (o, c) in out.iter_mut().zip(&self.couple_first_joint) {
+                            *o += tau * c;
+                        }
+                    }
                 }
             }
             Excitation::YawManoeuvre => {
-                let d = 3.0 * (TAU * 0.3 * t).sin();
-                let roll = 0.03 * (TAU * 0.9 * t).sin();
-                out[0] += d;
-                out[1] -= d + roll;
-                out[2] += d;
-                out[3] -= d - roll;
+                let yaw = self.thrust_amplitude * (TAU * 0.3 * t).sin();
+                let roll = self.roll_amplitude * (TAU * 0.9 * t).sin();
+                for i in 0..rotors {
+                    out[i] += yaw * self.couple_yaw[i] + roll * self.couple_roll[i];
+                }
             }
         }
     }
 }
 
-/// The three standard profiles for `vehicle`.
-pub fn standard_profiles(vehicle: &Vehicle, model: &Model) -> Result<Vec<InputProfile>, TrimError> {
-    let n = vehicle.n_joints();
+/// Why the profiles could not be generated for a vehicle.
+#[derive(Debug, thiserror::Error)]
+pub enum ProfileError {
+    #[error(transparent)]
+    Trim(#[from] TrimError),
+    #[error("the profiles' stabilizing feedback: {0}")]
+    Linearize(#[from] LinearizeError),
+    #[error("the profiles' stabilizing feedback: {0}")]
+    Riccati(#[from] RiccatiError),
+}
+
+/// State weights of the stabilizing feedback, per unit of the state (Bryson): the base's
+/// tilt and position held, yaw and the joints nearly free.
+fn feedback_weights(model: &Model) -> Vec<f64> {
+    let layout = model.layout();
+    let mut q = vec![0.0; layout.nx()];
+    for i in 0..layout.nx() {
+        q[i] = if layout.joints().any(|j| j == i) || layout.joint_rates().any(|j| j == i) {
+            1e-4
+        } else if i == layout.yaw() || layout.attitude_rate().nth(2) == Some(i) {
+            1e-3
+        } else if layout.attitude().any(|j| j == i) {
+            100.0
+        } else {
+            1.0
+        };
+    }
+    q
+}
+
+/// The stabilizing feedback of a profile starting at (x*, F*): the rotor rows of a
+/// discrete LQR at [`FEEDBACK_STEP`] with [`feedback_weights`] (the joint torques priced out).
+fn stabilizing_feedback(
+    model: &Model,
+    x_star: &[f64],
+    f_star: &[f64],
+) -> Result<DMatrix<f64>, ProfileError> {
+    let layout = model.layout();
+    let (nu, rotors) = (layout.nu(), crate::vehicle::ROTORS);
+    let lin = linearize(model, x_star, f_star)?;
+    let d = discretize(&lin.a, &lin.b, FEEDBACK_STEP)?;
+    let q = DMatrix::from_diagonal(&DVector::from_vec(feedback_weights(model)));
+    let r = DMatrix::from_diagonal(&DVector::from_fn(
+        nu,
+        |i, _| {
+            if i < rotors {
+                1.0
+            } else {
+                1e6
+            }
+        },
+    ));
+    let k = solve_dare(&d.a, &d.b, &q, &r)?.k;
+    let mut feedback = DMatrix::zeros(nu, layout.nx());
+    feedback.rows_mut(0, rotors).copy_from(&k.rows(0, rotors));
+    let mut data = model.data::<f64>();
+    let b = model.mass_matrix(&x_star[..layout.nq()], &mut data);
+    for (j, (q, rate)) in layout.joints().zip(layout.joint_rates()).enumerate() {
+        let (f0, f1) = BANDS[j % BANDS.len()];
+        feedback[(rotors + j, rate)] = 2.0 * 0.3 * b[(q, q)] * TAU * 0.5 * (f0 + f1);
+    }
+    Ok(feedback)
+}
+
+/// Rotor thrusts of the moment couple `moment` (base frame, N·m) with no net thrust, from
+/// the rotor mixer; zero if the mixer is singular.
+fn couple(model: &Model, moment: Vector3<f64>) -> [f64; 4] {
+    model
+        .rotor_mixer()
+        .try_inverse()
+        .map(|m| {
+            let t = m * Vector4::new(0.0, moment.x, moment.y, moment.z);
+            [t[0], t[1], t[2], t[3]]
+        })
+        .unwrap_or([0.0; 4])
+}
+
+/// The pattern of `c` scaled to a largest entry of one (N per N of amplitude).
+fn unit_pattern(c: [f64; 4]) -> [f64; 4] {
+    let m = c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if m > 0.0 {
+        c.map(|v| v / m)
+    } else {
+        c
+    }
+}
+
+/// The three standard profiles, generated for `vehicle` on its reference `model` (see the
+/// module documentation).
+pub fn standard_profiles(
+    vehicle: &Vehicle,
+    model: &Model,
+) -> Result<Vec<InputProfile>, ProfileError> {
     let limits = InputLimits::from_vehicle(vehicle);
-    let pose = |values: &[f64]| -> Vec<f64> { (0..n).map(|j| values[j % values.len()]).collect() };
+    let hover = vehicle.hover_thrust_per_rotor(model.gravity());
+    // Each joint's pose, kept a tenth of its range inside its limits.
+    let pose = |values: &[f64]| -> Vec<f64> {
+        vehicle
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(j, joint)| {
+                let (lo, hi) = (joint.limits.lower, joint.limits.upper);
+                let margin = 0.1 * (hi - lo);
+                values[j % values.len()].clamp(lo + margin, hi - margin)
+            })
+            .collect()
+    };
+    let first_axis = vehicle
+        .joints
+        .first()
+        .map(|j| j.origin.rotation * j.axis)
+        .unwrap_or_else(Vector3::z);
+    let couple_first_joint = couple(model, first_axis);
+    let couple_yaw = unit_pattern(couple(model, Vector3::z()));
+    let couple_roll = unit_pattern(couple(model, Vector3::x()));
     let make = |name: &str,
                 excitation,
                 p: [f64; 3],
                 psi: f64,
                 q: Vec<f64>|
-     -> Result<InputProfile, TrimError> {
+     -> Result<InputProfile, ProfileError> {
         let trim = static_trim(model, &limits, p, psi, &q)?;
+        // Joint inertias at the pose (the mass matrix's joint diagonal).
+        let layout = model.layout();
+        let mut d = model.data::<f64>();
+        let b = model.mass_matrix(&trim.state[..layout.nq()], &mut d);
+        let joint_amplitudes = vehicle
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(j, joint)| {
+                let (f0, f1) = BANDS[j % BANDS.len()];
+                let w = TAU * 0.5 * (f0 + f1);
+                let row = layout.joints().nth(j).unwrap_or(0);
+                (b[(row, row)] * SWING * w * w).min(0.5 * joint.limits.effort)
+            })
+            .collect();
+        let feedback = stabilizing_feedback(model, &trim.state, &trim.inputs)?;
         Ok(InputProfile {
             name: name.into(),
             excitation,
             initial_state: trim.state,
             trim_inputs: trim.inputs,
             duration: 5.0,
-            rotor_arm: vehicle.rotors[0].position.x.abs().max(1e-3),
+            feedback,
+            thrust_amplitude: match excitation {
+                Excitation::YawManoeuvre => 0.26 * hover,
+                _ => 0.007 * hover,
+            },
+            roll_amplitude: 0.0026 * hover,
+            joint_amplitudes,
+            couple_first_joint,
+            couple_yaw,
+            couple_roll,
         })
     };
     Ok(vec![
@@ -121,4 +308,41 @@ pub fn standard_profiles(vehicle: &Vehicle, model: &Model) -> Result<Vec<InputPr
             pose(&[0.3, std::f64::consts::FRAC_PI_2]),
         )?,
     ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vehicle::load_urdf;
+
+    fn paper() -> Vehicle {
+        load_urdf(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf")).unwrap()
+    }
+
+    /// The generated couples are pure moments: no net thrust, the moment asked for.
+    #[test]
+    fn the_couples_are_pure_moments() {
+        let v = paper();
+        let model = Model::new(&v, 9.81);
+        let mixer = model.rotor_mixer();
+        let c = couple(&model, Vector3::new(0.0, 1.0, 0.0));
+        let w = mixer * Vector4::from(c);
+        assert!((w - Vector4::new(0.0, 0.0, 1.0, 0.0)).amax() < 1e-12, "{w}");
+        // The paper vehicle's yaw couple alternates with the spins.
+        let yaw = unit_pattern(couple(&model, Vector3::z()));
+        assert!(yaw.iter().all(|t| (t.abs() - 1.0).abs() < 1e-9), "{yaw:?}");
+    }
+
+    /// For the paper vehicle the generated chirp torques are the hand-tuned ones within 15 %
+    /// (0.15 and 0.03 N·m).
+    #[test]
+    fn the_chirp_torques_scale_with_each_joints_inertia() {
+        let v = paper();
+        let p = standard_profiles(&v, &Model::new(&v, 9.81)).unwrap();
+        let a = &p[1].joint_amplitudes;
+        assert!(
+            (a[0] / 0.15 - 1.0).abs() < 0.15 && (a[1] / 0.03 - 1.0).abs() < 0.15,
+            "{a:?}"
+        );
+    }
 }

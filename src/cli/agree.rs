@@ -52,7 +52,26 @@ pub(super) fn agree(
             "the model does not agree with the engine: {}",
             mismatch_summary(&check)
         ))),
+        Verdict::Inconclusive => Err(Failure::Validation(format!(
+            "the agreement is inconclusive: {}",
+            inconclusive_summary(&check)
+        ))),
     }
+}
+
+/// Why the inconclusive profiles are, one clause per profile.
+pub fn inconclusive_summary(check: &AgreementCheck) -> String {
+    check
+        .trajectories
+        .profiles
+        .iter()
+        .filter_map(|p| {
+            p.inconclusive
+                .as_ref()
+                .map(|why| format!("{}: {why}", p.profile))
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 fn mismatch_summary(check: &AgreementCheck) -> String {
@@ -98,6 +117,9 @@ pub fn table(check: &AgreementCheck) -> String {
         if let Some(f) = &prof.failure {
             let _ = writeln!(s, "  model run failed: {f}");
         }
+        if let Some(why) = &prof.inconclusive {
+            let _ = writeln!(s, "  inconclusive: {why}");
+        }
         let mut header = format!("  {:<7} {:<6}", "channel", "unit");
         for dt in &prof.engine_steps {
             let _ = write!(header, " {:>11}", format!("D({dt:.3e})"));
@@ -131,6 +153,7 @@ pub fn table(check: &AgreementCheck) -> String {
         match check.verdict {
             Verdict::Agree => "agree",
             Verdict::Mismatch => "mismatch",
+            Verdict::Inconclusive => "inconclusive",
         }
     );
     s

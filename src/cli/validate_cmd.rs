@@ -163,13 +163,25 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
         name: "model agreement".into(),
         passed: agreement.verdict == Verdict::Agree,
         summary: format!(
-            "{:?}: B to {:.1e}, ξ̈ to {:.1e}; {} profiles, worst |D(dt→0)| at {:.2}× its tolerance{}",
+            "{:?}: B to {:.1e}, ξ̈ to {:.1e}; {} profiles, worst |D(dt→0)| at {:.2}× its tolerance{}{}",
             agreement.verdict,
             agreement.per_term.mass_matrix_max_relative,
             agreement.per_term.acceleration_max_relative,
             agreement.trajectories.profiles.len(),
             worst_d0,
-            if agreement.trajectories.mismatched_channels.is_empty() { String::new() } else { format!("; mismatched: {}", agreement.trajectories.mismatched_channels.join(", ")) }
+            if agreement.trajectories.mismatched_channels.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; mismatched: {}",
+                    agreement.trajectories.mismatched_channels.join(", ")
+                )
+            },
+            if agreement.verdict == Verdict::Inconclusive {
+                format!("; {}", super::agree::inconclusive_summary(&agreement))
+            } else {
+                String::new()
+            }
         ),
     });
     if let Some(b) = &bar {
