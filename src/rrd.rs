@@ -177,46 +177,34 @@ impl Recording {
         }
     }
 
-    /// Sends the default layout of an experiment recording (a blueprint): the 3D world on the
-    /// left; on the right, tabs of time series (state, estimation error, inputs, clearance and
-    /// NIS, engine versus model) above the event log.
-    pub fn send_default_blueprint(&self) -> Result<(), RecordError> {
-        use rerun::blueprint::{
-            Blueprint, BlueprintActivation, Horizontal, Spatial3DView, Tabs, TextLogView,
-            TimeSeriesView, Vertical,
-        };
-        let plots = Tabs::new([
-            TimeSeriesView::new("state")
-                .with_origin("/plots/state")
-                .into(),
-            TimeSeriesView::new("estimation error ±3σ")
-                .with_origin("/plots/estimation_error")
-                .into(),
-            TimeSeriesView::new("inputs and limits")
-                .with_origin("/plots/inputs")
-                .into(),
-            TimeSeriesView::new("clearance")
-                .with_origin("/plots/clearance")
-                .into(),
-            TimeSeriesView::new("NIS").with_origin("/plots/nis").into(),
-            TimeSeriesView::new("engine − model")
-                .with_origin("/plots/engine_vs_model")
-                .into(),
-        ]);
-        let right = Vertical::new([
-            plots.into(),
-            TextLogView::new("events").with_origin("/events").into(),
-        ]);
-        let root = Horizontal::new([
-            Spatial3DView::new("world").with_origin("/world").into(),
-            right.into(),
-        ]);
-        Blueprint::new(root)
-            .send(&self.stream, BlueprintActivation::default())
-            .map_err(|e| RecordError::Create {
-                path: self.destination.clone(),
-                reason: format!("blueprint: {e}"),
-            })
+    /// Sends `blueprint` as the recording's default layout (made active when the file is
+    /// opened).
+    pub fn send_blueprint(&self, blueprint: &Blueprint) -> Result<(), RecordError> {
+        blueprint::send(&self.stream, blueprint).map_err(|reason| RecordError::Create {
+            path: self.destination.clone(),
+            reason: format!("blueprint: {reason}"),
+        })
+    }
+
+    /// Styles the time series at `entity` (static): its legend name, colour and line width
+    /// (UI points).
+    pub fn log_series_style(&self, entity: &str, name: &str, rgba: [u8; 4], width: f32) {
+        let _ = self.stream.log_static(
+            entity.to_string(),
+            &rerun::SeriesLines::new()
+                .with_names([name.to_string()])
+                .with_colors([color(&rgba)])
+                .with_widths([width]),
+        );
+    }
+
+    /// Declares `entity` a right-handed world with Z up (static), so that 3D views start
+    /// upright.
+    pub fn log_z_up(&self, entity: &str) {
+        let _ = self.stream.log_static(
+            entity.to_string(),
+            &rerun::ViewCoordinates::RIGHT_HAND_Z_UP(),
+        );
     }
 
     /// Logs a 3D polyline (e.g. a trail) at the current time, replacing the previous one.
@@ -277,37 +265,47 @@ impl Recording {
         );
     }
 
-    /// A blueprint of one 2D view per origin in `views` (tabs) beside a 3D view of `world`.
-    pub fn send_plot_blueprint(
+    /// Logs 2D polylines (axes, ticks, curves in a plot plane), static, `width` in scene
+    /// units.
+    pub fn log_line_strips_2d(
         &self,
-        world: &str,
-        views: &[(String, String)],
-    ) -> Result<(), RecordError> {
-        use rerun::blueprint::{
-            Blueprint, BlueprintActivation, Horizontal, Spatial2DView, Spatial3DView, Tabs,
-        };
-        let tabs = Tabs::new(
-            views
-                .iter()
-                .map(|(name, origin)| {
-                    Spatial2DView::new(name.clone())
-                        .with_origin(origin.clone())
-                        .into()
-                })
-                .collect::<Vec<_>>(),
+        entity: &str,
+        strips: &[Vec<[f64; 2]>],
+        rgba: [u8; 4],
+        width: f32,
+    ) {
+        let strips: Vec<Vec<[f32; 2]>> = strips
+            .iter()
+            .map(|s| s.iter().map(|p| [p[0] as f32, p[1] as f32]).collect())
+            .collect();
+        let _ = self.stream.log_static(
+            entity.to_string(),
+            &rerun::LineStrips2D::new(strips)
+                .with_colors([color(&rgba)])
+                .with_radii([width / 2.0]),
         );
-        let root = Horizontal::new([
-            tabs.into(),
-            Spatial3DView::new("initial positions")
-                .with_origin(world.to_string())
-                .into(),
-        ]);
-        Blueprint::new(root)
-            .send(&self.stream, BlueprintActivation::default())
-            .map_err(|e| RecordError::Create {
-                path: self.destination.clone(),
-                reason: format!("blueprint: {e}"),
-            })
+    }
+
+    /// Logs text labels at 2D positions (static), always shown.
+    pub fn log_labels_2d(
+        &self,
+        entity: &str,
+        positions: &[[f64; 2]],
+        labels: &[String],
+        rgba: [u8; 4],
+    ) {
+        let pts: Vec<[f32; 2]> = positions
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32])
+            .collect();
+        let _ = self.stream.log_static(
+            entity.to_string(),
+            &rerun::Points2D::new(pts)
+                .with_labels(labels.iter().cloned())
+                .with_show_labels(true)
+                .with_colors([color(&rgba)])
+                .with_radii([0.0f32]),
+        );
     }
 
     /// Logs one scalar sample of a time series at the current time.
@@ -396,4 +394,293 @@ pub fn read_recording(path: &Path) -> Result<RecordingContents, RecordError> {
         }
     }
     Ok(out)
+}
+
+/// Where a time series view puts its legend.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Corner {
+    LeftTop,
+    RightTop,
+    LeftBottom,
+    RightBottom,
+}
+
+/// What a view of a blueprint draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ViewKind {
+    /// Scalars against the timeline.
+    TimeSeries,
+    /// A 2D scene (y down).
+    Spatial2D,
+    /// A 3D scene.
+    Spatial3D,
+    /// Text events.
+    TextLog,
+    /// One text document.
+    TextDocument,
+}
+
+/// One view of a blueprint: its kind, title, origin entity and options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct View {
+    pub kind: ViewKind,
+    /// The view's title (units belong here, e.g. "position [m]").
+    pub name: String,
+    /// The entity the view is anchored at; it shows everything below it.
+    pub origin: String,
+    /// Time series: where the legend goes (`None`: no legend).
+    pub legend: Option<Corner>,
+    /// 3D: the camera's position and the point it looks at (world frame, Z up).
+    pub eye: Option<([f64; 3], [f64; 3])>,
+    /// 2D: the scene rectangle shown at first, [x_min, x_max, y_min, y_max].
+    pub bounds: Option<[f64; 4]>,
+}
+
+impl View {
+    pub fn new(kind: ViewKind, name: impl Into<String>, origin: impl Into<String>) -> Self {
+        Self {
+            kind,
+            name: name.into(),
+            origin: origin.into(),
+            legend: Some(Corner::LeftTop),
+            eye: None,
+            bounds: None,
+        }
+    }
+    pub fn time_series(name: impl Into<String>, origin: impl Into<String>) -> Self {
+        Self::new(ViewKind::TimeSeries, name, origin)
+    }
+    pub fn with_legend(mut self, legend: Option<Corner>) -> Self {
+        self.legend = legend;
+        self
+    }
+    pub fn with_eye(mut self, position: [f64; 3], look_target: [f64; 3]) -> Self {
+        self.eye = Some((position, look_target));
+        self
+    }
+    pub fn with_bounds(mut self, bounds: [f64; 4]) -> Self {
+        self.bounds = Some(bounds);
+        self
+    }
+}
+
+/// A layout of views: containers nest views and other containers.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Layout {
+    View(View),
+    /// Left to right, with the relative widths (empty: equal).
+    Horizontal(Vec<Layout>, Vec<f32>),
+    /// Top to bottom, with the relative heights (empty: equal).
+    Vertical(Vec<Layout>, Vec<f32>),
+    /// A grid of this many columns, filled row by row.
+    Grid(u32, Vec<Layout>),
+    /// Tabs, the first one shown.
+    Tabs(Vec<Layout>),
+}
+
+impl From<View> for Layout {
+    fn from(v: View) -> Self {
+        Layout::View(v)
+    }
+}
+
+/// A recording's default layout: the views, the timeline shown, and whether the viewer's side
+/// panels (blueprint tree, selection) start collapsed to leave the room to the views.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Blueprint {
+    pub root: Layout,
+    /// The timeline the time panel starts on (`None`: the time panel is hidden, for
+    /// recordings without time).
+    pub timeline: Option<String>,
+    pub collapse_side_panels: bool,
+}
+
+/// Writes a blueprint with rerun's blueprint archetypes (the same entities the SDK's
+/// `rerun::blueprint` builder writes, plus the view properties it does not expose: legend
+/// corner, 3D eye, 2D bounds).
+mod blueprint {
+    use super::{Blueprint, Corner, Layout, View, ViewKind};
+    use rerun::external::re_log_types::{BlueprintActivationCommand, LogMsg};
+    use rerun::external::re_sdk_types::blueprint::archetypes as bp;
+    use rerun::external::re_sdk_types::blueprint::components as bpc;
+    use rerun::external::re_sdk_types::datatypes;
+    use rerun::external::uuid::Uuid;
+
+    type Stream = rerun::RecordingStream;
+
+    fn path_of(layout: &Layout, id: Uuid) -> String {
+        match layout {
+            Layout::View(_) => format!("view/{id}"),
+            _ => format!("container/{id}"),
+        }
+    }
+
+    fn log_view(rec: &Stream, view: &View, id: Uuid) -> Result<(), String> {
+        let e = |err: rerun::RecordingStreamError| err.to_string();
+        let base = format!("view/{id}");
+        let class = match view.kind {
+            ViewKind::TimeSeries => "TimeSeries",
+            ViewKind::Spatial2D => "2D",
+            ViewKind::Spatial3D => "3D",
+            ViewKind::TextLog => "TextLog",
+            ViewKind::TextDocument => "TextDocument",
+        };
+        rec.log(
+            format!("{base}/ViewContents"),
+            &bp::ViewContents::new([bpc::QueryExpression("$origin/**".into())]),
+        )
+        .map_err(e)?;
+        rec.log(
+            base.clone(),
+            &bp::ViewBlueprint::new(bpc::ViewClass(class.into()))
+                .with_display_name(view.name.clone())
+                .with_space_origin(view.origin.clone()),
+        )
+        .map_err(e)?;
+        if view.kind == ViewKind::TimeSeries {
+            let legend = match view.legend {
+                None => bp::PlotLegend::new().with_visible(false),
+                Some(c) => bp::PlotLegend::new()
+                    .with_visible(true)
+                    .with_corner(match c {
+                        Corner::LeftTop => bpc::Corner2D::LeftTop,
+                        Corner::RightTop => bpc::Corner2D::RightTop,
+                        Corner::LeftBottom => bpc::Corner2D::LeftBottom,
+                        Corner::RightBottom => bpc::Corner2D::RightBottom,
+                    }),
+            };
+            rec.log(format!("{base}/PlotLegend"), &legend).map_err(e)?;
+            // Every plot shows the same stretch of time: zooming one zooms them all.
+            rec.log(
+                format!("{base}/TimeAxis"),
+                &bp::TimeAxis::new().with_link(bpc::LinkAxis::LinkToGlobal),
+            )
+            .map_err(e)?;
+        }
+        if let Some((position, target)) = view.eye {
+            let p = |v: [f64; 3]| [v[0] as f32, v[1] as f32, v[2] as f32];
+            rec.log(
+                format!("{base}/EyeControls3D"),
+                &bp::EyeControls3D::new()
+                    .with_kind(bpc::Eye3DKind::Orbital)
+                    .with_position(p(position))
+                    .with_look_target(p(target))
+                    .with_eye_up([0.0f32, 0.0, 1.0]),
+            )
+            .map_err(e)?;
+        }
+        if let Some([x0, x1, y0, y1]) = view.bounds {
+            rec.log(
+                format!("{base}/VisualBounds2D"),
+                &bp::VisualBounds2D::new(bpc::VisualBounds2D(datatypes::Range2D {
+                    x_range: datatypes::Range1D([x0, x1]),
+                    y_range: datatypes::Range1D([y0, y1]),
+                })),
+            )
+            .map_err(e)?;
+        }
+        Ok(())
+    }
+
+    /// Logs `layout` (children first) and returns its blueprint path.
+    fn log_layout(rec: &Stream, layout: &Layout) -> Result<String, String> {
+        let id = Uuid::new_v4();
+        let (kind, children, shares, columns) = match layout {
+            Layout::View(view) => {
+                log_view(rec, view, id)?;
+                return Ok(path_of(layout, id));
+            }
+            Layout::Horizontal(c, s) => (bpc::ContainerKind::Horizontal, c, s.as_slice(), None),
+            Layout::Vertical(c, s) => (bpc::ContainerKind::Vertical, c, s.as_slice(), None),
+            Layout::Grid(n, c) => (bpc::ContainerKind::Grid, c, &[][..], Some(*n)),
+            Layout::Tabs(c) => (bpc::ContainerKind::Tabs, c, &[][..], None),
+        };
+        let paths = children
+            .iter()
+            .map(|c| log_layout(rec, c))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut arch = bp::ContainerBlueprint::new(kind).with_contents(
+            paths
+                .iter()
+                .map(|p| bpc::IncludedContent(p.as_str().into())),
+        );
+        if !shares.is_empty() {
+            let shares = shares.iter().map(|s| bpc::ColumnShare((*s).into()));
+            arch = match kind {
+                bpc::ContainerKind::Vertical => {
+                    arch.with_row_shares(shares.map(|s| bpc::RowShare(s.0)).collect::<Vec<_>>())
+                }
+                _ => arch.with_col_shares(shares.collect::<Vec<_>>()),
+            };
+        }
+        if let Some(n) = columns {
+            arch = arch.with_grid_columns(bpc::GridColumns(n.into()));
+        }
+        if let (bpc::ContainerKind::Tabs, Some(first)) = (kind, paths.first()) {
+            arch = arch.with_active_tab(bpc::ActiveTab(first.as_str().into()));
+        }
+        let path = path_of(layout, id);
+        rec.log(path.clone(), &arch).map_err(|e| e.to_string())?;
+        Ok(path)
+    }
+
+    pub(super) fn send(stream: &Stream, blueprint: &Blueprint) -> Result<(), String> {
+        let app = stream
+            .store_info()
+            .map(|info| info.application_id().clone())
+            .ok_or("the recording has no store info")?;
+        let (rec, storage) = rerun::RecordingStreamBuilder::new(app)
+            .blueprint()
+            .memory()
+            .map_err(|e| e.to_string())?;
+        // The viewer recognizes blueprint data by this timeline.
+        rec.set_time_sequence("blueprint", 0);
+        let root = log_layout(&rec, &blueprint.root)?;
+        let root_id = root
+            .strip_prefix("container/")
+            .and_then(|id| Uuid::parse_str(id).ok())
+            .ok_or("the root of a blueprint must be a container")?;
+        rec.log(
+            "viewport",
+            &bp::ViewportBlueprint::new()
+                .with_root_container(bpc::RootContainer(root_id.into()))
+                .with_auto_layout(false)
+                .with_auto_views(false),
+        )
+        .map_err(|e| e.to_string())?;
+        let side = if blueprint.collapse_side_panels {
+            bpc::PanelState::Collapsed
+        } else {
+            bpc::PanelState::Expanded
+        };
+        for panel in ["blueprint_panel", "selection_panel"] {
+            rec.log(panel, &bp::PanelBlueprint::new().with_state(side))
+                .map_err(|e| e.to_string())?;
+        }
+        let time_panel = match &blueprint.timeline {
+            Some(t) => bp::TimePanelBlueprint::new()
+                .with_state(bpc::PanelState::Collapsed)
+                .with_timeline(bpc::TimelineName(t.as_str().into())),
+            None => bp::TimePanelBlueprint::new().with_state(bpc::PanelState::Hidden),
+        };
+        rec.log("time_panel", &time_panel)
+            .map_err(|e| e.to_string())?;
+        let msgs: Vec<LogMsg> = storage.take();
+        let blueprint_id = msgs
+            .iter()
+            .find_map(|m| match m {
+                LogMsg::SetStoreInfo(info) => Some(info.info.store_id.clone()),
+                _ => None,
+            })
+            .ok_or("the blueprint stream wrote no store info")?;
+        stream.send_blueprint(
+            msgs,
+            BlueprintActivationCommand {
+                blueprint_id,
+                make_active: true,
+                make_default: true,
+            },
+        );
+        Ok(())
+    }
 }

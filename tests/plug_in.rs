@@ -135,7 +135,11 @@ fn a_user_controller_flies_the_paper_case_with_criteria_metrics_and_a_recording(
     let path = dir.path().join("user.rrd");
     let written = muav_validate::run_recording::record_run(&exp, &out, &path, 5).unwrap();
     let contents = muav_validate::rrd::read_recording(&written).unwrap();
-    for entity in ["/world/engine/base_link", "/plots/state/X/truth", "/events"] {
+    for entity in [
+        "/world/engine/base_link",
+        "/plots/position/X/truth",
+        "/events",
+    ] {
         assert!(contents.entity_paths.contains(entity), "{entity} missing");
     }
     assert!(
