@@ -156,6 +156,7 @@ impl ClearanceModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::state::StateLayout;
     use crate::vehicle::load_urdf;
 
     fn model() -> ClearanceModel {
@@ -166,10 +167,10 @@ mod tests {
     }
 
     fn state(z: f64, q: [f64; 2]) -> Vec<f64> {
-        let mut x = vec![0.0; 16];
-        x[2] = z;
-        x[6] = q[0];
-        x[7] = q[1];
+        let l = StateLayout::new(q.len());
+        let mut x = vec![0.0; l.nx()];
+        x[l.position()].copy_from_slice(&[0.0, 0.0, z]);
+        x[l.joints()].copy_from_slice(&q);
         x
     }
 

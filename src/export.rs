@@ -43,13 +43,16 @@ pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io
             }));
         }
         header.extend((0..layout.nx()).map(|i| col("reference", i)));
-        header.extend(
-            limits
-                .names
-                .iter()
-                .enumerate()
-                .map(|(j, n)| format!("input_{n} [{}]", if j < 4 { "N" } else { "N m" })),
-        );
+        header.extend(limits.names.iter().enumerate().map(|(j, n)| {
+            format!(
+                "input_{n} [{}]",
+                if j < layout.joint_input(0) {
+                    "N"
+                } else {
+                    "N m"
+                }
+            )
+        }));
         for m in &sensors {
             header.extend(
                 m.channels

@@ -94,7 +94,7 @@ impl ReferenceSchedule {
             let (a, b) = (&self.waypoints[k], &self.waypoints[k + 1]);
             let span = b.time - a.time;
             let v = layout.linear_velocity();
-            for (i, o) in v.zip(0..3) {
+            for (o, i) in v.enumerate() {
                 out[i] = (b.pose.position[o] - a.pose.position[o]) / span;
             }
             out[layout.yaw_rate()] = (b.pose.yaw - a.pose.yaw) / span;
@@ -156,13 +156,13 @@ mod tests {
             interpolation: Interpolation::Linear,
         };
         let x = s.setpoint(&l, 1.0);
-        assert_eq!(x[0], 0.5);
+        assert_eq!(x[l.position().start], 0.5);
         assert_eq!(x[l.yaw()], 0.25);
         assert_eq!(x[l.linear_velocity().start], 0.5);
         assert_eq!(x[l.yaw_rate()], 0.25);
         assert_eq!(x[l.joint_rates().start + 1], -0.2);
         let end = s.setpoint(&l, 3.0);
-        assert_eq!(end[0], 1.0);
+        assert_eq!(end[l.position().start], 1.0);
         assert!(l.velocities().all(|i| end[i] == 0.0));
         assert!(l.tilt().into_iter().all(|i| end[i] == 0.0));
     }

@@ -217,9 +217,10 @@ pub fn file_augmentation(
 /// trades off against a tilt (and the base and joint torques that hold the tilted pose), so
 /// whichever comes later is the one left out: here the force, which an accelerometer sees.
 pub fn preferred_disturbance_order(layout: &crate::state::StateLayout) -> Vec<usize> {
-    let mut order = vec![2];
+    let [x, y, z] = layout.position_axes();
+    let mut order = vec![z];
     order.extend(layout.joints());
-    order.extend([5, 3, 4, 0, 1]);
+    order.extend([layout.yaw(), layout.roll(), layout.pitch(), x, y]);
     order
 }
 

@@ -41,6 +41,12 @@ impl StateLayout {
     pub fn new(n_joints: usize) -> Self {
         Self { n_joints }
     }
+    /// The layout with `nq` = 6 + n generalized coordinates, for code handed only a length
+    /// (a state of length nx has `from_nq(nx / 2)`). `nq` must be at least 6.
+    pub fn from_nq(nq: usize) -> Self {
+        debug_assert!(nq >= 6, "a state has at least the base's 6 coordinates");
+        Self::new(nq.wrapping_sub(6))
+    }
     /// Generalized coordinates: 6 + n.
     pub fn nq(&self) -> usize {
         6 + self.n_joints
@@ -69,6 +75,14 @@ impl StateLayout {
     pub fn coordinates(&self) -> Range<usize> {
         0..self.nq()
     }
+    /// The base's six pose coordinates, position then attitude (0..6); the joints follow.
+    pub fn base(&self) -> Range<usize> {
+        self.position().start..self.attitude().end
+    }
+    /// Attitude and joints (3..nq): the coordinates that rotate bodies, all but the position.
+    pub fn rotational(&self) -> Range<usize> {
+        self.attitude().start..self.nq()
+    }
     pub fn velocities(&self) -> Range<usize> {
         self.nq()..self.nx()
     }
@@ -80,6 +94,10 @@ impl StateLayout {
     }
     pub fn joint_rates(&self) -> Range<usize> {
         self.nq() + 6..self.nx()
+    }
+    /// Indices of the position coordinates X, Y, Z, one per Cartesian axis.
+    pub fn position_axes(&self) -> [usize; 3] {
+        [0, 1, 2]
     }
     /// Index of the roll angle φ.
     pub fn roll(&self) -> usize {
@@ -177,6 +195,9 @@ mod tests {
         assert_eq!((l.nq(), l.nx(), l.nu()), (8, 16, 6));
         assert_eq!(l.joints(), 6..8);
         assert_eq!(l.joint_rates(), 14..16);
+        assert_eq!((l.base(), l.rotational()), (0..6, 3..8));
+        assert_eq!(StateLayout::from_nq(8), l);
+        assert!(l.position().eq(l.position_axes()));
         assert_eq!(l.channel_name(7), "q2");
         assert_eq!(l.channel_name(13), "dpsi");
         assert_eq!(l.channel_unit(8), "m/s");

@@ -3,18 +3,25 @@
 
 use crate::model::Model;
 use crate::plant::{EnginePlant, PlantConfig, PlantError};
+use crate::state::StateLayout;
 use crate::vehicle::Vehicle;
 use rand::{rngs::StdRng, Rng, SeedableRng};
 
 /// A seeded random state away from the Euler singularity (|θ| ≤ 1.2 rad), positions within
 /// ±2 m of (5, 5, 5), angles within ±3 rad, rates within ±2.
 pub fn random_state(rng: &mut StdRng, nq: usize) -> Vec<f64> {
-    (0..2 * nq)
-        .map(|i| match i {
-            0..=2 => 5.0 + rng.random_range(-2.0..2.0),
-            4 => rng.random_range(-1.2..1.2),
-            i if i < nq => rng.random_range(-3.0..3.0),
-            _ => rng.random_range(-2.0..2.0),
+    let l = StateLayout::from_nq(nq);
+    (0..l.nx())
+        .map(|i| {
+            if l.position().contains(&i) {
+                5.0 + rng.random_range(-2.0..2.0)
+            } else if i == l.pitch() {
+                rng.random_range(-1.2..1.2)
+            } else if i < nq {
+                rng.random_range(-3.0..3.0)
+            } else {
+                rng.random_range(-2.0..2.0)
+            }
         })
         .collect()
 }
@@ -33,7 +40,7 @@ pub fn mass_matrix_discrepancy(
     let mut worst = 0.0f64;
     for _ in 0..count {
         let x = random_state(&mut rng, nq);
-        let b_model = model.mass_matrix(&x[..nq], &mut data);
+        let b_model = model.mass_matrix(&x[model.layout().coordinates()], &mut data);
         let b_engine = plant.mass_matrix_in_paper_coordinates(&x)?;
         worst = worst.max((&b_model - &b_engine).norm() / b_model.norm());
     }
@@ -70,14 +77,14 @@ pub fn acceleration_discrepancy(
         let x0 = plant.state();
         plant.step(u)?;
         let x1 = plant.state();
-        Ok((nq..2 * nq).map(|i| (x1[i] - x0[i]) / h).collect())
+        Ok(layout.velocities().map(|i| (x1[i] - x0[i]) / h).collect())
     };
     let mut worst = 0.0f64;
     for _ in 0..count {
         let x = random_state(&mut rng, nq);
         let u: Vec<f64> = (0..nu)
             .map(|i| {
-                if i < 4 {
+                if i < layout.joint_input(0) {
                     rng.random_range(5.0..18.0)
                 } else {
                     rng.random_range(-0.5..0.5)

@@ -461,11 +461,16 @@ impl CampaignSpec {
         let deg = 1f64.to_radians();
         let mut offset_range = vec![0.0; layout.nx()];
         let groups: [OffsetGroup; 6] = [
-            ("offset.position", &raw.offset.position, vec![0, 1, 2], 1.0),
+            (
+                "offset.position",
+                &raw.offset.position,
+                layout.position().collect(),
+                1.0,
+            ),
             (
                 "offset.attitude_deg",
                 &raw.offset.attitude_deg,
-                vec![3, 4, 5],
+                layout.attitude().collect(),
                 deg,
             ),
             (
@@ -508,13 +513,13 @@ impl CampaignSpec {
                 offset_range[i] = v * scale;
             }
         }
-        if offset_range[..3].iter().any(|r| *r >= 500.0) {
+        if offset_range[layout.position()].iter().any(|r| *r >= 500.0) {
             return Err(invalid(
                 "offset.position",
                 "position offsets must stay below 500 m (the divergence bound is 1 km)".into(),
             ));
         }
-        if offset_range[3].max(offset_range[4]) >= 80f64.to_radians() {
+        if offset_range[layout.roll()].max(offset_range[layout.pitch()]) >= 80f64.to_radians() {
             return Err(invalid(
                 "offset.attitude_deg",
                 "roll and pitch offsets must stay below 80° (the divergence bound)".into(),

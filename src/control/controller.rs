@@ -137,11 +137,11 @@ impl LqrController {
     /// Offset-free control: also cancel the estimated disturbance through the input map (see
     /// the module documentation).
     pub fn with_disturbance_cancellation(mut self) -> Self {
-        let nq = self.model.layout().nq();
+        let coordinates = self.model.layout().coordinates();
         self.cancellation = Some(
             self.trims
                 .iter()
-                .map(|t| cancellation_maps(&self.model, &t.state[..nq]))
+                .map(|t| cancellation_maps(&self.model, &t.state[coordinates.clone()]))
                 .collect(),
         );
         self
@@ -199,7 +199,9 @@ impl Controller for LqrController {
         {
             let l = self.model.layout();
             let r = input.reference;
-            let position = [r[0], r[1], r[2]];
+            let position = r[l.position()]
+                .try_into()
+                .expect("three position coordinates");
             let joints: Vec<f64> = l.joints().map(|i| r[i]).collect();
             let trim = static_trim(&self.model, &self.limits, position, r[l.yaw()], &joints)
                 .map_err(|source| ControllerError::Trim { time: t, source })?;
@@ -244,7 +246,12 @@ impl Controller for LqrController {
             }
         }
         let mut saturated = self.limit_rotors(out);
-        for (r, o) in out.iter_mut().enumerate().skip(4) {
+        // The joint torques (the rotor thrusts are limited above).
+        for (r, o) in out
+            .iter_mut()
+            .enumerate()
+            .skip(self.model.layout().joint_input(0))
+        {
             let clipped = o.clamp(self.limits.lower[r], self.limits.upper[r]);
             saturated |= clipped != *o;
             *o = clipped;

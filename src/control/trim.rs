@@ -86,8 +86,10 @@ pub fn static_trim(
             expected: layout.n_joints,
         });
     }
-    let mut xi = vec![p[0], p[1], p[2], 0.0, 0.0, psi];
-    xi.extend_from_slice(q);
+    let mut xi = vec![0.0; layout.nq()];
+    xi[layout.position()].copy_from_slice(&p);
+    xi[layout.yaw()] = psi;
+    xi[layout.joints()].copy_from_slice(q);
     if let Some(i) = xi.iter().position(|v| !v.is_finite()) {
         return Err(TrimError::NonFinite(i));
     }

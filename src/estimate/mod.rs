@@ -347,6 +347,8 @@ pub struct FilterLayout {
     /// Filter state dimension.
     pub n: usize,
     pub augmentation: AugmentationConfig,
+    /// The plant state's layout (the first nx filter states).
+    layout: crate::state::StateLayout,
     components: Vec<f64>,
     zeros: Vec<f64>,
 }
@@ -357,6 +359,7 @@ impl FilterLayout {
             nx: layout.nx(),
             n: layout.nx() + augmentation.len(),
             augmentation: augmentation.clone(),
+            layout: *layout,
             components: vec![0.0; layout.nq()],
             // Room for any sensor's biases that are not estimated (read as zero).
             zeros: vec![0.0; 64],
@@ -367,7 +370,7 @@ impl FilterLayout {
     /// dynamics depends on it) and the sensor biases (random walks the dynamics never see).
     pub fn passive(&self) -> Vec<usize> {
         let bias_start = self.nx + self.augmentation.disturbance.len();
-        (0..3).chain(bias_start..self.n).collect()
+        self.layout.position().chain(bias_start..self.n).collect()
     }
 
     /// The disturbance of filter state `z` in component form into `out`.
@@ -410,7 +413,7 @@ pub fn disturbance_component_name(layout: &crate::state::StateLayout, c: usize) 
     ];
     match BASE.get(c) {
         Some(name) => (*name).to_string(),
-        None if c < layout.nq() => format!("joint_{}", c - 5),
+        None if c < layout.nq() => format!("joint_{}", c - layout.joint(0) + 1),
         None => format!("component_{c}"),
     }
 }
@@ -418,11 +421,11 @@ pub fn disturbance_component_name(layout: &crate::state::StateLayout, c: usize) 
 /// The paper's Q* (section 5): 1e-5 on the three linear velocities, 1e-6 on the attitude and
 /// joint rates, 0 elsewhere.
 pub fn paper_process_noise(nx: usize) -> Vec<f64> {
-    let nq = nx / 2;
+    let l = crate::state::StateLayout::from_nq(nx / 2);
     (0..nx)
         .map(|i| match i {
-            i if i < nq => 0.0,
-            i if i < nq + 3 => 1e-5,
+            i if i < l.nq() => 0.0,
+            i if i < l.linear_velocity().end => 1e-5,
             _ => 1e-6,
         })
         .collect()

@@ -334,6 +334,7 @@ mod tests {
         let v = load_urdf(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf"))
             .unwrap();
         let model = Model::new(&v, 9.81);
+        let nx = model.layout().nx();
         let cfg = EstimatorConfig {
             kind: EstimatorKind::Ukf,
             sqrt: SqrtMethod::Cholesky,
@@ -341,7 +342,7 @@ mod tests {
             beta: 2.0,
             kappa: 0.0,
             simplex_w0: 0.0,
-            process_noise: crate::estimate::paper_process_noise(16),
+            process_noise: crate::estimate::paper_process_noise(nx),
             measurement_noise: vec![crate::sensor::pose::paper_measurement_noise(
                 &model.layout(),
             )],
@@ -351,8 +352,8 @@ mod tests {
         let x = DVector::from_vec(vec![
             0.3, -0.2, 1.5, 0.1, -0.05, 0.4, 0.2, 1.0, 0.5, -0.3, 0.2, 0.3, -0.2, 0.4, 1.0, -0.8,
         ]);
-        let a = DMatrix::from_fn(16, 16, |i, j| (((i * 7 + j * 3) % 11) as f64 - 5.0) * 1e-3);
-        let p = &a * a.transpose() + DMatrix::<f64>::identity(16, 16) * 1e-4;
+        let a = DMatrix::from_fn(nx, nx, |i, j| (((i * 7 + j * 3) % 11) as f64 - 5.0) * 1e-3);
+        let p = &a * a.transpose() + DMatrix::<f64>::identity(nx, nx) * 1e-4;
         let u = [11.0, 12.0, 11.5, 12.2, 0.1, 0.2];
         let mut fast = Ukf::new(&model, &cfg, &[]).unwrap();
         let mut full = Ukf::new(&model, &cfg, &[]).unwrap();

@@ -68,20 +68,20 @@ impl Jacobians {
             *d = Dual64::from_re(v);
         }
         self.a.fill(0.0);
-        for i in 0..nq {
-            self.a[(i, nq + i)] = 1.0;
+        for i in l.coordinates() {
+            self.a[(i, l.rate_of(i))] = 1.0;
         }
-        // Columns 0..3 (position) stay zero; AD for attitude, joints and all velocities.
-        for col in 3..nx {
+        // The position columns stay zero; AD for attitude, joints and all velocities.
+        for col in l.rotational().start..nx {
             self.x[col].eps = 1.0;
             model.derivative(&self.x, &self.u, &mut self.data, &mut self.out)?;
-            for row in nq..nx {
+            for row in l.velocities() {
                 self.a[(row, col)] = self.out[row].eps;
             }
             self.x[col].eps = 0.0;
         }
         model.acceleration_input_jacobian(
-            &x[..nq],
+            &x[l.coordinates()],
             &mut self.data_f64,
             &mut self.g_scratch,
             &mut self.column,

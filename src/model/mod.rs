@@ -31,6 +31,7 @@ use crate::scalar::{c, Scalar};
 use crate::state::StateLayout;
 use crate::vehicle::Vehicle;
 use nalgebra::{DMatrix, Matrix3, Vector3};
+use std::ops::Range;
 
 /// Why a model evaluation failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -169,10 +170,11 @@ impl Model {
             })
             .collect();
         let total_mass: f64 = bodies.iter().map(|b| b.mass).sum();
+        let layout = StateLayout::new(vehicle.n_joints());
         Self {
-            zeros: vec![0.0; 6 + vehicle.n_joints()],
+            zeros: vec![0.0; layout.nq()],
             defects: PlantedDefects::default(),
-            layout: StateLayout::new(vehicle.n_joints()),
+            layout,
             gravity,
             bodies,
             joints,
@@ -212,17 +214,19 @@ impl Model {
     pub fn data<T: Scalar>(&self) -> ModelData<T> {
         let nb = self.bodies.len();
         let nq = self.layout.nq();
+        let position = self.layout.position();
+        let nr = self.layout.rotational().len();
         let z3 = Vector3::zeros();
         // Constant columns (see `kinematics`): translations e_i with J_ω = 0, the rest zero.
         let mut jv = vec![z3; nb * nq];
         let mut jv_origin = vec![z3; nq];
         for k in 0..nb {
-            for i in 0..3 {
-                jv[k * nq + i][i] = T::one();
+            for (axis, i) in position.clone().enumerate() {
+                jv[k * nq + i][axis] = T::one();
             }
         }
-        for (i, v) in jv_origin.iter_mut().enumerate().take(3) {
-            v[i] = T::one();
+        for (axis, i) in position.enumerate() {
+            jv_origin[i][axis] = T::one();
         }
         ModelData {
             nq,
@@ -239,7 +243,7 @@ impl Model {
             jv_origin_next: jv_origin.clone(),
             jv_origin,
             mass_matrix: DMatrix::zeros(nq, nq),
-            schur: DMatrix::zeros(nq - 3, nq - 3),
+            schur: DMatrix::zeros(nr, nr),
         }
     }
 
@@ -251,9 +255,12 @@ impl Model {
     /// o_{j+1} = o_j + r, a_o,{j+1} = a_o,j + α_j × r + ω_j × (ω_j × r).
     /// CoM: d = R_k c_k, a_c = a_o + α × d + ω × (ω × d), J_v,c = J_v,o + J_ω × d.
     pub fn kinematics<T: Scalar>(&self, xi: &[T], xi_dot: &[T], d: &mut ModelData<T>) {
-        let nq = self.layout.nq();
-        let (phi, theta, psi) = (xi[3], xi[4], xi[5]);
-        let (dphi, dtheta, dpsi) = (xi_dot[3], xi_dot[4], xi_dot[5]);
+        let l = self.layout;
+        let nq = l.nq();
+        let (roll, pitch, yaw) = (l.roll(), l.pitch(), l.yaw());
+        let (position, rotational) = (l.position(), l.rotational());
+        let (phi, theta, psi) = (xi[roll], xi[pitch], xi[yaw]);
+        let (dphi, dtheta, dpsi) = (xi_dot[roll], xi_dot[pitch], xi_dot[yaw]);
         let (sc_phi, sc_theta, sc_psi) = (sin_cos(phi), sin_cos(theta), sin_cos(psi));
         let [a1, a2, a3] = euler_rate_axes_from(sc_theta, sc_psi);
         let zero3 = Vector3::zeros();
@@ -264,28 +271,31 @@ impl Model {
             rotation_zyx_from(sc_phi, sc_theta, sc_psi)
         };
         let base_rot = rot;
-        let mut origin = Vector3::new(xi[0], xi[1], xi[2]);
+        let mut origin = Vector3::from_column_slice(&xi[position.clone()]);
         let mut omega = a1 * dphi + a2 * dtheta + a3 * dpsi;
         let mut alpha =
             a3.cross(&a2) * (dpsi * dtheta) + (a3 * dpsi + a2 * dtheta).cross(&a1) * dphi;
-        let mut v_origin = Vector3::new(xi_dot[0], xi_dot[1], xi_dot[2]);
+        let mut v_origin = Vector3::from_column_slice(&xi_dot[position]);
         let mut a_origin = zero3;
 
         // Base columns. The translation columns are J_v = e_i, J_ω = 0 for every body and the
         // columns of joints beyond body k are zero for it: both are set once in
-        // [`Self::data`] and never written here, so only columns 3 .. 6 + k are computed.
-        for i in 3..nq {
+        // [`Self::data`] and never written here, so only the attitude columns and those of
+        // joints 0 .. k are computed.
+        for i in rotational.clone() {
             d.jv_origin[i] = zero3;
         }
-        d.jw[3] = a1;
-        d.jw[4] = a2;
-        d.jw[5] = a3;
+        d.jw[roll] = a1;
+        d.jw[pitch] = a2;
+        d.jw[yaw] = a3;
 
         for k in 0..self.bodies.len() {
             if k > 0 {
+                // Body k hangs from joint k − 1.
                 let j = &self.joints[k - 1];
-                let qj = xi[5 + k];
-                let dqj = xi_dot[5 + k];
+                let joint = l.joint(k - 1);
+                let qj = xi[joint];
+                let dqj = xi_dot[joint];
                 let r = rot * j.translation.map(c::<T>);
                 let joint_frame = mul3_const(&rot, &j.rotation);
                 let z = joint_frame * j.axis.map(c::<T>);
@@ -302,13 +312,13 @@ impl Model {
                 );
                 // Jacobian columns: origin moves with the parent; the child's ω gains z.
                 let (prev, next) = (k - 1, k);
-                for i in 3..5 + k {
+                for i in rotational.start..joint {
                     let jw_prev = d.jw[prev * nq + i];
                     d.jv_origin_next[i] = d.jv_origin[i] + jw_prev.cross(&r);
                     d.jw[next * nq + i] = jw_prev;
                 }
-                d.jv_origin_next[5 + k] = zero3;
-                d.jw[next * nq + 5 + k] = z;
+                d.jv_origin_next[joint] = zero3;
+                d.jw[next * nq + joint] = z;
                 std::mem::swap(&mut d.jv_origin, &mut d.jv_origin_next);
             }
             let body = &self.bodies[k];
@@ -330,7 +340,8 @@ impl Model {
             d.v_com[k] = v_origin + omega.cross(&dcom);
             d.alpha_bias[k] = alpha;
             d.a_com_bias[k] = a_origin + alpha.cross(&dcom) + omega.cross(&omega.cross(&dcom));
-            for i in 3..6 + k {
+            // Body k moves with the attitude and joints 0 .. k (up to, excluding, joint k).
+            for i in rotational.start..l.joint(k) {
                 d.jv[k * nq + i] = d.jv_origin[i] + d.jw[k * nq + i].cross(&dcom);
             }
         }
@@ -345,9 +356,12 @@ impl Model {
     /// a_iᵀ J a_j with the composite inertia about o, J = Σ (I_k + m_k (|ρ_k|² 1 − ρ_k ρ_kᵀ)).
     /// Only the joint columns need per-body sums.
     fn assemble_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>) {
-        let nq = self.layout.nq();
+        let l = self.layout;
+        let nq = l.nq();
+        let (position, attitude, rotational) = (l.position(), l.attitude(), l.rotational());
+        let first_joint = l.joints().start;
         d.mass_matrix.fill(T::zero());
-        for i in 0..3 {
+        for i in position.clone() {
             d.mass_matrix[(i, i)] = c(self.total_mass);
         }
         let o = d.origin[0];
@@ -366,35 +380,35 @@ impl Model {
                 }
             }
             first_moment += rho * m;
-            // Joint columns of body k: the joints up to k.
-            let active = 6 + k;
-            for j in 6..active {
+            // Joint columns of body k: the joints before k (up to, excluding, joint k).
+            let active = l.joint(k);
+            for j in first_joint..active {
                 let v = d.jv[k * nq + j] * m;
-                for i in 0..3 {
-                    d.mass_matrix[(i, j)] += v[i];
+                for (axis, i) in position.clone().enumerate() {
+                    d.mass_matrix[(i, j)] += v[axis];
                 }
             }
-            for i in 3..active {
-                if i.max(6) >= active {
+            for i in rotational.start..active {
+                if i.max(first_joint) >= active {
                     continue;
                 }
                 let jvi = d.jv[k * nq + i] * m;
                 let ijwi = d.inertia[k] * d.jw[k * nq + i];
-                for j in i.max(6)..active {
+                for j in i.max(first_joint)..active {
                     let v = jvi.dot(&d.jv[k * nq + j]) + ijwi.dot(&d.jw[k * nq + j]);
                     d.mass_matrix[(i, j)] += v;
                 }
             }
         }
-        for i in 0..3 {
-            let ai = d.jw[3 + i];
+        for i in attitude.clone() {
+            let ai = d.jw[i];
             let col = ai.cross(&first_moment);
-            for l in 0..3 {
-                d.mass_matrix[(l, 3 + i)] = col[l];
+            for (axis, r) in position.clone().enumerate() {
+                d.mass_matrix[(r, i)] = col[axis];
             }
             let jai = composite * ai;
-            for j in i..3 {
-                d.mass_matrix[(3 + i, 3 + j)] = jai.dot(&d.jw[3 + j]);
+            for j in i..attitude.end {
+                d.mass_matrix[(i, j)] = jai.dot(&d.jw[j]);
             }
         }
         for i in 0..nq {
@@ -420,7 +434,9 @@ impl Model {
         with_gravity: bool,
         out: &mut [T],
     ) {
-        let nq = self.layout.nq();
+        let l = self.layout;
+        let nq = l.nq();
+        let (position, first_rotational) = (l.position(), l.rotational().start);
         out.iter_mut().for_each(|o| *o = T::zero());
         for (k, body) in self.bodies.iter().enumerate() {
             let m: T = c(body.mass);
@@ -440,10 +456,16 @@ impl Model {
                 Vector3::zeros()
             };
             // Translation columns: J_v = e_i, J_ω = 0.
-            for (o, f) in out.iter_mut().zip(force.iter()) {
+            for (o, f) in out[position.clone()].iter_mut().zip(force.iter()) {
                 *o += *f;
             }
-            for (i, o) in out.iter_mut().enumerate().take(6 + k).skip(3) {
+            // The attitude and joints 0 .. k (up to, excluding, joint k).
+            for (i, o) in out
+                .iter_mut()
+                .enumerate()
+                .take(l.joint(k))
+                .skip(first_rotational)
+            {
                 *o += d.jv[k * nq + i].dot(&force) + d.jw[k * nq + i].dot(&torque);
             }
         }
@@ -486,7 +508,6 @@ impl Model {
     /// resultant F = Σ f_r and its moment about the base origin τ = Σ (a_r × f_r + τ_r),
     /// u_i = J_v,o,iᵀ F + J_ω,iᵀ τ (since (J_ω × a)·f = J_ω·(a × f)).
     fn add_generalized_input<T: Scalar>(&self, d: &ModelData<T>, inputs: &[T], out: &mut [T]) {
-        let nq = self.layout.nq();
         let rot = d.rot[0];
         let mut force = Vector3::zeros();
         let mut moment = Vector3::zeros();
@@ -497,11 +518,13 @@ impl Model {
         }
         let force = rot * force;
         let moment = rot * moment;
-        for (i, o) in out.iter_mut().enumerate().take(6) {
-            *o += d.jv_origin_base(i, nq).dot(&force) + d.jw[i].dot(&moment);
+        let l = self.layout;
+        let position = l.position();
+        for (i, o) in out.iter_mut().enumerate().take(l.base().end) {
+            *o += d.jv_origin_base(i, &position).dot(&force) + d.jw[i].dot(&moment);
         }
-        for (j, &tau) in inputs[4..].iter().enumerate() {
-            out[6 + j] += tau;
+        for (j, &tau) in inputs[l.joint_input(0)..].iter().enumerate() {
+            out[l.joint(j)] += tau;
         }
     }
 
@@ -576,7 +599,7 @@ impl Model {
         self.solve_mass_matrix(d, xi_ddot)
             .map_err(|pivot| ModelError::SingularMassMatrix {
                 pivot,
-                theta: xi[4].re(),
+                theta: xi[self.layout.pitch()].re(),
             })
     }
 
@@ -587,13 +610,14 @@ impl Model {
     /// Any generalized force has exactly one such form (the map is square and invertible
     /// away from the Euler singularity).
     pub fn add_disturbance<T: Scalar>(&self, d: &ModelData<T>, dist: &[T], out: &mut [T]) {
-        let nq = self.layout.nq();
-        let force = Vector3::new(dist[0], dist[1], dist[2]);
-        let moment = d.rot[0] * Vector3::new(dist[3], dist[4], dist[5]);
-        for (i, o) in out.iter_mut().enumerate().take(6) {
-            *o += d.jv_origin_base(i, nq).dot(&force) + d.jw[i].dot(&moment);
+        let l = self.layout;
+        let position = l.position();
+        let force = Vector3::from_column_slice(&dist[position.clone()]);
+        let moment = d.rot[0] * Vector3::from_column_slice(&dist[l.attitude()]);
+        for (i, o) in out.iter_mut().enumerate().take(l.base().end) {
+            *o += d.jv_origin_base(i, &position).dot(&force) + d.jw[i].dot(&moment);
         }
-        for (o, t) in out.iter_mut().zip(dist).skip(6) {
+        for (o, t) in out.iter_mut().zip(dist).skip(l.joints().start) {
             *o += *t;
         }
     }
@@ -618,7 +642,7 @@ impl Model {
             self.solve_mass_matrix(d, &mut column).map_err(|pivot| {
                 ModelError::SingularMassMatrix {
                     pivot,
-                    theta: xi[4],
+                    theta: xi[self.layout.pitch()],
                 }
             })?;
             for (r, v) in column.iter().enumerate() {
@@ -633,8 +657,9 @@ impl Model {
     /// (D − AᵀA/m) x₂ = b₂ − Aᵀ b₁/m by Cholesky, then x₁ = (b₁ − A x₂)/m.
     /// The Schur complement of an SPD matrix is SPD; a failed pivot is reported in B's rows.
     fn solve_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>, b: &mut [T]) -> Result<(), usize> {
-        let nq = self.layout.nq();
-        let nr = nq - 3;
+        // Translation block: the position rows; the rest: the rotational coordinates.
+        let (position, rotational) = (self.layout.position(), self.layout.rotational());
+        let (r0, nr) = (rotational.start, rotational.len());
         let inv_m: T = c(1.0 / self.total_mass);
         let ModelData {
             mass_matrix: bm,
@@ -643,25 +668,25 @@ impl Model {
         } = d;
         for i in 0..nr {
             for j in i..nr {
-                let mut s = bm[(3 + i, 3 + j)];
-                for k in 0..3 {
-                    s -= bm[(k, 3 + i)] * bm[(k, 3 + j)] * inv_m;
+                let mut s = bm[(r0 + i, r0 + j)];
+                for k in position.clone() {
+                    s -= bm[(k, r0 + i)] * bm[(k, r0 + j)] * inv_m;
                 }
                 schur[(i, j)] = s;
                 schur[(j, i)] = s;
             }
         }
-        let (b1, b2) = b.split_at_mut(3);
+        let (b1, b2) = b.split_at_mut(r0);
         for (i, v) in b2.iter_mut().enumerate() {
             for (k, bk) in b1.iter().enumerate() {
-                *v -= bm[(k, 3 + i)] * *bk * inv_m;
+                *v -= bm[(k, r0 + i)] * *bk * inv_m;
             }
         }
-        cholesky_solve_in_place(schur, b2).map_err(|pivot| pivot + 3)?;
+        cholesky_solve_in_place(schur, b2).map_err(|pivot| pivot + r0)?;
         for (k, v) in b1.iter_mut().enumerate() {
             let mut s = *v;
             for (i, x2) in b2.iter().enumerate() {
-                s -= bm[(k, 3 + i)] * *x2;
+                s -= bm[(k, r0 + i)] * *x2;
             }
             *v = s * inv_m;
         }
@@ -795,20 +820,21 @@ impl Model {
 
     /// G into `out` from kinematics already computed in `d`.
     fn input_columns(&self, d: &ModelData<f64>, out: &mut DMatrix<f64>) {
-        let nq = self.layout.nq();
+        let l = self.layout;
+        let position = l.position();
         out.fill(0.0);
         let rot = d.rot[0];
         for (col, r) in self.rotors.iter().enumerate() {
             let arm = rot * r.position;
             let force = rot * r.axis;
             let torque = rot * r.torque_per_thrust;
-            for i in 0..6 {
-                let jv_point = d.jv_origin_base(i, nq) + d.jw[i].cross(&arm);
+            for i in l.base() {
+                let jv_point = d.jv_origin_base(i, &position) + d.jw[i].cross(&arm);
                 out[(i, col)] = jv_point.dot(&force) + d.jw[i].dot(&torque);
             }
         }
-        for j in 0..self.layout.n_joints {
-            out[(6 + j, 4 + j)] = 1.0;
+        for j in 0..l.n_joints {
+            out[(l.joint(j), l.joint_input(j))] = 1.0;
         }
     }
 
@@ -835,7 +861,7 @@ impl Model {
                 cholesky_solve_in_place(&mut d.mass_matrix, &mut column[..nq]).map_err(
                     |pivot| ModelError::SingularMassMatrix {
                         pivot,
-                        theta: xi[4],
+                        theta: xi[self.layout.pitch()],
                     },
                 )?;
             } else {
@@ -850,15 +876,15 @@ impl Model {
 }
 
 impl<T: Scalar> ModelData<T> {
-    /// Column i of J_v of the base origin: e_i for i < 3, else 0.
+    /// Column i of J_v of the base origin: the unit vector of the axis of position
+    /// coordinate i, zero for any other coordinate.
     #[inline]
-    fn jv_origin_base(&self, i: usize, _nq: usize) -> Vector3<T> {
-        match i {
-            0 => Vector3::x(),
-            1 => Vector3::y(),
-            2 => Vector3::z(),
-            _ => Vector3::zeros(),
+    fn jv_origin_base(&self, i: usize, position: &Range<usize>) -> Vector3<T> {
+        let mut e = Vector3::zeros();
+        if position.contains(&i) {
+            e[i - position.start] = T::one();
         }
+        e
     }
 
     /// Number of generalized coordinates this scratch space was made for.

@@ -18,6 +18,7 @@
 use super::{Channel, MeasurementContext, NoiseSource, PlantSample, Sensor};
 use crate::model::{Model, ModelData};
 use crate::rotation::{euler_rate_matrix, rotation_zyx};
+use crate::state::StateLayout;
 use nalgebra::Vector3;
 
 /// An IMU's physical parameters (SI).
@@ -124,10 +125,17 @@ impl Imu {
 }
 
 /// Body rates R_bᵀ T(Φ) Φ̇ and specific force R_bᵀ (a + g e_z) into `y` (6 values).
-fn kinematic_reading(x: &[f64], nq: usize, acceleration: [f64; 3], gravity: f64, y: &mut [f64]) {
-    let r = rotation_zyx(x[3], x[4], x[5]);
-    let rates = Vector3::new(x[nq + 3], x[nq + 4], x[nq + 5]);
-    let omega_b = r.transpose() * (euler_rate_matrix(x[4], x[5]) * rates);
+fn kinematic_reading(
+    x: &[f64],
+    l: &StateLayout,
+    acceleration: [f64; 3],
+    gravity: f64,
+    y: &mut [f64],
+) {
+    let (phi, theta, psi) = (x[l.roll()], x[l.pitch()], x[l.yaw()]);
+    let r = rotation_zyx(phi, theta, psi);
+    let rates = Vector3::from_column_slice(&x[l.attitude_rate()]);
+    let omega_b = r.transpose() * (euler_rate_matrix(theta, psi) * rates);
     let a = Vector3::new(acceleration[0], acceleration[1], acceleration[2] + gravity);
     let f_b = r.transpose() * a;
     y[..3].copy_from_slice(omega_b.as_slice());
@@ -148,10 +156,10 @@ impl Sensor for Imu {
         &self.variance
     }
     fn sample(&mut self, truth: &PlantSample, y: &mut [f64]) {
-        let nq = truth.state.len() / 2;
+        let layout = StateLayout::from_nq(truth.state.len() / 2);
         let known = truth.base_acceleration.is_some();
         let a = truth.base_acceleration.unwrap_or([0.0; 3]);
-        kinematic_reading(truth.state, nq, a, truth.gravity, y);
+        kinematic_reading(truth.state, &layout, a, truth.gravity, y);
         for (v, b) in y.iter_mut().zip(&self.bias) {
             *v += b;
         }
@@ -165,7 +173,7 @@ impl Sensor for Imu {
         }
     }
     fn predict(&mut self, x: &[f64], context: &MeasurementContext, y: &mut [f64]) {
-        let nq = x.len() / 2;
+        let layout = StateLayout::from_nq(x.len() / 2);
         let ok = self
             .model
             .accelerations_disturbed(
@@ -176,12 +184,15 @@ impl Sensor for Imu {
                 &mut self.xi_ddot,
             )
             .is_ok();
-        let a = if ok {
-            [self.xi_ddot[0], self.xi_ddot[1], self.xi_ddot[2]]
+        let a: [f64; 3] = if ok {
+            // ξ̈ of the position coordinates: the acceleration of the base origin.
+            self.xi_ddot[layout.position()]
+                .try_into()
+                .expect("three position coordinates")
         } else {
             [f64::NAN; 3]
         };
-        kinematic_reading(x, nq, a, self.model.gravity(), y);
+        kinematic_reading(x, &layout, a, self.model.gravity(), y);
         for (v, b) in y.iter_mut().zip(context.bias) {
             *v += b;
         }
