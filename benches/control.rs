@@ -26,8 +26,8 @@ fn control(c: &mut Criterion) {
     let measured = integrated_outputs(&model.layout());
     let aug = AugmentedSystems::new(&lin, &d, &measured, ControllerKind::LqrI);
     let (ac, bc, ad, bd) = (&aug.a_c, &aug.b_c, &aug.a_d, &aug.b_d);
-    let q = DMatrix::from_diagonal(&DVector::from_vec(exp.controller.weights.q.clone()));
-    let r = DMatrix::from_diagonal(&DVector::from_vec(exp.controller.weights.r.clone()));
+    let q = DMatrix::from_diagonal(&DVector::from_vec(exp.controller.weights.q_diagonal()));
+    let r = DMatrix::from_diagonal(&DVector::from_vec(exp.controller.weights.input.clone()));
     c.bench_function("CARE 22-state LQR-I", |b| {
         b.iter(|| solve_care(black_box(ac), bc, &q, &r).unwrap())
     });

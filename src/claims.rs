@@ -28,8 +28,11 @@ fn unchanged(_: &mut Experiment) {}
 /// yaw-coefficient error of this vehicle exerts at a hover (see
 /// `experiments/campaigns/paper_case_mismatch.toml`).
 pub fn disturbance_aware(exp: &mut Experiment) {
+    let l = StateLayout::new(exp.model_vehicle.n_joints());
+    let [_, _, z] = l.position_axes();
     if let Some(spec) = exp.estimator.as_mut() {
-        spec.disturbance.selection = DisturbanceSelection::Listed(vec![2, 4, 5, 6, 7]);
+        spec.disturbance.selection =
+            DisturbanceSelection::Listed(vec![z, l.pitch(), l.yaw(), l.joint(0), l.joint(1)]);
     }
 }
 
@@ -186,7 +189,13 @@ pub fn measure(experiments: &[&Experiment]) -> Result<Vec<ClaimRow>, RunError> {
             StateLayout::new(base.model_vehicle.n_joints()),
         ));
     }
-    let mut rows: Vec<ClaimRow> = CLAIMS
+    // Without the paper case there is nothing to set beside the paper's claims.
+    let claims = if columns.is_empty() {
+        &[][..]
+    } else {
+        &CLAIMS[..]
+    };
+    let mut rows: Vec<ClaimRow> = claims
         .iter()
         .map(|claim| ClaimRow {
             claim: claim.claim.into(),
@@ -224,11 +233,7 @@ fn integral_action(experiments: &[&Experiment]) -> Result<Option<ClaimRow>, RunE
     };
     let mut plain = (*exp).clone();
     plain.controller.kind = ControllerKind::Lqr;
-    plain
-        .controller
-        .weights
-        .q
-        .truncate(plain.initial_state.len());
+    plain.controller.weights.integral.clear();
     let layout = StateLayout::new(exp.model_vehicle.n_joints());
     let last = |o: &RunOutcome| {
         o.metrics

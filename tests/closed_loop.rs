@@ -60,7 +60,7 @@ fn mismatch_run(kind: ControllerKind) -> (f64, f64) {
     let mut exp = experiment("payload_mismatch.toml");
     if kind == ControllerKind::Lqr {
         exp.controller.kind = ControllerKind::Lqr;
-        exp.controller.weights.q.truncate(16);
+        exp.controller.weights.integral.clear();
     }
     let out = run_experiment(&exp, Feedback::Truth, false).unwrap();
     assert!(out.diverged.is_none());

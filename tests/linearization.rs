@@ -281,8 +281,8 @@ fn riccati_solutions_of_the_22_state_problem() {
     let aug = AugmentedSystems::new(&lin, &d, &measured, ControllerKind::LqrI);
     let (ac, bc, ad, bd) = (&aug.a_c, &aug.b_c, &aug.a_d, &aug.b_d);
     let w = paper_weights();
-    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(w.q.clone()));
-    let r = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(w.r.clone()));
+    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(w.q_diagonal()));
+    let r = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(w.input.clone()));
     let care = solve_care(ac, bc, &q, &r).unwrap();
     let dare = solve_dare(ad, bd, &q, &r).unwrap();
     let rc = care_relative_residual(ac, bc, &q, &r, &care.p);

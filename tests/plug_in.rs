@@ -47,8 +47,8 @@ impl UserLqr {
         let d = discretize(&lin.a, &lin.b, period).map_err(component)?;
         // The experiment's state and input weights, without the integral ones.
         let w = &exp.controller.weights;
-        let q = DMatrix::from_diagonal(&DVector::from_column_slice(&w.q[..layout.nx()]));
-        let r = DMatrix::from_diagonal(&DVector::from_column_slice(&w.r));
+        let q = DMatrix::from_diagonal(&DVector::from_column_slice(&w.state));
+        let r = DMatrix::from_diagonal(&DVector::from_column_slice(&w.input));
         let sol = solve_dare(&d.a, &d.b, &q, &r).map_err(component)?;
         Ok(Self {
             k: sol.k,

@@ -202,15 +202,14 @@ pub fn trial_experiment(
     // LQR flies the experiment's weights without the integral ones; LQR-I from an LQR
     // experiment adds the default integral weights.
     let layout = StateLayout::new(e.model_vehicle.n_joints());
-    let nx = layout.nx();
-    let q = &mut e.controller.weights.q;
+    let integral = &mut e.controller.weights.integral;
     match (base.controller.kind, configuration.controller) {
-        (ControllerKind::LqrI, ControllerKind::Lqr) => q.truncate(nx),
+        (ControllerKind::LqrI, ControllerKind::Lqr) => integral.clear(),
         (ControllerKind::Lqr, ControllerKind::LqrI) => {
             use crate::experiment::default_weights as dw;
-            q.extend([dw::INTEGRAL_POSITION[0]; 3]);
-            q.push(dw::INTEGRAL_YAW[0]);
-            q.extend(vec![dw::INTEGRAL_JOINTS[0]; e.model_vehicle.n_joints()]);
+            integral.extend([dw::INTEGRAL_POSITION[0]; 3]);
+            integral.push(dw::INTEGRAL_YAW[0]);
+            integral.extend(vec![dw::INTEGRAL_JOINTS[0]; e.model_vehicle.n_joints()]);
         }
         _ => {}
     }
@@ -227,7 +226,7 @@ pub fn trial_experiment(
     // Initial state: the hover at the first reference pose (level, at rest) plus the offset.
     let pose = &e.reference.waypoints[0].pose;
     let mut x0 = vec![0.0; layout.nx()];
-    x0[..3].copy_from_slice(&pose.position);
+    x0[layout.position()].copy_from_slice(&pose.position);
     x0[layout.yaw()] = pose.yaw;
     for (i, q) in layout.joints().zip(&pose.joints) {
         x0[i] = *q;
@@ -269,11 +268,13 @@ pub const DEFAULT_IMU_RATE: f64 = 200.0;
 
 /// Pose errors at sample `k`: |p − p*|, max |Φ − Φ*| (yaw wrapped), max |q − q*|.
 fn pose_errors(layout: &StateLayout, trace: &Trace, k: usize) -> (f64, f64, f64) {
-    let p = (0..3)
+    let p = layout
+        .position()
         .map(|i| tracking_error(layout, trace, k, i).powi(2))
         .sum::<f64>()
         .sqrt();
-    let a = (3..6)
+    let a = layout
+        .attitude()
         .map(|i| wrap_angle(tracking_error(layout, trace, k, i)).abs())
         .fold(0.0, f64::max);
     let q = layout
@@ -373,5 +374,6 @@ pub fn run_trial(
 /// offset.
 pub fn initial_position(base: &Experiment, plan: &TrialPlan) -> [f64; 3] {
     let p = base.reference.waypoints[0].pose.position;
-    std::array::from_fn(|k| p[k] + plan.reference_position[k] + plan.offset[k])
+    let offset = &plan.offset[StateLayout::new(base.model_vehicle.n_joints()).position()];
+    std::array::from_fn(|k| p[k] + plan.reference_position[k] + offset[k])
 }

@@ -36,11 +36,88 @@ pub enum DesignDomain {
     Discrete,
 }
 
-/// Diagonal weights: `q` over [x − x*; z] (nx, plus ny for LQR-I), `r` over F − F* (nu).
+/// Diagonal weights of the LQR cost: `state` over x − x* (nx), `integral` over the
+/// integrated outputs z of LQR-I (one per [`integrated_outputs`]; empty for plain LQR),
+/// `input` over F − F* (nu).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LqrWeights {
-    pub q: Vec<f64>,
-    pub r: Vec<f64>,
+    pub state: Vec<f64>,
+    pub integral: Vec<f64>,
+    pub input: Vec<f64>,
+}
+
+impl LqrWeights {
+    /// The diagonal of Q over the designed state ([x − x*; z] for LQR-I).
+    pub fn q_diagonal(&self) -> Vec<f64> {
+        self.state.iter().chain(&self.integral).copied().collect()
+    }
+}
+
+/// Which group of weights is wrong.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WeightGroup {
+    State,
+    Integral,
+    Input,
+}
+
+impl std::fmt::Display for WeightGroup {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            WeightGroup::State => "state",
+            WeightGroup::Integral => "integral",
+            WeightGroup::Input => "input",
+        })
+    }
+}
+
+/// Why a set of weights cannot be designed with.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum WeightsError {
+    #[error("need {expected} {group} weights, got {got}")]
+    Count {
+        group: WeightGroup,
+        expected: usize,
+        got: usize,
+    },
+    #[error("{group} weight {index} = {value} must be finite and {bound}")]
+    Value {
+        group: WeightGroup,
+        index: usize,
+        value: f64,
+        bound: &'static str,
+    },
+}
+
+impl WeightsError {
+    /// Checks the weights' counts (`nx` states, `ny` integrated outputs, `nu` inputs) and
+    /// values (Q ≥ 0, R > 0).
+    pub fn check(w: &LqrWeights, nx: usize, ny: usize, nu: usize) -> Result<(), WeightsError> {
+        let groups = [
+            (WeightGroup::State, &w.state, nx, false),
+            (WeightGroup::Integral, &w.integral, ny, false),
+            (WeightGroup::Input, &w.input, nu, true),
+        ];
+        for (group, values, expected, positive) in groups {
+            if values.len() != expected {
+                return Err(WeightsError::Count {
+                    group,
+                    expected,
+                    got: values.len(),
+                });
+            }
+            let bad = |v: &f64| !(v.is_finite() && if positive { *v > 0.0 } else { *v >= 0.0 });
+            if let Some(index) = values.iter().position(bad) {
+                return Err(WeightsError::Value {
+                    group,
+                    index,
+                    value: values[index],
+                    bound: if positive { "> 0" } else { "≥ 0" },
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The outputs LQR-I integrates (indices into x): X, Y, Z, ψ, q₁ … q_n, the coordinates a
@@ -128,7 +205,7 @@ pub enum DesignError {
         modes: String,
     },
     #[error("weights: {0}")]
-    Weights(String),
+    Weights(#[from] WeightsError),
     #[error("Riccati solver: {0}")]
     Riccati(#[from] RiccatiError),
 }
@@ -161,30 +238,8 @@ pub fn design_lqr(
     let (nx, nu) = (layout.nx(), layout.nu());
     let measured = integrated_outputs(&layout);
     let ny = measured.len();
-    let na = if kind == ControllerKind::LqrI {
-        nx + ny
-    } else {
-        nx
-    };
-    if weights.q.len() != na || weights.r.len() != nu {
-        return Err(DesignError::Weights(format!(
-            "need {na} state weights and {nu} input weights, got {} and {}",
-            weights.q.len(),
-            weights.r.len()
-        )));
-    }
-    if let Some(i) = weights.q.iter().position(|w| !(w.is_finite() && *w >= 0.0)) {
-        return Err(DesignError::Weights(format!(
-            "state weight {i} = {} must be finite and ≥ 0",
-            weights.q[i]
-        )));
-    }
-    if let Some(i) = weights.r.iter().position(|w| !(w.is_finite() && *w > 0.0)) {
-        return Err(DesignError::Weights(format!(
-            "input weight {i} = {} must be finite and > 0",
-            weights.r[i]
-        )));
-    }
+    let n_integral = if kind == ControllerKind::LqrI { ny } else { 0 };
+    WeightsError::check(weights, nx, n_integral, nu)?;
     let continuous = linearize(model, &trim.state, &trim.inputs)?;
     let discrete = discretize(&continuous.a, &continuous.b, control_dt)?;
     let controllability_plain = Controllability::of(&continuous.a, &continuous.b)?;
@@ -207,8 +262,8 @@ pub fn design_lqr(
             modes: format_modes(&controllability_augmented),
         });
     }
-    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&weights.q));
-    let r = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&weights.r));
+    let q = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(weights.q_diagonal()));
+    let r = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&weights.input));
     let (k, riccati_residual, closed_loop_continuous) = match domain {
         DesignDomain::Continuous => {
             let sol = solve_care(a_c, b_c, &q, &r)?;
@@ -234,4 +289,49 @@ pub fn design_lqr(
         controllability_augmented,
         riccati_residual,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn weights() -> LqrWeights {
+        LqrWeights {
+            state: vec![1.0; 16],
+            integral: vec![1.0; 6],
+            input: vec![1.0; 6],
+        }
+    }
+
+    #[test]
+    fn weights_are_checked_per_group_with_typed_errors() {
+        assert_eq!(WeightsError::check(&weights(), 16, 6, 6), Ok(()));
+        // Plain LQR: integral weights must be absent.
+        assert_eq!(
+            WeightsError::check(&weights(), 16, 0, 6),
+            Err(WeightsError::Count {
+                group: WeightGroup::Integral,
+                expected: 0,
+                got: 6
+            })
+        );
+        let mut w = weights();
+        w.state[3] = -1.0;
+        let err = WeightsError::check(&w, 16, 6, 6).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "state weight 3 = -1 must be finite and ≥ 0"
+        );
+        let mut w = weights();
+        w.input[5] = 0.0;
+        assert!(matches!(
+            WeightsError::check(&w, 16, 6, 6),
+            Err(WeightsError::Value {
+                group: WeightGroup::Input,
+                index: 5,
+                ..
+            })
+        ));
+        assert_eq!(weights().q_diagonal().len(), 22);
+    }
 }

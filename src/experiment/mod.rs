@@ -6,18 +6,20 @@
 //! README and in `experiments/paper_case.toml`.
 
 mod estimation;
+pub mod generated;
 mod plant;
 mod raw;
+mod sections;
 
 pub use estimation::{DisturbanceSelection, DisturbanceSpec, EstimatorSpec, ImuSetup};
 pub use plant::DEFAULT_THRUST_COEFFICIENT;
 
-use crate::control::lqr::{integrated_outputs, ControllerKind, DesignDomain, LqrWeights};
+use crate::control::lqr::{ControllerKind, DesignDomain, LqrWeights};
 use crate::error::VehicleError;
 use crate::plant::PlantConfig;
-use crate::reference::{Interpolation, ReferencePose, ReferenceSchedule, Waypoint};
+use crate::reference::ReferenceSchedule;
 use crate::state::StateLayout;
-use crate::vehicle::{load_urdf, Vehicle, STANDARD_GRAVITY};
+use crate::vehicle::Vehicle;
 use raw::{RawExperiment, Weight};
 use std::path::{Path, PathBuf};
 
@@ -36,6 +38,13 @@ pub enum ExperimentError {
     },
     #[error("{}: vehicle: {source}", path.display())]
     Vehicle { path: PathBuf, source: VehicleError },
+    /// The experiment is written for another vehicle than the one it is asked to fly.
+    #[error("{}: does not fit the vehicle {vehicle}: {reason}", path.display())]
+    DoesNotFit {
+        path: PathBuf,
+        vehicle: String,
+        reason: String,
+    },
 }
 
 /// Which state the controller is fed.
@@ -260,17 +269,38 @@ impl Ctx<'_> {
     }
 }
 
-/// Reads and validates an experiment file.
+/// Reads and validates an experiment file for the vehicle its `[vehicle]` section names.
 pub fn load_experiment(path: &Path) -> Result<Experiment, ExperimentError> {
+    load_experiment_for(path, None)
+}
+
+/// Reads and validates an experiment file; with `vehicle` (the one of `--urdf`) the
+/// experiment flies that vehicle instead of its own (see [`parse_experiment_for`]).
+pub fn load_experiment_for(
+    path: &Path,
+    vehicle: Option<&Vehicle>,
+) -> Result<Experiment, ExperimentError> {
     let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::Read {
         path: path.to_path_buf(),
         reason: e.to_string(),
     })?;
-    parse_experiment(&text, path)
+    parse_experiment_for(&text, path, vehicle)
 }
 
 /// Validates experiment TOML; relative paths resolve against `path`'s directory.
 pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, ExperimentError> {
+    parse_experiment_for(text, path, None)
+}
+
+/// Validates experiment TOML for `vehicle` when given: it flies that vehicle (model and
+/// plant) unless its `[vehicle]` section names the same file, in which case it is used as
+/// written. An experiment written for another joint count, or whose `plant_urdf` is a
+/// variant of another vehicle, is [`ExperimentError::DoesNotFit`].
+pub fn parse_experiment_for(
+    text: &str,
+    path: &Path,
+    vehicle: Option<&Vehicle>,
+) -> Result<Experiment, ExperimentError> {
     let raw: RawExperiment = toml::from_str(text).map_err(|e| ExperimentError::Parse {
         path: path.to_path_buf(),
         reason: e
@@ -280,395 +310,18 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
             .replace("  ", " "),
     })?;
     let ctx = Ctx { path };
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let resolve = |p: &str| {
-        if Path::new(p).is_absolute() {
-            PathBuf::from(p)
-        } else {
-            dir.join(p)
-        }
-    };
-    let vehicle_err = |source| ExperimentError::Vehicle {
-        path: path.to_path_buf(),
-        source,
-    };
-    let model_vehicle = load_urdf(&resolve(&raw.vehicle.urdf)).map_err(vehicle_err)?;
-    let plant_vehicle = match &raw.vehicle.plant_urdf {
-        Some(p) => {
-            let v = load_urdf(&resolve(p)).map_err(vehicle_err)?;
-            if v.n_joints() != model_vehicle.n_joints() {
-                return Err(ctx.invalid(
-                    "vehicle.plant_urdf",
-                    format!(
-                        "has {} arm joints, the model vehicle {}",
-                        v.n_joints(),
-                        model_vehicle.n_joints()
-                    ),
-                ));
-            }
-            v
-        }
-        None => model_vehicle.clone(),
-    };
+    let (model_vehicle, plant_vehicle) = sections::vehicles(&ctx, &raw, vehicle)?;
     let n = model_vehicle.n_joints();
     let layout = StateLayout::new(n);
-    let deg = 1f64.to_radians();
-
-    // Initial state.
-    let i = &raw.initial;
-    let mut x0 = Vec::with_capacity(layout.nx());
-    x0.extend(ctx.vec3("initial.position", &i.position)?);
-    x0.extend(
-        ctx.vec3("initial.attitude_deg", &i.attitude_deg)?
-            .map(|v| v * deg),
-    );
-    x0.extend(ctx.joints("initial.joints_deg", &i.joints_deg, n, deg)?);
-    x0.extend(ctx.vec3(
-        "initial.velocity",
-        i.velocity.as_deref().unwrap_or(&[0.0; 3]),
-    )?);
-    x0.extend(
-        ctx.vec3(
-            "initial.attitude_rate_deg",
-            i.attitude_rate_deg.as_deref().unwrap_or(&[0.0; 3]),
-        )?
-        .map(|v| v * deg),
-    );
-    x0.extend(ctx.joints(
-        "initial.joint_rates_deg",
-        i.joint_rates_deg.as_deref().unwrap_or(&vec![0.0; n]),
-        n,
-        deg,
-    )?);
-    if x0[4].abs() >= 80.0 * deg || x0[3].abs() >= 80.0 * deg {
-        return Err(ctx.invalid("initial.attitude_deg", "roll and pitch must be within ±80°"));
-    }
-
-    // Simulation.
-    let s = &raw.simulation;
-    let duration = ctx.positive("simulation.duration", s.duration)?;
-    if duration > 3600.0 {
-        return Err(ctx.invalid(
-            "simulation.duration",
-            format!("{duration} s is longer than an hour"),
-        ));
-    }
-    let engine_dt = ctx.positive("simulation.engine_dt", s.engine_dt.unwrap_or(1e-3))?;
-    if engine_dt > 0.01 {
-        return Err(ctx.invalid(
-            "simulation.engine_dt",
-            format!("{engine_dt} s: the engine step must be at most 0.01 s"),
-        ));
-    }
-    let substeps = s.substeps.unwrap_or(1);
-    if !(1..=100).contains(&substeps) {
-        return Err(ctx.invalid(
-            "simulation.substeps",
-            format!("{substeps} must be between 1 and 100"),
-        ));
-    }
-    let control_rate = ctx.positive("simulation.control_rate", s.control_rate.unwrap_or(100.0))?;
-    let control_dt = 1.0 / control_rate;
-    let ratio = control_dt / engine_dt;
-    if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio {
-        return Err(ctx.invalid(
-            "simulation.control_rate",
-            format!("the control period {control_dt} s must be a whole number of engine steps of {engine_dt} s"),
-        ));
-    }
-    let gravity = ctx.positive("simulation.gravity", s.gravity.unwrap_or(STANDARD_GRAVITY))?;
-
-    // Reference.
-    let r = &raw.reference;
-    let pose = |key: &str,
-                p: &[f64],
-                yaw: f64,
-                joints: &[f64]|
-     -> Result<ReferencePose, ExperimentError> {
-        Ok(ReferencePose {
-            position: ctx.vec3(&format!("{key}.position"), p)?,
-            yaw: ctx.finite(&format!("{key}.yaw_deg"), yaw)? * deg,
-            joints: ctx.joints(&format!("{key}.joints_deg"), joints, n, deg)?,
-        })
-    };
-    let waypoints = match (&r.position, &r.waypoint) {
-        (Some(p), None) => vec![Waypoint {
-            time: 0.0,
-            pose: pose(
-                "reference",
-                p,
-                r.yaw_deg.unwrap_or(0.0),
-                r.joints_deg.as_deref().unwrap_or(&vec![0.0; n]),
-            )?,
-        }],
-        (None, Some(list)) if !list.is_empty() => {
-            let mut out = Vec::new();
-            for (k, w) in list.iter().enumerate() {
-                let key = format!("reference.waypoint[{k}]");
-                let time = ctx.finite(&format!("{key}.time"), w.time)?;
-                if k == 0 && time != 0.0 {
-                    return Err(ctx.invalid(
-                        &format!("{key}.time"),
-                        "the first waypoint must be at time 0",
-                    ));
-                }
-                if let Some(prev) = out.last().map(|p: &Waypoint| p.time) {
-                    if time <= prev {
-                        return Err(ctx.invalid(
-                            &format!("{key}.time"),
-                            format!("{time} s must be later than the previous waypoint ({prev} s)"),
-                        ));
-                    }
-                }
-                if time > duration {
-                    return Err(ctx.invalid(
-                        &format!("{key}.time"),
-                        format!("{time} s is after the end of the run ({duration} s)"),
-                    ));
-                }
-                out.push(Waypoint {
-                    time,
-                    pose: pose(&key, &w.position, w.yaw_deg, &w.joints_deg)?,
-                });
-            }
-            out
-        }
-        (Some(_), Some(_)) => {
-            return Err(ctx.invalid(
-                "reference",
-                "give either position/yaw_deg/joints_deg or [[reference.waypoint]], not both",
-            ))
-        }
-        _ => {
-            return Err(ctx.invalid(
-                "reference",
-                "give position/yaw_deg/joints_deg or at least one [[reference.waypoint]]",
-            ))
-        }
-    };
-    if r.waypoint.is_none() && r.interpolation.is_some() {
-        return Err(ctx.invalid(
-            "reference.interpolation",
-            "only meaningful with [[reference.waypoint]]",
-        ));
-    }
-    let reference = ReferenceSchedule {
-        waypoints,
-        interpolation: r.interpolation.unwrap_or(Interpolation::Step),
-    };
-
-    // Controller.
-    use default_weights as dw;
-    let c = &raw.controller;
-    let kind = c.kind.unwrap_or(ControllerKind::LqrI);
-    let domain = c.design.unwrap_or(DesignDomain::Discrete);
-    let qw = c.q.clone().unwrap_or_default();
-    let rw = c.r.clone().unwrap_or_default();
-    let mut q = Vec::new();
-    q.extend(ctx.weight(
-        "controller.q.position",
-        qw.position.as_ref(),
-        dw::POSITION,
-        3,
-        false,
-    )?);
-    q.extend(ctx.weight(
-        "controller.q.attitude",
-        qw.attitude.as_ref(),
-        dw::ATTITUDE,
-        3,
-        false,
-    )?);
-    q.extend(ctx.weight(
-        "controller.q.joints",
-        qw.joints.as_ref(),
-        dw::JOINTS,
-        n,
-        false,
-    )?);
-    q.extend(ctx.weight(
-        "controller.q.velocity",
-        qw.velocity.as_ref(),
-        dw::VELOCITY,
-        3,
-        false,
-    )?);
-    q.extend(ctx.weight(
-        "controller.q.attitude_rate",
-        qw.attitude_rate.as_ref(),
-        dw::ATTITUDE_RATE,
-        3,
-        false,
-    )?);
-    q.extend(ctx.weight(
-        "controller.q.joint_rates",
-        qw.joint_rates.as_ref(),
-        dw::JOINT_RATES,
-        n,
-        false,
-    )?);
-    let integral_keys = [
-        qw.integral_position.is_some(),
-        qw.integral_yaw.is_some(),
-        qw.integral_joints.is_some(),
-    ];
-    match kind {
-        ControllerKind::LqrI => {
-            q.extend(ctx.weight(
-                "controller.q.integral_position",
-                qw.integral_position.as_ref(),
-                dw::INTEGRAL_POSITION,
-                3,
-                false,
-            )?);
-            q.extend(ctx.weight(
-                "controller.q.integral_yaw",
-                qw.integral_yaw.as_ref(),
-                dw::INTEGRAL_YAW,
-                1,
-                false,
-            )?);
-            q.extend(ctx.weight(
-                "controller.q.integral_joints",
-                qw.integral_joints.as_ref(),
-                dw::INTEGRAL_JOINTS,
-                n,
-                false,
-            )?);
-        }
-        ControllerKind::Lqr => {
-            if integral_keys.iter().any(|k| *k) {
-                return Err(ctx.invalid(
-                    "controller.q",
-                    "integral weights are only used by kind = \"lqr_i\"",
-                ));
-            }
-        }
-    }
-    debug_assert_eq!(integrated_outputs(&layout).len(), 4 + n);
-    let mut rv = ctx.weight(
-        "controller.r.thrust",
-        rw.thrust.as_ref(),
-        dw::THRUST,
-        4,
-        true,
-    )?;
-    rv.extend(ctx.weight(
-        "controller.r.joint_torque",
-        rw.joint_torque.as_ref(),
-        dw::JOINT_TORQUE,
-        n,
-        true,
-    )?);
-
-    // Criteria.
-    let cr = &raw.criteria;
-    let opt_pos = |key: &str, v: Option<f64>, scale: f64| -> Result<Option<f64>, ExperimentError> {
-        v.map(|v| ctx.positive(key, v).map(|v| v * scale))
-            .transpose()
-    };
-    let from_time = ctx.finite("criteria.from_time", cr.from_time.unwrap_or(0.0))?;
-    if !(0.0..=duration).contains(&from_time) {
-        return Err(ctx.invalid(
-            "criteria.from_time",
-            format!("{from_time} s is outside the run (0 to {duration} s)"),
-        ));
-    }
-    let criteria = Criteria {
-        from_time,
-        max_position_error: opt_pos("criteria.max_position_error", cr.max_position_error, 1.0)?,
-        max_attitude_error: opt_pos(
-            "criteria.max_attitude_error_deg",
-            cr.max_attitude_error_deg,
-            deg,
-        )?,
-        max_joint_error: opt_pos("criteria.max_joint_error_deg", cr.max_joint_error_deg, deg)?,
-        max_position_rms: opt_pos("criteria.max_position_rms", cr.max_position_rms, 1.0)?,
-        max_attitude_rms: opt_pos(
-            "criteria.max_attitude_rms_deg",
-            cr.max_attitude_rms_deg,
-            deg,
-        )?,
-        max_joint_rms: opt_pos("criteria.max_joint_rms_deg", cr.max_joint_rms_deg, deg)?,
-        max_saturation_time: opt_pos("criteria.max_saturation_time", cr.max_saturation_time, 1.0)?,
-        max_position_rmse: opt_pos("criteria.max_position_rmse", cr.max_position_rmse, 1.0)?,
-        max_attitude_rmse: opt_pos(
-            "criteria.max_attitude_rmse_deg",
-            cr.max_attitude_rmse_deg,
-            deg,
-        )?,
-        max_joint_rmse: opt_pos("criteria.max_joint_rmse_deg", cr.max_joint_rmse_deg, deg)?,
-        min_arm_clearance: cr
-            .min_arm_clearance
-            .map(|v| ctx.finite("criteria.min_arm_clearance", v))
-            .transpose()?,
-        min_ground_clearance: cr
-            .min_ground_clearance
-            .map(|v| ctx.finite("criteria.min_ground_clearance", v))
-            .transpose()?,
-    };
-    let estimator = match &raw.estimator {
-        None => None,
-        Some(e) => Some(estimation::estimator_spec(
-            &ctx,
-            e,
-            raw.imu.as_ref(),
-            &layout,
-            control_dt,
-            engine_dt,
-            duration,
-        )?),
-    };
-    if c.offset_free == Some(true)
-        && estimator
-            .as_ref()
-            .is_none_or(|e| e.disturbance.selection == DisturbanceSelection::None)
-    {
-        return Err(ctx.invalid(
-            "controller.offset_free",
-            "cancels the estimated disturbance: it needs an [estimator] with disturbance states (estimator.disturbance)",
-        ));
-    }
-    let imu = raw
-        .imu
-        .as_ref()
-        .map(|i| estimation::imu_setup(&ctx, i, engine_dt, estimator.as_ref().map(|e| e.config.dt)))
-        .transpose()?;
-    let feedback = s.feedback.unwrap_or(if estimator.is_some() {
-        Feedback::Estimate
-    } else {
-        Feedback::Truth
-    });
-    if feedback == Feedback::Estimate && estimator.is_none() {
-        return Err(ctx.invalid(
-            "simulation.feedback",
-            "\"estimate\" needs an [estimator] section",
-        ));
-    }
-    let mut disturbances = Vec::new();
-    for (k, d) in raw.disturbance.iter().enumerate() {
-        let key = format!("disturbance[{k}]");
-        let start = ctx.finite(&format!("{key}.start"), d.start)?;
-        let dur = ctx.positive(&format!("{key}.duration"), d.duration)?;
-        if start < 0.0 || start >= duration {
-            return Err(ctx.invalid(
-                &format!("{key}.start"),
-                format!("{start} s is outside the run (0 to {duration} s)"),
-            ));
-        }
-        disturbances.push(crate::plant::actuated::Disturbance {
-            start,
-            duration: dur,
-            force: ctx.vec3(
-                &format!("{key}.force"),
-                d.force.as_deref().unwrap_or(&[0.0; 3]),
-            )?,
-            torque: ctx.vec3(
-                &format!("{key}.torque"),
-                d.torque.as_deref().unwrap_or(&[0.0; 3]),
-            )?,
-        });
-    }
+    let initial_state = sections::initial_state(&ctx, &raw.initial, &layout)?;
+    let sim = sections::simulation(&ctx, &raw.simulation)?;
+    let (duration, engine_dt) = (sim.duration, sim.plant.dt);
+    let reference = sections::reference(&ctx, &raw.reference, n, duration)?;
+    let controller = sections::controller(&ctx, &raw.controller, &layout, sim.control_dt)?;
+    let criteria = sections::criteria(&ctx, &raw.criteria, duration)?;
+    let (estimator, imu, feedback) =
+        estimation_sections(&ctx, &raw, &layout, &sim, controller.offset_free)?;
+    let disturbances = sections::disturbances(&ctx, &raw.disturbance, duration)?;
     let sensor_names: Vec<&str> = match (&estimator, &imu) {
         (None, _) => Vec::new(),
         (Some(_), None) => vec!["pose"],
@@ -694,7 +347,6 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
             "estimation RMSE criteria need an [estimator] section",
         ));
     }
-
     let name = raw.name.clone().unwrap_or_else(|| {
         path.file_stem()
             .map(|s| s.to_string_lossy().to_string())
@@ -706,21 +358,11 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
         source: path.to_path_buf(),
         model_vehicle,
         plant_vehicle,
-        initial_state: x0,
+        initial_state,
         reference,
         duration,
-        plant: PlantConfig {
-            dt: engine_dt,
-            substeps,
-            gravity,
-        },
-        controller: ControllerSpec {
-            kind,
-            domain,
-            weights: LqrWeights { q, r: rv },
-            control_dt,
-            offset_free: c.offset_free.unwrap_or(false),
-        },
+        plant: sim.plant,
+        controller,
         feedback,
         criteria,
         estimator,
@@ -729,4 +371,59 @@ pub fn parse_experiment(text: &str, path: &Path) -> Result<Experiment, Experimen
         plant_effects,
         campaign: raw.campaign.clone(),
     })
+}
+
+/// `[estimator]`, `[imu]` and the feedback: the estimator and IMU validated against the run's
+/// rates, offset-free control only with disturbance states, estimate feedback only with an
+/// estimator.
+fn estimation_sections(
+    ctx: &Ctx,
+    raw: &RawExperiment,
+    layout: &StateLayout,
+    sim: &sections::Simulation,
+    offset_free: bool,
+) -> Result<(Option<EstimatorSpec>, Option<ImuSetup>, Feedback), ExperimentError> {
+    let (duration, engine_dt) = (sim.duration, sim.plant.dt);
+    let estimator = raw
+        .estimator
+        .as_ref()
+        .map(|e| {
+            estimation::estimator_spec(
+                ctx,
+                e,
+                raw.imu.as_ref(),
+                layout,
+                sim.control_dt,
+                engine_dt,
+                duration,
+            )
+        })
+        .transpose()?;
+    if offset_free
+        && estimator
+            .as_ref()
+            .is_none_or(|e| e.disturbance.selection == DisturbanceSelection::None)
+    {
+        return Err(ctx.invalid(
+            "controller.offset_free",
+            "cancels the estimated disturbance: it needs an [estimator] with disturbance states (estimator.disturbance)",
+        ));
+    }
+    let imu = raw
+        .imu
+        .as_ref()
+        .map(|i| estimation::imu_setup(ctx, i, engine_dt, estimator.as_ref().map(|e| e.config.dt)))
+        .transpose()?;
+    let feedback = raw.simulation.feedback.unwrap_or(if estimator.is_some() {
+        Feedback::Estimate
+    } else {
+        Feedback::Truth
+    });
+    if feedback == Feedback::Estimate && estimator.is_none() {
+        return Err(ctx.invalid(
+            "simulation.feedback",
+            "\"estimate\" needs an [estimator] section",
+        ));
+    }
+    Ok((estimator, imu, feedback))
 }
