@@ -397,3 +397,85 @@ fn linearize_json_has_the_documented_fields() {
     assert_eq!(r["K"][0].as_array().unwrap().len(), 22);
     assert_eq!(r["controllability"]["augmented_rank"], 22);
 }
+
+/// With `--urdf` the experiments fly that vehicle. The shipped ones are written for the
+/// 2-joint arm, so for a 1- and a 3-joint arm they are skipped (each with the reason) and the
+/// default set generated for the vehicle flies instead; the whole main command passes, the
+/// report names the vehicle each experiment flew, and no paper claims are set beside a
+/// vehicle that did not fly the paper case.
+#[test]
+fn main_command_flies_the_vehicle_passed_for_one_and_three_joints() {
+    for (urdf, joints) in [
+        ("tests/data/arm_1dof.urdf", 1),
+        ("tests/data/arm_3dof.urdf", 3),
+    ] {
+        let dir = common::tempdir().unwrap();
+        let out = bin()
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["--urdf", urdf, "--json", "--out"])
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{urdf}: {}\n{}",
+            String::from_utf8_lossy(&out.stderr),
+            String::from_utf8_lossy(&out.stdout)
+        );
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(report["vehicle"]["n_joints"], joints);
+        assert_eq!(report["agreement_verdict"], "agree");
+        assert_eq!(report["generated_set"], true);
+        let skipped = report["skipped"].as_array().unwrap();
+        assert_eq!(skipped.len(), 11, "{urdf}: {skipped:?}");
+        assert!(skipped
+            .iter()
+            .all(|s| s["reason"].as_str().unwrap().contains("vehicle")));
+        let flown = report["experiments"].as_array().unwrap();
+        let names: Vec<&str> = flown
+            .iter()
+            .map(|e| e["experiment"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "generated_hover_hold",
+                "generated_arm_step",
+                "generated_waypoint_leg"
+            ]
+        );
+        for e in flown {
+            assert!(e["vehicle"].as_str().unwrap().contains(urdf), "{e}");
+            assert_eq!(e["passed"], true, "{urdf}: {}", e["experiment"]);
+            assert!(dir
+                .path()
+                .join(format!("{}.rrd", e["experiment"].as_str().unwrap()))
+                .exists());
+        }
+        assert!(report["claims"].as_array().unwrap().is_empty());
+    }
+}
+
+/// An experiment given explicitly that does not fit the vehicle is bad input (exit 2), named.
+#[test]
+fn an_explicit_experiment_for_another_joint_count_exits_2() {
+    let dir = common::tempdir().unwrap();
+    let out = bin()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "--urdf",
+            "tests/data/arm_3dof.urdf",
+            "--experiment",
+            "experiments/paper_case.toml",
+            "--out",
+        ])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("paper_case.toml"), "{err}");
+    assert!(err.contains("does not fit"), "{err}");
+    assert!(err.contains("2 arm joints"), "{err}");
+}

@@ -5,7 +5,7 @@
 use super::{load, print_json, Failure};
 use crate::agreement::{check_agreement, LadderConfig, Verdict};
 use crate::control::trim::{static_trim, InputLimits};
-use crate::experiment::{load_experiment, Experiment};
+use crate::experiment::{generated, load_experiment_for, Experiment, ExperimentError};
 use crate::model::Model;
 use crate::plant::{EnginePlant, PlantConfig};
 use crate::rrd::Recording;
@@ -38,6 +38,9 @@ pub struct CheckLine {
 pub struct ExperimentResult {
     #[serde(flatten)]
     pub report: super::run_cmd::RunReport,
+    /// The vehicle the experiment flew: its name and file (the plant's, when it differs from
+    /// the model's).
+    pub vehicle: String,
     pub recording: String,
     pub csv: Option<String>,
 }
@@ -49,8 +52,68 @@ pub struct ValidationReport {
     pub checks: Vec<CheckLine>,
     pub agreement_verdict: Verdict,
     pub experiments: Vec<ExperimentResult>,
+    /// Shipped experiments that do not fit the vehicle (another joint count, or a plant that
+    /// is a variant of another vehicle): not flown.
+    pub skipped: Vec<SkippedExperiment>,
+    /// Whether the default set generated for the vehicle was flown (because some shipped
+    /// experiment did not fit it).
+    pub generated_set: bool,
     pub claims: Vec<crate::claims::ClaimRow>,
     pub passed: bool,
+}
+
+/// An experiment the main command did not fly, and why.
+#[derive(Debug, Serialize)]
+pub struct SkippedExperiment {
+    pub source: String,
+    pub reason: String,
+}
+
+/// The experiments to fly for `vehicle`: the given files (each must fit the vehicle), or the
+/// shipped ones that fit it, plus the default set generated for the vehicle when any does not.
+fn experiments_for(
+    opts: &Options,
+    vehicle: &Vehicle,
+) -> Result<(Vec<Experiment>, Vec<SkippedExperiment>, bool), Failure> {
+    let explicit = !opts.experiments.is_empty();
+    let mut flown = Vec::new();
+    let mut skipped = Vec::new();
+    for path in experiment_files(opts)? {
+        match load_experiment_for(&path, Some(vehicle)) {
+            Ok(e) => flown.push(e),
+            Err(ExperimentError::DoesNotFit { path, reason, .. }) if !explicit => {
+                skipped.push(SkippedExperiment {
+                    source: path.display().to_string(),
+                    reason,
+                })
+            }
+            Err(e) => return Err(Failure::BadInput(e.to_string())),
+        }
+    }
+    let generate = !skipped.is_empty() || (flown.is_empty() && !explicit);
+    if generate {
+        let set = generated::default_set(vehicle).map_err(|e| {
+            Failure::BadInput(format!("the experiments generated for the vehicle: {e}"))
+        })?;
+        flown.extend(set);
+    }
+    Ok((flown, skipped, generate))
+}
+
+/// "name (file)" of the vehicle an experiment flew; the plant's too when it differs.
+fn flown_vehicle(exp: &Experiment) -> String {
+    let (m, p) = (&exp.model_vehicle, &exp.plant_vehicle);
+    if m.source == p.source {
+        format!("'{}' ({})", m.name, m.source.display())
+    } else {
+        format!(
+            "model '{}' ({}), plant '{}' ({})",
+            m.name,
+            m.source.display(),
+            p.name,
+            p.source.display()
+        )
+    }
 }
 
 /// Result of the short open-loop hover at the static trim.
@@ -100,10 +163,7 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
     }
     let (vehicle, summary) = load(&opts.urdf)?;
     // Load every experiment before running anything: bad input fails fast, with exit 2.
-    let experiments: Vec<Experiment> = experiment_files(opts)?
-        .iter()
-        .map(|p| load_experiment(p).map_err(|e| Failure::BadInput(e.to_string())))
-        .collect::<Result<_, _>>()?;
+    let (experiments, skipped, generated_set) = experiments_for(opts, &vehicle)?;
     std::fs::create_dir_all(&opts.out).map_err(|e| {
         Failure::BadInput(format!(
             "{}: cannot create the output directory: {e}",
@@ -227,22 +287,30 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
             passed: report.passed,
             summary: match (&report.diverged, failed.is_empty()) {
                 (Some(d), _) => format!(
-                    "diverged at t = {:.3} s ({} {})",
+                    "diverged at t = {:.3} s on {} ({}{})",
                     d.time,
-                    d.channel.as_deref().unwrap_or("-"),
+                    flown_vehicle(exp),
+                    d.channel
+                        .as_deref()
+                        .map(|c| format!("{c}: "))
+                        .unwrap_or_default(),
                     d.reason
                 ),
                 (None, true) => format!(
-                    "{} criteria met ({:?} feedback); {}",
+                    "{} criteria met ({:?} feedback) on {}; {}",
                     report.criteria.len(),
                     exp.feedback,
+                    flown_vehicle(exp),
                     written.display()
                 ),
-                (None, false) => format!("failed: {}", failed.join("; ")),
+                (None, false) => {
+                    format!("failed on {}: {}", flown_vehicle(exp), failed.join("; "))
+                }
             },
         });
         results.push(ExperimentResult {
             report,
+            vehicle: flown_vehicle(exp),
             recording: written.display().to_string(),
             csv,
         });
@@ -263,6 +331,8 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
         checks,
         agreement_verdict: agreement.verdict,
         experiments: results,
+        skipped,
+        generated_set,
         claims,
         passed,
     };
@@ -277,6 +347,15 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
                 if c.passed { "PASS" } else { "FAIL" },
                 c.name,
                 c.summary
+            );
+        }
+        for s in &report.skipped {
+            println!("[SKIP] {:<31} {}", s.source, s.reason);
+        }
+        if report.generated_set {
+            println!(
+                "       {:<31} flown instead: the default set generated for this vehicle (generated_*)",
+                ""
             );
         }
         if !report.claims.is_empty() {
