@@ -111,13 +111,16 @@ mod tests {
         let v = load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf")).unwrap();
         let model = Model::new(&v, 9.81);
         let mut data = model.data::<f64>();
-        let mut x = vec![0.0; 16];
-        x[2] = 10.0;
-        let mut rk = Rk4::new(16);
+        let l = model.layout();
+        let (z, vz) = (l.position().end - 1, l.linear_velocity().end - 1);
+        let mut x = vec![0.0; l.nx()];
+        x[z] = 10.0;
+        let mut rk = Rk4::new(l.nx());
         for _ in 0..100 {
-            rk.step(&model, &mut data, &mut x, &[0.0; 6], 0.01).unwrap();
+            rk.step(&model, &mut data, &mut x, &vec![0.0; l.nu()], 0.01)
+                .unwrap();
         }
-        assert!((x[2] - (10.0 - 0.5 * 9.81)).abs() < 1e-12, "{}", x[2]);
-        assert!((x[10] + 9.81).abs() < 1e-12);
+        assert!((x[z] - (10.0 - 0.5 * 9.81)).abs() < 1e-12, "{}", x[z]);
+        assert!((x[vz] + 9.81).abs() < 1e-12);
     }
 }

@@ -13,7 +13,7 @@ use crate::run::run_experiment;
 use crate::sim::fly_constant_inputs;
 use crate::summary::VehicleSummary;
 use crate::vehicle::world_poses;
-use crate::vehicle::{Vehicle, STANDARD_GRAVITY};
+use crate::vehicle::{Vehicle, ROTORS, STANDARD_GRAVITY};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -428,14 +428,9 @@ fn hover_check(vehicle: &Vehicle, path: &Path) -> Result<HoverCheck, Failure> {
     let duration = 5.0;
     let model = Model::new(vehicle, STANDARD_GRAVITY);
     let zeros = vec![0.0; vehicle.n_joints()];
-    let trim = static_trim(
-        &model,
-        &InputLimits::from_vehicle(vehicle),
-        [0.0, 0.0, 1.0],
-        0.0,
-        &zeros,
-    )
-    .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
+    let limits = InputLimits::from_vehicle(vehicle);
+    let trim = static_trim(&model, &limits, [0.0, 0.0, 1.0], 0.0, &zeros)
+        .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
     let mut plant = EnginePlant::new(vehicle, PlantConfig::default())
         .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
     plant
@@ -444,13 +439,13 @@ fn hover_check(vehicle: &Vehicle, path: &Path) -> Result<HoverCheck, Failure> {
     // Sample at 50 Hz (engine at 1 kHz).
     let trace = fly_constant_inputs(&mut plant, &trim.inputs, duration, 20)
         .map_err(|e| Failure::Validation(e.to_string()))?;
-    let nq = model.layout().nq();
+    let l = model.layout();
     let mut max_position_error = 0.0f64;
     let mut max_angle_error = 0.0f64;
     for x in &trace.state {
-        for (i, (xi, ti)) in x.iter().zip(&trim.state).take(nq).enumerate() {
-            let e = (xi - ti).abs();
-            if i < 3 {
+        for i in l.coordinates() {
+            let e = (x[i] - trim.state[i]).abs();
+            if l.position().contains(&i) {
                 max_position_error = max_position_error.max(e);
             } else {
                 max_angle_error = max_angle_error.max(e);
@@ -463,11 +458,11 @@ fn hover_check(vehicle: &Vehicle, path: &Path) -> Result<HoverCheck, Failure> {
     for (t, x) in trace.time.iter().zip(&trace.state) {
         recording.set_time(*t);
         recording.log_vehicle_poses("world/engine", vehicle, &world_poses(vehicle, x));
-        for (i, name) in ["X", "Y", "Z"].iter().enumerate() {
-            recording.log_scalar(&format!("plots/position/{name}"), x[i]);
+        for i in l.position() {
+            recording.log_scalar(&format!("plots/position/{}", l.channel_name(i)), x[i]);
         }
-        for (i, thrust) in trace.inputs[0].iter().take(4).enumerate() {
-            recording.log_scalar(&format!("plots/thrust/rotor_{}", i + 1), *thrust);
+        for (name, thrust) in limits.names.iter().zip(&trace.inputs[0]).take(ROTORS) {
+            recording.log_scalar(&format!("plots/thrust/{name}"), *thrust);
         }
     }
     let written = recording

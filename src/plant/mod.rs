@@ -363,9 +363,9 @@ impl EnginePlant {
     pub fn set_state(&mut self, x: &[f64]) -> Result<(), PlantError> {
         let l = self.layout;
         check(x, l.nx(), "state")?;
-        let r = rotation_zyx(x[3], x[4], x[5]);
+        let r = rotation_zyx(x[l.roll()], x[l.pitch()], x[l.yaw()]);
         let rot = UnitQuaternion::from_matrix(&r);
-        let p = Vector3::new(x[0], x[1], x[2]);
+        let p = Vector3::from_column_slice(&x[l.position()]);
         let root_t = p + r * self.base_com;
         let base = self.bodies[0];
         self.world.bodies[base].set_position(pose(&root_t, &rot), true);
@@ -374,14 +374,13 @@ impl EnginePlant {
         let mut disp = vec![0.0; ndofs];
         let current = self.joint_angles();
         for (j, &dof) in self.joint_dofs.iter().enumerate() {
-            disp[dof] = x[6 + j] - current[j];
+            disp[dof] = x[l.joint(j)] - current[j];
         }
         let joint_dofs = self.joint_dofs.clone();
-        let omega = euler_rate_matrix(x[4], x[5])
-            * Vector3::new(x[l.nq() + 3], x[l.nq() + 4], x[l.nq() + 5]);
-        let v_origin = Vector3::new(x[l.nq()], x[l.nq() + 1], x[l.nq() + 2]);
+        let omega = euler_rate_matrix(x[l.pitch()], x[l.yaw()])
+            * Vector3::from_column_slice(&x[l.attitude_rate()]);
+        let v_origin = Vector3::from_column_slice(&x[l.linear_velocity()]);
         let v_com = v_origin + omega.cross(&(r * self.base_com));
-        let nq = l.nq();
         {
             let mb = self.multibody_mut();
             // The root's displacement is zero: its pose is read from the rigid body.
@@ -392,11 +391,11 @@ impl EnginePlant {
                 vel[3 + i] = omega[i];
             }
             for (j, &dof) in joint_dofs.iter().enumerate() {
-                vel[dof] = x[nq + 6 + j];
+                vel[dof] = x[l.rate_of(l.joint(j))];
             }
         }
         self.refresh_kinematics();
-        self.last_yaw = x[5];
+        self.last_yaw = x[l.yaw()];
         self.base_acceleration = None;
         Ok(())
     }
@@ -470,7 +469,6 @@ impl EnginePlant {
     /// The state in paper coordinates; ψ is unwrapped to stay continuous between calls.
     pub fn state(&mut self) -> Vec<f64> {
         let l = self.layout;
-        let nq = l.nq();
         let mut x = vec![0.0; l.nx()];
         let rb = &self.world.bodies[self.bodies[0]];
         let rq = rb.rotation();
@@ -482,10 +480,10 @@ impl EnginePlant {
         let mut euler = euler_zyx_from_matrix(&r);
         euler[2] = unwrap_near(euler[2], self.last_yaw);
         self.last_yaw = euler[2];
-        x[0..3].copy_from_slice(p.as_slice());
-        x[3..6].copy_from_slice(&euler);
+        x[l.position()].copy_from_slice(p.as_slice());
+        x[l.attitude()].copy_from_slice(&euler);
         let q = self.joint_angles();
-        x[6..nq].copy_from_slice(&q);
+        x[l.joints()].copy_from_slice(&q);
         let mb = self.multibody();
         let vel = mb.generalized_velocity();
         let v_com = Vector3::new(vel[0], vel[1], vel[2]);
@@ -496,10 +494,10 @@ impl EnginePlant {
             .try_inverse()
             .map(|ti| ti * omega)
             .unwrap_or_else(|| Vector3::repeat(f64::NAN));
-        x[nq..nq + 3].copy_from_slice(v_origin.as_slice());
-        x[nq + 3..nq + 6].copy_from_slice(euler_rates.as_slice());
+        x[l.linear_velocity()].copy_from_slice(v_origin.as_slice());
+        x[l.attitude_rate()].copy_from_slice(euler_rates.as_slice());
         for (j, &dof) in self.joint_dofs.iter().enumerate() {
-            x[nq + 6 + j] = vel[dof];
+            x[l.rate_of(l.joint(j))] = vel[dof];
         }
         x
     }
@@ -629,17 +627,20 @@ impl EnginePlant {
     /// axes) from the paper's ξ̇ = [ṗ; Φ̇; q̇]: v_com = ṗ − [R c_b]× T Φ̇, ω = T Φ̇.
     /// The model's B(ξ) must equal Gᵀ M_engine G.
     pub fn paper_velocity_map(&self, x: &[f64]) -> DMatrix<f64> {
-        let nq = self.layout.nq();
+        let l = self.layout;
+        let nq = l.nq();
         let ndofs = 6 + self.joint_dofs.len();
-        let r = rotation_zyx(x[3], x[4], x[5]);
-        let t = euler_rate_matrix(x[4], x[5]);
+        let r = rotation_zyx(x[l.roll()], x[l.pitch()], x[l.yaw()]);
+        let t = euler_rate_matrix(x[l.pitch()], x[l.yaw()]);
+        // Columns: the paper's coordinates; rows: the engine's [v_com; ω; q̇].
+        let (p0, a0) = (l.position().start, l.attitude().start);
         let arm = (r * self.base_com).cross_matrix();
         let mut g = DMatrix::zeros(ndofs, nq);
-        g.view_mut((0, 0), (3, 3)).fill_with_identity();
-        g.view_mut((0, 3), (3, 3)).copy_from(&(-arm * t));
-        g.view_mut((3, 3), (3, 3)).copy_from(&t);
+        g.view_mut((0, p0), (3, 3)).fill_with_identity();
+        g.view_mut((0, a0), (3, 3)).copy_from(&(-arm * t));
+        g.view_mut((3, a0), (3, 3)).copy_from(&t);
         for (j, &dof) in self.joint_dofs.iter().enumerate() {
-            g[(dof, 6 + j)] = 1.0;
+            g[(dof, l.joint(j))] = 1.0;
         }
         g
     }
