@@ -39,6 +39,48 @@ EXPECTED = {
     ],
 }
 
+# Views each recording's default layout (blueprint) must hold: (title, origin). Titles carry
+# the units; the origins are where the data above lives.
+VIEWS = {
+    "paper_case.rrd": [
+        ("world", "/world"),
+        ("position [m]", "/plots/position"),
+        ("attitude [°]", "/plots/attitude"),
+        ("joints [°]", "/plots/joints"),
+        ("position estimation error ±3σ [m]", "/plots/estimation_error/position"),
+        ("attitude estimation error ±3σ [°]", "/plots/estimation_error/attitude"),
+        ("joints estimation error ±3σ [°]", "/plots/estimation_error/joints"),
+        ("rotor thrust [N]", "/plots/thrust"),
+        ("joint torque [N·m]", "/plots/joint_torque"),
+        ("events", "/events"),
+    ],
+    "windy_hover.rrd": [("wind [m/s]", "/plots/wind"), ("rotor thrust [N]", "/plots/thrust")],
+    "ci_campaign.campaign.rrd": [
+        ("report", "/report"),
+        ("initial positions", "/initial"),
+        ("trials lqr_i / truth: offset size against study", "/campaign/lqr_i_truth"),
+        ("success rate lqr_i / ukf", "/curves/lqr_i_ukf"),
+    ],
+}
+
+
+def blueprint_views(reader) -> set:
+    """(display name, space origin) of every view in the recording's blueprint."""
+    views = {}
+    for bp in reader.blueprints():
+        for chunk in reader.store(store=bp).stream():
+            if not chunk.entity_path.startswith("/view/"):
+                continue
+            batch = chunk.to_record_batch()
+            for field in batch.schema.names:
+                key = field.split(":")[-1]
+                if key in ("display_name", "space_origin"):
+                    values = [v for row in batch.column(field).to_pylist() if row for v in row]
+                    if values:
+                        views.setdefault(chunk.entity_path, {})[key] = values[-1]
+    return {(v.get("display_name"), v.get("space_origin")) for v in views.values()}
+
+
 def main(directory: str) -> int:
     failures = []
     for name, paths in EXPECTED.items():
@@ -53,6 +95,13 @@ def main(directory: str) -> int:
                 failures.append(f"{name}: entity {p} has no component data")
         if name != "hover.rrd" and not rx.RrdReader(path).blueprints():
             failures.append(f"{name}: no default blueprint")
+        if name in VIEWS:
+            views = blueprint_views(rx.RrdReader(path))
+            for view in VIEWS[name]:
+                if view not in views:
+                    failures.append(f"{name}: the blueprint has no view {view}")
+                elif not any(p == view[1] or p.startswith(view[1] + "/") for p in with_data):
+                    failures.append(f"{name}: view {view} shows no data")
         print(f"{name}: {len(present)} entity paths, {len(paths)} expected ones checked")
     for f in failures:
         print("FAIL", f)

@@ -226,14 +226,19 @@ fn record_factor(
             .collect();
         rec.log_points_2d(&format!("{root}/{}", slug(label)), &points, &colors, -3.5);
         outlines.push(frame.outline());
-        row_label_at.push([frame.left + 8.0, frame.top - ROW_GAP / 2.0]);
+        // Labels are centred on their point in screen pixels: above the row's middle they
+        // cannot run off the view's left edge however long the configuration's name.
+        row_label_at.push([frame.left + frame.width / 2.0, frame.top - ROW_GAP / 2.0]);
         row_labels.push(label.clone());
-        // Decade marks at the right end of every row.
+        // Decade marks at the right end of every row, labelled on the first row only (the
+        // rows share the scale; labels on every row would overlap their neighbours').
         for d in [bottom, top] {
             let [px, py] = frame.point(x.1, d);
             outlines.push(vec![[px, py], [px + 12.0, py]]);
-            decade_at.push([px + 20.0, py]);
-            decade_labels.push(format!("1e{d:.0} m"));
+            if c == 0 {
+                decade_at.push([px + 40.0, py]);
+                decade_labels.push(format!("1e{d:.0} m"));
+            }
         }
     }
     // The x axis: ticks below the last row, with values.
