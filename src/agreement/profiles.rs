@@ -120,8 +120,11 @@ impl InputProfile {
             Excitation::YawManoeuvre => {
                 let yaw = self.thrust_amplitude * (TAU * 0.3 * t).sin();
                 let roll = self.roll_amplitude * (TAU * 0.9 * t).sin();
-                for i in 0..rotors {
-                    out[i] += yaw * self.couple_yaw[i] + roll * self.couple_roll[i];
+                for (o, (cy, cr)) in out[..rotors]
+                    .iter_mut()
+                    .zip(self.couple_yaw.iter().zip(&self.couple_roll))
+                {
+                    *o += yaw * cy + roll * cr;
                 }
             }
         }
@@ -143,19 +146,19 @@ pub enum ProfileError {
 /// tilt and position held, yaw and the joints nearly free.
 fn feedback_weights(model: &Model) -> Vec<f64> {
     let layout = model.layout();
-    let mut q = vec![0.0; layout.nx()];
-    for i in 0..layout.nx() {
-        q[i] = if layout.joints().any(|j| j == i) || layout.joint_rates().any(|j| j == i) {
-            1e-4
-        } else if i == layout.yaw() || layout.attitude_rate().nth(2) == Some(i) {
-            1e-3
-        } else if layout.attitude().any(|j| j == i) {
-            100.0
-        } else {
-            1.0
-        };
-    }
-    q
+    (0..layout.nx())
+        .map(|i| {
+            if layout.joints().contains(&i) || layout.joint_rates().contains(&i) {
+                1e-4
+            } else if i == layout.yaw() || i == layout.yaw_rate() {
+                1e-3
+            } else if layout.attitude().contains(&i) {
+                100.0
+            } else {
+                1.0
+            }
+        })
+        .collect()
 }
 
 /// The stabilizing feedback of a profile starting at (x*, F*): the rotor rows of a

@@ -60,7 +60,8 @@ struct Factor {
 
 /// The mismatch factors and effects whose values differ between the trials.
 fn varying_factors(trials: &[TrialResult]) -> Vec<Factor> {
-    let mismatch: [(&str, &str, fn(&super::trial::MismatchFactors) -> f64); 5] = [
+    type Get = fn(&super::trial::MismatchFactors) -> f64;
+    let mismatch: [(&str, &str, Get); 5] = [
         ("base_mass", "base mass", |m| m.base_mass),
         ("link_mass", "link mass", |m| m.link_mass),
         ("inertia", "inertia", |m| m.inertia),
@@ -116,7 +117,7 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Round tick positions covering [lo, hi]: steps of 1, 2 or 5 × 10ᵏ, about `n` of them.
 fn ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
-    if !(hi > lo) {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
         return vec![lo];
     }
     let raw = (hi - lo) / n.max(1) as f64;
