@@ -32,102 +32,129 @@ impl Group {
 }
 
 /// Index layout of the state for a vehicle with `n_joints` arm joints.
+/// Every index method is `#[inline]`: they are called in the model's inner loops, across
+/// codegen units, and must cost nothing beyond the constant they return.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StateLayout {
     pub n_joints: usize,
 }
 
 impl StateLayout {
+    #[inline]
     pub fn new(n_joints: usize) -> Self {
         Self { n_joints }
     }
     /// The layout with `nq` = 6 + n generalized coordinates, for code handed only a length
     /// (a state of length nx has `from_nq(nx / 2)`). `nq` must be at least 6.
+    #[inline]
     pub fn from_nq(nq: usize) -> Self {
         debug_assert!(nq >= 6, "a state has at least the base's 6 coordinates");
         Self::new(nq.wrapping_sub(6))
     }
     /// Generalized coordinates: 6 + n.
+    #[inline]
     pub fn nq(&self) -> usize {
         6 + self.n_joints
     }
     /// State dimension: 12 + 2n.
+    #[inline]
     pub fn nx(&self) -> usize {
         2 * self.nq()
     }
     /// Inputs F = [T₁ T₂ T₃ T₄ τ₁ … τ_n]: 4 + n.
+    #[inline]
     pub fn nu(&self) -> usize {
         crate::vehicle::ROTORS + self.n_joints
     }
     /// Index of the input of arm joint `j` in F.
+    #[inline]
     pub fn joint_input(&self, j: usize) -> usize {
         crate::vehicle::ROTORS + j
     }
+    #[inline]
     pub fn position(&self) -> Range<usize> {
         0..3
     }
+    #[inline]
     pub fn attitude(&self) -> Range<usize> {
         3..6
     }
+    #[inline]
     pub fn joints(&self) -> Range<usize> {
         6..self.nq()
     }
+    #[inline]
     pub fn coordinates(&self) -> Range<usize> {
         0..self.nq()
     }
     /// The base's six pose coordinates, position then attitude (0..6); the joints follow.
+    #[inline]
     pub fn base(&self) -> Range<usize> {
         self.position().start..self.attitude().end
     }
     /// Attitude and joints (3..nq): the coordinates that rotate bodies, all but the position.
+    #[inline]
     pub fn rotational(&self) -> Range<usize> {
         self.attitude().start..self.nq()
     }
+    #[inline]
     pub fn velocities(&self) -> Range<usize> {
         self.nq()..self.nx()
     }
+    #[inline]
     pub fn linear_velocity(&self) -> Range<usize> {
         self.nq()..self.nq() + 3
     }
+    #[inline]
     pub fn attitude_rate(&self) -> Range<usize> {
         self.nq() + 3..self.nq() + 6
     }
+    #[inline]
     pub fn joint_rates(&self) -> Range<usize> {
         self.nq() + 6..self.nx()
     }
     /// Indices of the position coordinates X, Y, Z, one per Cartesian axis.
+    #[inline]
     pub fn position_axes(&self) -> [usize; 3] {
         [0, 1, 2]
     }
     /// Index of the roll angle φ.
+    #[inline]
     pub fn roll(&self) -> usize {
         3
     }
     /// Index of the pitch angle θ.
+    #[inline]
     pub fn pitch(&self) -> usize {
         4
     }
     /// Index of the yaw angle ψ.
+    #[inline]
     pub fn yaw(&self) -> usize {
         5
     }
     /// Roll and pitch, the angles the divergence bound and the tilt limits act on.
+    #[inline]
     pub fn tilt(&self) -> [usize; 2] {
         [self.roll(), self.pitch()]
     }
     /// Index of arm joint `j` (0-based).
+    #[inline]
     pub fn joint(&self, j: usize) -> usize {
         6 + j
     }
     /// Index of the rate of coordinate `i` (i < nq).
+    #[inline]
     pub fn rate_of(&self, i: usize) -> usize {
         self.nq() + i
     }
     /// Index of the yaw rate ψ̇.
+    #[inline]
     pub fn yaw_rate(&self) -> usize {
         self.rate_of(self.yaw())
     }
     /// The group channel `i` belongs to.
+    #[inline]
     pub fn group_of(&self, i: usize) -> Group {
         let rate = i >= self.nq();
         let k = i % self.nq();
@@ -141,6 +168,7 @@ impl StateLayout {
         }
     }
     /// The indices of group `g`.
+    #[inline]
     pub fn group(&self, g: Group) -> Range<usize> {
         match g {
             Group::Position => self.position(),
@@ -152,6 +180,7 @@ impl StateLayout {
         }
     }
     /// Whether channel `i` is an angle or angular rate (rad, rad/s) rather than m, m/s.
+    #[inline]
     pub fn is_angular(&self, i: usize) -> bool {
         let k = i % self.nq();
         k >= 3
