@@ -226,10 +226,11 @@ fn worst(out: &RunOutcome, g: Group) -> f64 {
 }
 
 /// What the disturbance states cost when nothing is wrong (nominal paper case, 10 seeds,
-/// RMS over seeds of the worst channel): position and joints within 10 % of the paper's
-/// filter. The attitude is not: learning the base's pitch torque from position alone takes
-/// the first seconds (+24 % over the 2–20 s window), after which the cost is a few percent
-/// (from 5 s, within 10 %). The IMU removes it.
+/// RMS over seeds of the worst channel): position, attitude and joints estimation RMSE within
+/// 10 % of the paper's filter, over the experiment's window (from 2 s) and from 5 s. The base
+/// torques' narrow default prior is what keeps the attitude there: the paper's sensors see
+/// them only through the position, and with a 0.02 N·m prior the filter spends the first
+/// seconds explaining its estimation error as a torque (+24 % over the 2–20 s window).
 #[test]
 fn the_disturbance_states_cost_little_when_nothing_is_wrong() {
     let mut sums = [[0.0f64; 4]; 2];
@@ -257,8 +258,9 @@ fn the_disturbance_states_cost_little_when_nothing_is_wrong() {
         ratio(3),
         ratio(2)
     );
-    assert!(ratio(0) < 1.1 && ratio(2) < 1.1 && ratio(3) < 1.1);
-    assert!(ratio(1) < 1.3, "attitude cost {}", ratio(1));
+    for k in 0..4 {
+        assert!(ratio(k) < 1.1, "cost {} on group {k}", ratio(k));
+    }
 }
 
 /// A CI-sized mismatch campaign (the shipped campaign's draws, 8 samples, LQR-I): the

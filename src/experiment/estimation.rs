@@ -330,9 +330,15 @@ fn initial_estimate(
 /// `estimator.disturbance` and `[estimator.disturbance_model]`. Defaults: none; random walks
 /// 0.003 N/√s (force) and 1e-5 N·m/√s (base and joint torques), slow: what they stand for
 /// (a mass, thrust or CoM the model has wrong) does not change in flight; initial estimate
-/// zero with standard deviations 3 N (a 6 % mass error) and 0.02 N·m (a 10 % link-mass
-/// error at the paper's reference). Tuned on the paper case: faster walks or wider torque
-/// priors buy no robustness in the mismatch campaign and cost estimation accuracy.
+/// zero with standard deviations 3 N (a 6 % mass error), 0.001 N·m on the base's torques and
+/// 0.02 N·m on the joints' (a 10 % link-mass error at the paper's reference). Tuned on the
+/// paper case: faster walks or wider priors buy no robustness in the mismatch campaign and
+/// cost estimation accuracy. The base's torques above all: the paper's sensors see them only
+/// through the position (four integrations), so a wide prior lets the filter explain its
+/// first seconds of estimation error as a torque. On the nominal paper case (10 seeds) the
+/// attitude estimation RMSE is 24 % above the paper's filter's with 0.02 N·m, 19 % with
+/// 0.005, 11 % with 0.002 and 7 % with 0.001, while the mismatch campaign keeps 38 of 40 at
+/// each of them (with near-zero priors it falls to 11 of 40).
 fn disturbance_spec(
     ctx: &Ctx,
     e: &RawEstimator,
@@ -397,7 +403,7 @@ fn disturbance_spec(
     );
     let (sf, st, sj) = (
         std("initial_std_force", m.initial_std_force, 3.0)?,
-        std("initial_std_torque", m.initial_std_torque, 0.02)?,
+        std("initial_std_torque", m.initial_std_torque, 0.001)?,
         std("initial_std_joints", m.initial_std_joints, 0.02)?,
     );
     let mut initial = Vec::with_capacity(nq);
