@@ -479,3 +479,28 @@ fn an_explicit_experiment_for_another_joint_count_exits_2() {
     assert!(err.contains("does not fit"), "{err}");
     assert!(err.contains("2 arm joints"), "{err}");
 }
+
+/// No vacuous pass: an experiment (or a campaign, which judges its trials by the experiment's
+/// criteria) without any criterion could not fail, so it is refused with exit 2 naming
+/// `criteria`, not run and reported as passed.
+#[test]
+fn an_experiment_without_criteria_exits_2_instead_of_passing() {
+    let dir = common::tempdir().unwrap();
+    let text = std::fs::read_to_string(root("experiments/hover_gust.toml")).unwrap();
+    let head = text.split("[criteria]").next().unwrap().replace(
+        "urdf = \"../urdf/muav.urdf\"",
+        &format!("urdf = {:?}", root("urdf/muav.urdf")),
+    );
+    let file = dir.path().join("no_criteria.toml");
+    std::fs::write(&file, head).unwrap();
+    for args in [vec!["run", "--experiment"], vec!["sweep", "--experiment"]] {
+        let out = bin().args(&args).arg(&file).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("no_criteria.toml") && err.contains("criteria"),
+            "{err}"
+        );
+        assert!(err.contains("cannot fail"), "{err}");
+    }
+}

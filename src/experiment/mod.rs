@@ -88,6 +88,30 @@ pub struct Criteria {
     pub min_ground_clearance: Option<f64>,
 }
 
+impl Criteria {
+    /// The number of bounds set (`from_time` is a window, not a bound). An experiment with
+    /// none could not fail, so it is refused rather than reported as a pass.
+    pub fn count(&self) -> usize {
+        [
+            self.max_position_error,
+            self.max_attitude_error,
+            self.max_joint_error,
+            self.max_position_rms,
+            self.max_attitude_rms,
+            self.max_joint_rms,
+            self.max_saturation_time,
+            self.max_position_rmse,
+            self.max_attitude_rmse,
+            self.max_joint_rmse,
+            self.min_arm_clearance,
+            self.min_ground_clearance,
+        ]
+        .iter()
+        .filter(|c| c.is_some())
+        .count()
+    }
+}
+
 /// The controller part of an experiment.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerSpec {
@@ -345,6 +369,12 @@ pub fn parse_experiment_for(
         return Err(ctx.invalid(
             "criteria",
             "estimation RMSE criteria need an [estimator] section",
+        ));
+    }
+    if criteria.count() == 0 {
+        return Err(ctx.invalid(
+            "criteria",
+            "no criterion is set: a run without one cannot fail, so it would pass whatever it did; give at least one bound (e.g. max_position_error)",
         ));
     }
     let name = raw.name.clone().unwrap_or_else(|| {
