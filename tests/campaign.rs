@@ -444,3 +444,189 @@ fn a_campaign_over_rotor_lag_splits_at_the_margin() {
     let err = CampaignSpec::from_experiment(&exp).unwrap_err().to_string();
     assert!(err.contains("campaign.effects.rotor_lag"), "{err}");
 }
+
+/// A campaign killed after k of its N trials (k seeded; the journal holds them plus a torn
+/// line, as a SIGKILL mid-write leaves it) and resumed with `--resume` writes byte-identical
+/// `campaign.json` and `trials.csv` (a shard: its shard file) to an uninterrupted run's, for
+/// 1 and 2 threads and for a shard; the journal is gone afterwards.
+#[test]
+fn a_killed_campaign_resumed_gives_byte_identical_files() {
+    use muav_validate::campaign::journal::{Journal, JournalHeader};
+    use muav_validate::campaign::report::fingerprint;
+    let file = manifest().join("tests/data/ci_campaign.toml");
+    let exp = load_experiment(&file).unwrap();
+    let spec = CampaignSpec::from_experiment(&exp).unwrap();
+    let sweep = |dir: &Path, threads: &str, shard: Option<&str>, resume: bool| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_muav-validate"));
+        cmd.args(["sweep", "--quiet", "--threads", threads, "--experiment"])
+            .arg(&file)
+            .arg("--out")
+            .arg(dir);
+        if let Some(s) = shard {
+            cmd.args(["--shard", s]);
+        }
+        if resume {
+            cmd.arg("--resume");
+        }
+        let out = cmd.output().unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let mut seed: u64 = 2017;
+    for (threads, shard) in [("1", None), ("2", None), ("1", Some("2/3"))] {
+        let full = common::tempdir().unwrap();
+        sweep(full.path(), threads, shard, false);
+        let (outputs, trials): (Vec<String>, Vec<TrialResult>) = match shard {
+            None => {
+                let text =
+                    std::fs::read_to_string(full.path().join("ci_campaign.campaign.json")).unwrap();
+                let r: muav_validate::campaign::CampaignResults =
+                    serde_json::from_str(&text).unwrap();
+                (
+                    vec![
+                        "ci_campaign.campaign.json".into(),
+                        "ci_campaign.trials.csv".into(),
+                    ],
+                    r.trials,
+                )
+            }
+            Some(_) => {
+                let name = "ci_campaign.shard-2-of-3.json".to_string();
+                let text = std::fs::read_to_string(full.path().join(&name)).unwrap();
+                let f: ShardFile = serde_json::from_str(&text).unwrap();
+                (vec![name], f.trials)
+            }
+        };
+        // The killed run: k whole trials journaled, then a torn line.
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let k = (seed >> 33) as usize % trials.len();
+        let killed = common::tempdir().unwrap();
+        let parsed = shard.map(|s| muav_validate::campaign::Shard::parse(s).unwrap());
+        let journal = killed.path().join(match parsed {
+            Some(s) => format!("ci_campaign.shard-{}-of-{}.journal", s.index, s.count),
+            None => "ci_campaign.journal".into(),
+        });
+        let header = JournalHeader::new(
+            "ci_campaign",
+            &fingerprint(&exp).unwrap(),
+            spec.trial_count(),
+            parsed,
+        );
+        let j = Journal::create(&journal, &header).unwrap();
+        for t in trials.iter().rev().take(k) {
+            j.append(t).unwrap();
+        }
+        drop(j);
+        let torn = serde_json::to_string(&trials[0]).unwrap();
+        let mut text = std::fs::read_to_string(&journal).unwrap();
+        text.push_str(&torn[..torn.len() / 2]);
+        std::fs::write(&journal, text).unwrap();
+        let said = sweep(killed.path(), threads, shard, true);
+        assert!(
+            said.contains(&format!("{k} of {} trials already finished", trials.len())),
+            "{said}"
+        );
+        for name in &outputs {
+            let a = std::fs::read(full.path().join(name)).unwrap();
+            let b = std::fs::read(killed.path().join(name)).unwrap();
+            assert!(
+                a == b,
+                "{name} differs after resuming from {k} of {} trials",
+                trials.len()
+            );
+        }
+        assert!(!journal.exists(), "the journal outlived the final files");
+        println!(
+            "threads {threads}, shard {shard:?}: resumed from {k} of {} trials, identical",
+            trials.len()
+        );
+    }
+}
+
+/// The journal's trials are taken, not run again: a journaled trial carrying a marker value
+/// comes out with it (so the byte-identical resume above cannot be a rerun of everything).
+#[test]
+fn a_resumed_campaign_takes_the_journaled_trials() {
+    use muav_validate::campaign::journal::{Journal, JournalHeader};
+    use muav_validate::campaign::report::fingerprint;
+    let file = manifest().join("tests/data/ci_campaign.toml");
+    let exp = load_experiment(&file).unwrap();
+    let spec = CampaignSpec::from_experiment(&exp).unwrap();
+    let shard = muav_validate::campaign::Shard::parse("3/3").unwrap();
+    let trials = run_campaign(&exp, &spec, Some(shard), None, &|| {}).unwrap();
+    let dir = common::tempdir().unwrap();
+    let header = JournalHeader::new(
+        "ci_campaign",
+        &fingerprint(&exp).unwrap(),
+        spec.trial_count(),
+        Some(shard),
+    );
+    let j = Journal::create(
+        &dir.path().join("ci_campaign.shard-3-of-3.journal"),
+        &header,
+    )
+    .unwrap();
+    let mut marked = trials[1].clone();
+    marked.final_position_error = 1234.5;
+    j.append(&marked).unwrap();
+    drop(j);
+    let out = Command::new(env!("CARGO_BIN_EXE_muav-validate"))
+        .args([
+            "sweep",
+            "--quiet",
+            "--resume",
+            "--shard",
+            "3/3",
+            "--experiment",
+        ])
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(dir.path().join("ci_campaign.shard-3-of-3.json")).unwrap();
+    let f: ShardFile = serde_json::from_str(&text).unwrap();
+    assert_eq!(f.trials.len(), trials.len());
+    assert_eq!(f.trials[1].final_position_error, 1234.5);
+    assert_eq!(f.trials[0], trials[0]);
+}
+
+/// A journal from a different experiment file or vehicle (another fingerprint) is refused
+/// with exit 2, naming both.
+#[test]
+fn a_journal_of_another_experiment_is_refused() {
+    use muav_validate::campaign::journal::{Journal, JournalHeader};
+    let file = manifest().join("tests/data/ci_campaign.toml");
+    let exp = load_experiment(&file).unwrap();
+    let spec = CampaignSpec::from_experiment(&exp).unwrap();
+    let dir = common::tempdir().unwrap();
+    let header = JournalHeader::new("ci_campaign", "0123456789abcdef", spec.trial_count(), None);
+    Journal::create(&dir.path().join("ci_campaign.journal"), &header).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_muav-validate"))
+        .args(["sweep", "--quiet", "--resume", "--experiment"])
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("ci_campaign.journal") && err.contains("0123456789abcdef"),
+        "{err}"
+    );
+    assert!(!dir.path().join("ci_campaign.campaign.json").exists());
+}

@@ -5,6 +5,7 @@
 //! Results do not depend on the number of threads or shards: each trial is a pure function
 //! of the experiment, the campaign and its index (see [`trial`]).
 
+pub mod journal;
 pub mod recording;
 pub mod report;
 pub mod roa;
@@ -41,6 +42,33 @@ pub fn run_campaign_with(
     threads: Option<usize>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<TrialResult>, CampaignError> {
+    run_campaign_journaled(
+        exp,
+        spec,
+        components,
+        shard,
+        threads,
+        progress,
+        None,
+        std::collections::BTreeMap::new(),
+    )
+}
+
+/// [`run_campaign_with`] going on from `done` (trials already finished, by index, e.g. read
+/// back from a journal): only the missing trials of the shard run, each appended to
+/// `journal` as it finishes. Trials come back in index order, the finished ones included,
+/// identical to an uninterrupted run's.
+#[allow(clippy::too_many_arguments)]
+pub fn run_campaign_journaled(
+    exp: &Experiment,
+    spec: &CampaignSpec,
+    components: &dyn crate::run::Components,
+    shard: Option<Shard>,
+    threads: Option<usize>,
+    progress: &(dyn Fn() + Sync),
+    journal: Option<&journal::Journal>,
+    mut done: std::collections::BTreeMap<usize, TrialResult>,
+) -> Result<Vec<TrialResult>, CampaignError> {
     let layout = crate::state::StateLayout::new(exp.model_vehicle.n_joints());
     let points = trial::study_points(spec, &layout);
     let total = spec.trial_count();
@@ -48,6 +76,11 @@ pub fn run_campaign_with(
         Some(s) => s.indices(total).collect(),
         None => (0..total).collect(),
     };
+    let missing: Vec<usize> = indices
+        .iter()
+        .copied()
+        .filter(|i| !done.contains_key(i))
+        .collect();
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         builder = builder.num_threads(n);
@@ -57,7 +90,7 @@ pub fn run_campaign_with(
         reason: format!("cannot start the worker threads: {e}"),
     })?;
     let results: Vec<Result<TrialResult, CampaignError>> = pool.install(|| {
-        indices
+        missing
             .par_iter()
             .map(|&i| {
                 let r = trial::run_trial(exp, spec, &points, i, components).map_err(|e| {
@@ -66,13 +99,23 @@ pub fn run_campaign_with(
                         index: i,
                         reason: e.to_string(),
                     }
-                });
+                })?;
+                if let Some(j) = journal {
+                    j.append(&r).map_err(|e| CampaignError::Io {
+                        path: j.path().to_path_buf(),
+                        reason: e.to_string(),
+                    })?;
+                }
                 progress();
-                r
+                Ok(r)
             })
             .collect()
     });
-    results.into_iter().collect()
+    for r in results {
+        let t = r?;
+        done.insert(t.plan.index, t);
+    }
+    Ok(indices.iter().filter_map(|i| done.remove(i)).collect())
 }
 
 /// The shard file of `trials`.

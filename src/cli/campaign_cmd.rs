@@ -3,13 +3,18 @@
 //! A whole campaign writes, into `--out`: `<name>.campaign.json` (report and trials),
 //! `<name>.trials.csv`, `<name>.curves.csv` and `<name>.campaign.rrd`. A shard writes only
 //! `<name>.shard-K-of-N.json`; `merge` turns the shard files into the same four files.
+//! While it runs, every finished trial is in the journal beside them (`<name>.journal` or
+//! `<name>.shard-K-of-N.journal`, see [`crate::campaign::journal`]); `--resume` goes on from
+//! it, and it is removed once the files are written.
 
 use super::{print_json, Failure};
+use crate::campaign::journal::{Journal, JournalHeader};
 use crate::campaign::report::{
     curves_csv, merge_shards, report_text, trials_csv, write_atomically, ShardFile,
 };
 use crate::campaign::{
-    build_report, run_campaign, shard_file, CampaignResults, CampaignSpec, Shard, TrialResult,
+    build_report, run_campaign_journaled, shard_file, CampaignResults, CampaignSpec, Shard,
+    TrialResult,
 };
 use crate::experiment::{load_experiment, Experiment};
 use std::path::{Path, PathBuf};
@@ -20,6 +25,7 @@ pub struct SweepOptions {
     pub out: PathBuf,
     pub threads: Option<usize>,
     pub shard: Option<Shard>,
+    pub resume: bool,
     pub json: bool,
     pub quiet: bool,
 }
@@ -40,10 +46,31 @@ pub fn sweep(o: &SweepOptions) -> Result<(), Failure> {
     let spec = CampaignSpec::from_experiment(&exp).map_err(bad)?;
     let fingerprint = crate::campaign::report::fingerprint(&exp).map_err(bad)?;
     prepare(&o.out)?;
+    let journal_path = o.out.join(match o.shard {
+        Some(s) => format!("{}.shard-{}-of-{}.journal", exp.name, s.index, s.count),
+        None => format!("{}.journal", exp.name),
+    });
+    let header = JournalHeader::new(&exp.name, &fingerprint, spec.trial_count(), o.shard);
+    let (journal, done) = if o.resume {
+        Journal::resume(&journal_path, &header).map_err(bad)?
+    } else {
+        (
+            Journal::create(&journal_path, &header).map_err(bad)?,
+            Default::default(),
+        )
+    };
     let count = match o.shard {
         Some(s) => s.indices(spec.trial_count()).count(),
         None => spec.trial_count(),
     };
+    if o.resume {
+        eprintln!(
+            "resuming from {}: {} of {count} trials already finished",
+            journal_path.display(),
+            done.len()
+        );
+    }
+    let count = count - done.len().min(count);
     let bar = if o.quiet || o.json {
         indicatif::ProgressBar::hidden()
     } else {
@@ -59,11 +86,37 @@ pub fn sweep(o: &SweepOptions) -> Result<(), Failure> {
         b
     };
     let progress = || bar.inc(1);
-    let trials = run_campaign(&exp, &spec, o.shard, o.threads, &progress).map_err(bad)?;
+    let trials = run_campaign_journaled(
+        &exp,
+        &spec,
+        &crate::run::FromFile,
+        o.shard,
+        o.threads,
+        &progress,
+        Some(&journal),
+        done,
+    )
+    .map_err(bad)?;
     bar.finish_and_clear();
+    let written = sweep_files(&exp, &spec, &fingerprint, trials, o);
+    if written.is_ok() {
+        // Every trial is in the final files now.
+        let _ = std::fs::remove_file(&journal_path);
+    }
+    written
+}
+
+/// Writes the shard file, or the four result files, and prints what was written.
+fn sweep_files(
+    exp: &Experiment,
+    spec: &CampaignSpec,
+    fingerprint: &str,
+    trials: Vec<TrialResult>,
+    o: &SweepOptions,
+) -> Result<(), Failure> {
     match o.shard {
         Some(s) => {
-            let file = shard_file(&exp, &spec, &fingerprint, s, trials);
+            let file = shard_file(exp, spec, fingerprint, s, trials);
             let path = o.out.join(format!(
                 "{}.shard-{}-of-{}.json",
                 exp.name, s.index, s.count
@@ -88,7 +141,7 @@ pub fn sweep(o: &SweepOptions) -> Result<(), Failure> {
                 Ok(())
             }
         }
-        None => finish(&exp, &spec, &fingerprint, trials, &o.out, o.json),
+        None => finish(exp, spec, fingerprint, trials, &o.out, o.json),
     }
 }
 

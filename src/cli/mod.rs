@@ -128,6 +128,11 @@ enum Command {
         /// `merge`.
         #[arg(long, value_name = "K/N", value_parser = parse_shard)]
         shard: Option<crate::campaign::Shard>,
+        /// Go on from the journal a killed run left (`<name>.journal`, or
+        /// `<name>.shard-K-of-N.journal`, in --out): run only the trials missing from it. The
+        /// files are identical to an uninterrupted run's.
+        #[arg(long)]
+        resume: bool,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
@@ -285,6 +290,7 @@ where
             out,
             threads,
             shard,
+            resume,
             json,
             quiet,
         }) => campaign_cmd::sweep(&campaign_cmd::SweepOptions {
@@ -292,6 +298,7 @@ where
             out,
             threads: threads.map(|n| n as usize),
             shard,
+            resume,
             json,
             quiet,
         }),
