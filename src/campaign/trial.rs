@@ -337,7 +337,14 @@ pub fn run_trial(
             Some(_) => None,
         }
     };
-    let outcome = if out.diverged.is_some() {
+    // A component that handed the loop bad numbers did not diverge: the trial failed.
+    let fault = out
+        .diverged
+        .as_ref()
+        .is_some_and(|d| matches!(d.reason, crate::sim::trace::DivergenceReason::Fault(_)));
+    let outcome = if fault {
+        Outcome::Failed
+    } else if out.diverged.is_some() {
         Outcome::Diverged
     } else if out.passed {
         Outcome::Converged

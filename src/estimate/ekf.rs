@@ -96,6 +96,9 @@ impl Ekf {
 }
 
 impl Estimator for Ekf {
+    fn checks_own_covariance(&self) -> bool {
+        true
+    }
     fn name(&self) -> &str {
         "ekf"
     }

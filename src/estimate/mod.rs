@@ -155,6 +155,14 @@ pub trait Estimator {
     fn augmentation(&self) -> Augmentation {
         Augmentation::default()
     }
+    /// Whether it checks its own covariance (factorizes it every step and reports a loss of
+    /// definiteness as an [`EstimateError`]). When false (the default, for estimators the
+    /// crate did not write) the loop checks every estimate it hands back: finite, P square,
+    /// symmetric and positive definite; a bad one stops the run as a fault naming the time,
+    /// the estimator and the channel.
+    fn checks_own_covariance(&self) -> bool {
+        false
+    }
     /// Propagates the estimate over one period with `inputs` held; `time` is the end of the
     /// period (for messages).
     fn predict(
@@ -187,6 +195,9 @@ impl TrueState {
 }
 
 impl Estimator for TrueState {
+    fn checks_own_covariance(&self) -> bool {
+        true
+    }
     fn name(&self) -> &str {
         "truth"
     }

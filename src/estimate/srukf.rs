@@ -120,6 +120,9 @@ impl SrUkf {
 }
 
 impl Estimator for SrUkf {
+    fn checks_own_covariance(&self) -> bool {
+        true
+    }
     fn name(&self) -> &str {
         "srukf"
     }

@@ -156,6 +156,9 @@ impl Ukf {
 }
 
 impl Estimator for Ukf {
+    fn checks_own_covariance(&self) -> bool {
+        true
+    }
     fn name(&self) -> &str {
         self.name
     }

@@ -146,13 +146,6 @@ pub enum LoopError {
         base: &'static str,
         base_period: f64,
     },
-    #[error("controller '{controller}' at t = {time:.4} s: input {channel} is {value}, not a finite number")]
-    NonFiniteInput {
-        controller: String,
-        time: f64,
-        channel: usize,
-        value: f64,
-    },
     #[error("controller '{controller}' wrote {got} inputs, the vehicle takes {expected}")]
     InputCount {
         controller: String,
@@ -262,6 +255,20 @@ struct Filter {
     trace: EstimationTrace,
     busy: std::time::Duration,
     steps: u32,
+    /// Whether the loop checks each estimate the estimator hands back (see
+    /// [`Estimator::checks_own_covariance`]), the layout naming its channels, and the
+    /// factorization's scratch.
+    check: bool,
+    layout: StateLayout,
+    scratch: nalgebra::DMatrix<f64>,
+}
+
+/// Why a filter step stopped the run.
+enum StepFailure {
+    /// The estimator reported an error.
+    Estimator(EstimateError),
+    /// The estimator handed back an estimate the loop cannot use.
+    Fault { channel: String, problem: String },
 }
 
 /// Flies `plant` (already at its initial state) with `flight` for `duration` seconds.
@@ -315,10 +322,13 @@ pub fn fly<P: LoopPlant + ?Sized>(
                 ..Default::default()
             },
             disturbance: aug.disturbance.clone(),
+            check: !estimator.checks_own_covariance(),
             estimator,
             estimate: Some(initial),
             busy: std::time::Duration::ZERO,
             steps: 0,
+            layout,
+            scratch: nalgebra::DMatrix::zeros(0, 0),
         }
     });
     // True-state feedback: a perfect full-state sensor and an estimator that takes its word.
@@ -404,13 +414,23 @@ pub fn fly<P: LoopPlant + ?Sized>(
             }
         }
         if let Some(f) = filter.as_mut() {
-            if let Err(reason) = filter_step(f, flight, &mut y, &sampled, &inputs, k, t) {
+            if let Err(failure) = filter_step(f, flight, &mut y, &sampled, &inputs, k, t) {
+                let (channel, reason) = match failure {
+                    StepFailure::Estimator(e) => (None, DivergenceReason::Estimator(e.to_string())),
+                    StepFailure::Fault { channel, problem } => {
+                        let message = format!(
+                            "estimator '{}' returned {problem} at {channel}",
+                            f.estimator.name()
+                        );
+                        (Some(channel), DivergenceReason::Fault(message))
+                    }
+                };
                 f.trace.failure = Some(reason.to_string());
                 trace.diverged = Some(Divergence {
                     time: t,
-                    channel: None,
+                    channel,
                     value: None,
-                    reason: DivergenceReason::Estimator(reason.to_string()),
+                    reason,
                 });
                 break;
             }
@@ -471,7 +491,11 @@ pub fn fly<P: LoopPlant + ?Sized>(
                 reference: &reference,
             };
             status = flight.controller.update(&input, &mut inputs)?;
-            check_inputs(flight.controller.as_ref(), t, &inputs, nu)?;
+            check_inputs(flight.controller.as_ref(), &inputs, nu)?;
+            if let Some(fault) = non_finite_input(flight.controller.as_ref(), t, &inputs) {
+                trace.diverged = Some(fault);
+                return Ok(finish(trace, filter));
+            }
         }
         trace.time.push(t);
         trace.truth.push(x);
@@ -507,12 +531,7 @@ pub fn fly<P: LoopPlant + ?Sized>(
     Ok(finish(trace, filter))
 }
 
-fn check_inputs(
-    controller: &dyn Controller,
-    time: f64,
-    inputs: &[f64],
-    nu: usize,
-) -> Result<(), LoopError> {
+fn check_inputs(controller: &dyn Controller, inputs: &[f64], nu: usize) -> Result<(), LoopError> {
     if inputs.len() != nu {
         return Err(LoopError::InputCount {
             controller: controller.name().to_string(),
@@ -520,15 +539,109 @@ fn check_inputs(
             expected: nu,
         });
     }
-    if let Some(channel) = inputs.iter().position(|v| !v.is_finite()) {
-        return Err(LoopError::NonFiniteInput {
-            controller: controller.name().to_string(),
-            time,
-            channel,
-            value: inputs[channel],
-        });
-    }
     Ok(())
+}
+
+/// Name of input `j` of F = [T₁ … T₄, τ₁ … τ_n].
+fn input_name(j: usize) -> String {
+    match j.checked_sub(crate::vehicle::ROTORS) {
+        None => format!("rotor_{}", j + 1),
+        Some(k) => format!("joint_{}", k + 1),
+    }
+}
+
+/// A controller's non-finite input as the fault that stops the run (None when every input
+/// is a number).
+fn non_finite_input(controller: &dyn Controller, time: f64, inputs: &[f64]) -> Option<Divergence> {
+    let j = inputs.iter().position(|v| !v.is_finite())?;
+    Some(Divergence {
+        time,
+        channel: Some(input_name(j)),
+        value: Some(inputs[j]),
+        reason: DivergenceReason::Fault(format!(
+            "controller '{}' returned {} for input {}, not a finite number",
+            controller.name(),
+            inputs[j],
+            input_name(j)
+        )),
+    })
+}
+
+/// What is wrong with an estimate an estimator handed back: (channel, problem), or None.
+/// Checked for estimators that do not check their own covariance: the mean finite, P square
+/// of the mean's size and finite, symmetric (to 1e-9 of √(P_ii P_jj): round-off of a
+/// symmetric update is 1e-16) and positive definite (a Cholesky factorization into
+/// `scratch`, no allocation once sized).
+fn estimate_fault(
+    e: &Estimate,
+    layout: StateLayout,
+    scratch: &mut nalgebra::DMatrix<f64>,
+) -> Option<(String, String)> {
+    let n = e.x.len();
+    let name = |i: usize| {
+        if i < layout.nx() {
+            layout.channel_name(i)
+        } else {
+            format!("augmented state {}", i - layout.nx())
+        }
+    };
+    if e.p.nrows() != n || e.p.ncols() != n {
+        return Some((
+            "P".into(),
+            format!(
+                "a {}×{} covariance for {n} states",
+                e.p.nrows(),
+                e.p.ncols()
+            ),
+        ));
+    }
+    if let Some(i) = e.x.iter().position(|v| !v.is_finite()) {
+        return Some((name(i), format!("a non-finite estimate ({})", e.x[i])));
+    }
+    for i in 0..n {
+        for j in 0..=i {
+            let (a, b) = (e.p[(i, j)], e.p[(j, i)]);
+            if !(a.is_finite() && b.is_finite()) {
+                return Some((
+                    format!("P[{}, {}]", name(i), name(j)),
+                    format!("a non-finite covariance ({a})"),
+                ));
+            }
+            let scale = (e.p[(i, i)].abs() * e.p[(j, j)].abs()).sqrt();
+            if (a - b).abs() > 1e-9 * scale {
+                return Some((
+                    format!("P[{}, {}]", name(i), name(j)),
+                    format!("a covariance that is not symmetric ({a} against {b})"),
+                ));
+            }
+        }
+    }
+    if scratch.nrows() != n {
+        *scratch = nalgebra::DMatrix::zeros(n, n);
+    }
+    scratch.copy_from(&e.p);
+    for k in 0..n {
+        let mut d = scratch[(k, k)];
+        for m in 0..k {
+            d -= scratch[(k, m)] * scratch[(k, m)];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return Some((
+                name(k),
+                format!("a covariance that is not positive definite (pivot {k}: {d:.3e})"),
+            ));
+        }
+        let d = d.sqrt();
+        scratch[(k, k)] = d;
+        for r in k + 1..n {
+            let mut v = scratch[(r, k)];
+            for m in 0..k {
+                v -= scratch[(r, m)] * scratch[(k, m)];
+            }
+            scratch[(r, k)] = v / d;
+        }
+    }
+    None
 }
 
 /// Predicts the filter to `t` (from the second sample on) and corrects it with every
@@ -541,13 +654,24 @@ fn filter_step(
     inputs: &[f64],
     k: usize,
     t: f64,
-) -> Result<(), EstimateError> {
+) -> Result<(), StepFailure> {
     let Some(mut e) = f.estimate.take() else {
         unreachable!("the loop stops when the filter fails");
     };
     let started = std::time::Instant::now();
+    let check = |f: &mut Filter, e: &Estimate| match f.check {
+        false => Ok(()),
+        true => match estimate_fault(e, f.layout, &mut f.scratch) {
+            None => Ok(()),
+            Some((channel, problem)) => Err(StepFailure::Fault { channel, problem }),
+        },
+    };
     if k > 0 {
-        e = f.estimator.predict(e, inputs, t)?;
+        e = f
+            .estimator
+            .predict(e, inputs, t)
+            .map_err(StepFailure::Estimator)?;
+        check(f, &e)?;
     }
     let mut total = UpdateInfo::NONE;
     for (s, sensor) in flight.sensors.iter_mut().enumerate() {
@@ -560,7 +684,11 @@ fn filter_step(
             y: &y[s],
             inputs,
         };
-        let (next, info) = f.estimator.update(e, m, t)?;
+        let (next, info) = f
+            .estimator
+            .update(e, m, t)
+            .map_err(StepFailure::Estimator)?;
+        check(f, &next)?;
         e = next;
         total.nis += info.nis;
         total.channels += info.channels;

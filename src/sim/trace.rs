@@ -17,6 +17,10 @@ pub enum DivergenceReason {
     Plant(String),
     /// The estimator failed (its error).
     Estimator(String),
+    /// A component (controller, estimator, sensor) handed the loop numbers it cannot use:
+    /// a non-finite input, a covariance that is not symmetric positive definite, a
+    /// non-finite estimate. The run stops there; campaigns count it as `failed`.
+    Fault(String),
 }
 
 impl std::fmt::Display for DivergenceReason {
@@ -27,6 +31,7 @@ impl std::fmt::Display for DivergenceReason {
             DivergenceReason::Distance => write!(f, "more than 1 km from the origin"),
             DivergenceReason::Plant(e) => write!(f, "{e}"),
             DivergenceReason::Estimator(e) => write!(f, "estimator failed: {e}"),
+            DivergenceReason::Fault(e) => write!(f, "{e}"),
         }
     }
 }
