@@ -19,6 +19,32 @@ pub fn load_urdf(path: &Path) -> Result<Vehicle, VehicleError> {
     parse_urdf(&text, path)
 }
 
+/// Deepest element nesting accepted (a URDF needs five or so).
+const MAX_XML_DEPTH: usize = 64;
+
+/// The nesting depth of the XML's elements once it exceeds `limit` (None while within it).
+/// Counts start tags, end tags and self-closing tags; comments, declarations and processing
+/// instructions do not nest.
+fn nesting_beyond(text: &str, limit: usize) -> Option<usize> {
+    let mut depth = 0usize;
+    let mut rest = text;
+    while let Some(open) = rest.find('<') {
+        let tag = &rest[open + 1..];
+        let close = tag.find('>').unwrap_or(tag.len());
+        let body = &tag[..close];
+        if body.starts_with('/') {
+            depth = depth.saturating_sub(1);
+        } else if !(body.starts_with('!') || body.starts_with('?') || body.ends_with('/')) {
+            depth += 1;
+            if depth > limit {
+                return Some(depth);
+            }
+        }
+        rest = &tag[close.min(tag.len())..];
+    }
+    None
+}
+
 /// Validates URDF text; `path` is used only in messages and as [`Vehicle::source`].
 pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
     let err = |element: String, problem: String| VehicleError::Invalid {
@@ -26,6 +52,16 @@ pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
         element,
         problem,
     };
+    // The XML parser recurses per nesting level: bound the depth first, so that a hostile
+    // file is refused instead of overflowing the stack (a URDF nests four or five deep).
+    if let Some(depth) = nesting_beyond(text, MAX_XML_DEPTH) {
+        return Err(VehicleError::Xml {
+            path: path.to_path_buf(),
+            reason: format!(
+                "elements nested {depth} deep, more than the {MAX_XML_DEPTH} any URDF needs"
+            ),
+        });
+    }
     let doc = roxmltree::Document::parse(text).map_err(|e| VehicleError::Xml {
         path: path.to_path_buf(),
         reason: e.to_string(),
