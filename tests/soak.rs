@@ -109,7 +109,7 @@ fn worst_settled_position_error(out: &RunOutcome, layout: StateLayout) -> f64 {
     let mut worst = 0.0f64;
     for (k, time) in t.time.iter().enumerate() {
         let phase = time % 30.0;
-        if phase < 25.0 || phase > 29.99 {
+        if !(25.0..=29.99).contains(&phase) {
             continue;
         }
         let e = layout
