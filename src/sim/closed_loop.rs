@@ -260,7 +260,7 @@ struct Filter {
     /// factorization's scratch.
     check: bool,
     layout: StateLayout,
-    scratch: nalgebra::DMatrix<f64>,
+    scratch: (nalgebra::DMatrix<f64>, Vec<f64>),
 }
 
 /// Why a filter step stopped the run.
@@ -328,7 +328,7 @@ pub fn fly<P: LoopPlant + ?Sized>(
             busy: std::time::Duration::ZERO,
             steps: 0,
             layout,
-            scratch: nalgebra::DMatrix::zeros(0, 0),
+            scratch: (nalgebra::DMatrix::zeros(0, 0), Vec::new()),
         }
     });
     // True-state feedback: a perfect full-state sensor and an estimator that takes its word.
@@ -570,12 +570,12 @@ fn non_finite_input(controller: &dyn Controller, time: f64, inputs: &[f64]) -> O
 /// What is wrong with an estimate an estimator handed back: (channel, problem), or None.
 /// Checked for estimators that do not check their own covariance: the mean finite, P square
 /// of the mean's size and finite, symmetric (to 1e-9 of √(P_ii P_jj): round-off of a
-/// symmetric update is 1e-16) and positive definite (a Cholesky factorization into
-/// `scratch`, no allocation once sized).
+/// symmetric update is 1e-16) and positive definite (the model's Cholesky factorization,
+/// [`crate::model::cholesky_solve_in_place`], into `scratch`, no allocation once sized).
 fn estimate_fault(
     e: &Estimate,
     layout: StateLayout,
-    scratch: &mut nalgebra::DMatrix<f64>,
+    scratch: &mut (nalgebra::DMatrix<f64>, Vec<f64>),
 ) -> Option<(String, String)> {
     let n = e.x.len();
     let name = |i: usize| {
@@ -616,32 +616,20 @@ fn estimate_fault(
             }
         }
     }
-    if scratch.nrows() != n {
-        *scratch = nalgebra::DMatrix::zeros(n, n);
+    let (a, rhs) = scratch;
+    if a.nrows() != n {
+        *a = nalgebra::DMatrix::zeros(n, n);
+        *rhs = vec![0.0; n];
     }
-    scratch.copy_from(&e.p);
-    for k in 0..n {
-        let mut d = scratch[(k, k)];
-        for m in 0..k {
-            d -= scratch[(k, m)] * scratch[(k, m)];
-        }
-        if d.is_nan() || d <= 0.0 {
-            return Some((
-                name(k),
-                format!("a covariance that is not positive definite (pivot {k}: {d:.3e})"),
-            ));
-        }
-        let d = d.sqrt();
-        scratch[(k, k)] = d;
-        for r in k + 1..n {
-            let mut v = scratch[(r, k)];
-            for m in 0..k {
-                v -= scratch[(r, m)] * scratch[(k, m)];
-            }
-            scratch[(r, k)] = v / d;
-        }
+    a.copy_from(&e.p);
+    rhs.fill(0.0);
+    match crate::model::cholesky_solve_in_place(a, rhs) {
+        Ok(()) => None,
+        Err(k) => Some((
+            name(k),
+            format!("a covariance that is not positive definite (pivot {k})"),
+        )),
     }
-    None
 }
 
 /// Predicts the filter to `t` (from the second sample on) and corrects it with every
