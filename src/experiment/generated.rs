@@ -91,6 +91,9 @@ fn hover_hold(vehicle: &Vehicle, home: &[f64]) -> String {
     s.push_str(
         "[simulation]\nduration = 15.0\nfeedback = \"truth\"\n\n[controller]\nkind = \"lqr_i\"\n\n",
     );
+    // True-state LQR-I on a plant that is its model settles to round-off (measured 0.31 mm,
+    // 0.033°, 2e-4° at 12 s on 1- and 3-joint arms, the integrators' tail); 5 mm and 0.2°
+    // leave room for a slower vehicle and fail a loop that does not settle within 12 s.
     s.push_str("[criteria]\nfrom_time = 12.0\nmax_position_error = 0.005\nmax_attitude_error_deg = 0.2\nmax_joint_error_deg = 0.2\n");
     s.push_str(CLEARANCES);
     s
@@ -124,6 +127,9 @@ fn arm_step(vehicle: &Vehicle, home: &[f64], step: &[f64]) -> String {
     // A quarter of 1/(0.1 N·m)²: the joint loop well inside the 100 Hz sample rate for any
     // link inertia the loader accepts (the shipped arm_swing uses 1/(0.1 N·m)²).
     s.push_str("[simulation]\nduration = 14.0\nfeedback = \"truth\"\n\n[controller]\nkind = \"lqr_i\"\n\n[controller.r]\njoint_torque = 100.0\n\n");
+    // Six seconds after the arm is back home: measured 1.5e-4 m, 2.3e-3°, 2.9e-3° at worst
+    // (3 joints); the bounds are the shipped arm_swing's (1 mm, 0.05°) loosened 2× for arms
+    // the harness has not seen.
     s.push_str("[criteria]\nfrom_time = 12.0\nmax_position_error = 0.002\nmax_attitude_error_deg = 0.1\nmax_joint_error_deg = 0.1\n");
     s.push_str(CLEARANCES);
     s
@@ -156,6 +162,8 @@ fn waypoint_leg(vehicle: &Vehicle, home: &[f64]) -> String {
     // The paper's sensors (3.2 cm position noise at 100 Hz, no rate sensor) leave an attitude
     // control error of 1.2–1.5° RMS on 1- to 3-joint arms (the paper case's own bound is 2°
     // on the maximum, from 15 s); 2° RMS flags a loop that is worse than that floor.
+    // Position RMS 1.1–1.8 cm and estimation RMSE 7.5–8.3 mm, 0.24–0.26°, 0.05° measured:
+    // the paper case's estimation bounds (2 cm, 1°, 1°) and a 2 cm position RMS hold them.
     s.push_str("[criteria]\nfrom_time = 12.0\nmax_position_rms = 0.02\nmax_attitude_rms_deg = 2.0\nmax_joint_rms_deg = 1.0\nmax_position_rmse = 0.02\nmax_attitude_rmse_deg = 1.0\nmax_joint_rmse_deg = 1.0\n");
     s.push_str(CLEARANCES);
     s
