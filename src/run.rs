@@ -51,7 +51,10 @@ use crate::plant::{EnginePlant, PlantError};
 use crate::sensor::imu::Imu;
 use crate::sensor::pose::PoseSensor;
 use crate::sensor::Sensor;
-use crate::sim::closed_loop::{fly, EstimatorSetup, Flight, LoopError, LoopOptions, ModelPlant};
+use crate::sim::closed_loop::{
+    fly, fly_observed, EstimatorSetup, Flight, LoopError, LoopOptions, LoopSample, ModelPlant,
+    SampleObserver,
+};
 use crate::sim::trace::{Divergence, Trace};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -361,16 +364,20 @@ pub fn build_flight(
     })
 }
 
-/// Flies `exp` on the engine with `components` (and on the model when `options.shadow`),
-/// then measures and judges the run.
-pub fn run_experiment_with(
+/// Flies `exp` on the engine plant (with its plant-side effects) with `components`, handing
+/// every sample to `observer`: the engine flight of [`run_experiment_with`] without its
+/// judgement. With [`LoopOptions::keep_samples`] off, a flight of any length runs in constant
+/// memory and the observer is what sees it.
+pub fn fly_engine(
     exp: &Experiment,
+    model: &Model,
     components: &dyn Components,
-    options: RunOptions,
-) -> Result<RunOutcome, RunError> {
-    let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
+    feedback: Feedback,
+    options: LoopOptions,
+    observer: &mut dyn SampleObserver,
+) -> Result<Trace, RunError> {
     let layout = model.layout();
-    let mut flight = build_flight(exp, &model, components, options.feedback)?;
+    let mut flight = build_flight(exp, model, components, feedback)?;
     let mut engine_plant = EnginePlant::new(&exp.plant_vehicle, exp.plant)?;
     engine_plant.set_state(&exp.initial_state)?;
     // The rotors start delivering the plant's hover thrust (it is flying at t = 0).
@@ -384,10 +391,37 @@ pub fn run_experiment_with(
         &exp.plant_effects,
         &initial_inputs,
     );
+    Ok(fly_observed(
+        &mut plant,
+        &mut flight,
+        layout,
+        exp.duration,
+        options,
+        observer,
+    )?)
+}
+
+/// Flies `exp` on the engine with `components` (and on the model when `options.shadow`),
+/// then measures and judges the run.
+pub fn run_experiment_with(
+    exp: &Experiment,
+    components: &dyn Components,
+    options: RunOptions,
+) -> Result<RunOutcome, RunError> {
+    let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
+    let layout = model.layout();
     let loop_options = LoopOptions {
         consistency: options.consistency,
+        keep_samples: true,
     };
-    let engine = fly(&mut plant, &mut flight, layout, exp.duration, loop_options)?;
+    let engine = fly_engine(
+        exp,
+        &model,
+        components,
+        options.feedback,
+        loop_options,
+        &mut |_: &LoopSample<'_>| {},
+    )?;
     let estimation = exp
         .estimator
         .as_ref()

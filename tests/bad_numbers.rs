@@ -1,5 +1,6 @@
-//! Bad numbers from user code stop the run as a fault naming the time, the component and the
-//! channel, recorded in the outcome; a campaign counts such trials as `failed`, not as a crash.
+//! Bad numbers from user code (a controller's non-finite input, an estimator's bad
+//! covariance, a sensor's changed channel count or infinite reading) stop the run as a fault
+//! naming the time, the component and the channel, recorded in the outcome; a campaign counts such trials as `failed`, not as a crash.
 
 mod common;
 
@@ -10,9 +11,10 @@ use muav_validate::estimate::{Estimate, EstimateError, Estimator, Measurement, U
 use muav_validate::experiment::{Experiment, Feedback};
 use muav_validate::model::Model;
 use muav_validate::run::{
-    file_controller, file_estimator, run_experiment_with, Components, RunError, RunOptions,
+    file_controller, file_estimator, file_sensors, run_experiment_with, Components, RunError,
+    RunOptions,
 };
-use muav_validate::sensor::Sensor;
+use muav_validate::sensor::{Channel, MeasurementContext, PlantSample, Sensor};
 use muav_validate::sim::closed_loop::EstimatorSetup;
 use muav_validate::sim::trace::DivergenceReason;
 
@@ -164,6 +166,98 @@ fn an_estimator_returning_a_bad_covariance_stops_the_run_naming_it() {
             message.contains("corrupting") && message.contains(what),
             "{message}"
         );
+    }
+}
+
+/// The file's first sensor until `after` s; then it either drops its last channel from its
+/// declaration or reads +∞ on its third.
+struct Misbehaving {
+    inner: Box<dyn Sensor>,
+    after: f64,
+    started: bool,
+    shrink: bool,
+}
+
+impl Sensor for Misbehaving {
+    fn name(&self) -> &str {
+        "misbehaving"
+    }
+    fn channels(&self) -> &[Channel] {
+        let c = self.inner.channels();
+        match self.started && self.shrink {
+            true => &c[..c.len() - 1],
+            false => c,
+        }
+    }
+    fn period(&self) -> f64 {
+        self.inner.period()
+    }
+    fn noise_variance(&self) -> &[f64] {
+        self.inner.noise_variance()
+    }
+    fn sample(&mut self, truth: &PlantSample, y: &mut [f64]) {
+        self.started = truth.time >= self.after;
+        self.inner.sample(truth, y);
+        if self.started && !self.shrink {
+            y[2] = f64::INFINITY;
+        }
+    }
+    fn predict(&mut self, x: &[f64], context: &MeasurementContext, y: &mut [f64]) {
+        self.inner.predict(x, context, y)
+    }
+    fn selection(&self) -> Option<&[usize]> {
+        self.inner.selection()
+    }
+}
+
+struct WithMisbehaving(bool);
+impl Components for WithMisbehaving {
+    fn sensors(&self, exp: &Experiment, model: &Model) -> Result<Vec<Box<dyn Sensor>>, RunError> {
+        let mut sensors = file_sensors(exp, model)?;
+        let first = sensors.remove(0);
+        sensors.insert(
+            0,
+            Box::new(Misbehaving {
+                inner: first,
+                after: 0.5,
+                started: false,
+                shrink: self.0,
+            }),
+        );
+        Ok(sensors)
+    }
+}
+
+#[test]
+fn a_sensor_changing_its_channels_or_reading_infinity_stops_the_run_naming_it() {
+    let exp = experiment("paper_case.toml");
+    let names: Vec<String> = file_sensors(&exp, &Model::new(&exp.model_vehicle, exp.plant.gravity))
+        .unwrap()[0]
+        .channels()
+        .iter()
+        .map(|c| c.name.clone())
+        .collect();
+    for (shrink, channel, what) in [
+        (true, names.last().unwrap(), "now declares"),
+        (false, &names[2], "returned inf"),
+    ] {
+        let out = run_experiment_with(
+            &exp,
+            &WithMisbehaving(shrink),
+            RunOptions::new(Feedback::Estimate),
+        )
+        .unwrap();
+        let d = out.diverged.expect("the run stops");
+        assert!((d.time - 0.5).abs() < 1e-9, "t = {}", d.time);
+        assert_eq!(d.channel.as_deref(), Some(channel.as_str()));
+        let DivergenceReason::Fault(message) = &d.reason else {
+            panic!("{:?}", d.reason)
+        };
+        assert!(
+            message.contains("misbehaving") && message.contains(what),
+            "{message}"
+        );
+        assert!(!out.passed);
     }
 }
 

@@ -88,7 +88,10 @@ fn disturbance_states_recover_a_wrench_the_model_can_represent() {
         &mut flight,
         model.layout(),
         exp.duration,
-        LoopOptions { consistency: false },
+        LoopOptions {
+            consistency: false,
+            keep_samples: true,
+        },
     )
     .unwrap();
     let est = trace.estimation.as_ref().unwrap();

@@ -1,20 +1,22 @@
 //! Soak (run by hand: `cargo test --release --test soak -- --ignored --nocapture`): a 600 s
 //! flight of the paper case with UKF feedback through 20 waypoints and 20 gusts stays
-//! bounded, its covariance stays symmetric positive definite, and the process's memory grows
-//! by the flight's own trace and nothing else.
+//! bounded, its covariance stays symmetric positive definite, and the process's memory stays
+//! flat: the flight keeps no per-sample rows ([`LoopOptions::keep_samples`] off) and an
+//! observer judges every sample as it is flown, so peak RSS after 60 s and after 600 s agree
+//! within 10 %.
 //!
-//! The trace keeps every sample (about 1 kB at 100 Hz), so peak RSS is not flat across a 10×
-//! longer flight by design; what is tested is that its growth from a 60 s to a 600 s flight is
-//! the growth of the trace's heap (within 30 % plus 8 MB of allocator slack): a leak per step
-//! would show on top of it.
+//! Beside it, a quick test that such an unkept flight hands its observer exactly the samples
+//! a kept trace holds, and keeps the same running figures.
 
 mod common;
 
 use common::experiment;
 use muav_validate::experiment::{Experiment, Feedback};
+use muav_validate::model::Model;
 use muav_validate::plant::actuated::Disturbance;
 use muav_validate::reference::{Interpolation, ReferencePose, Waypoint};
-use muav_validate::run::{run_experiment_with, FromFile, RunOptions, RunOutcome};
+use muav_validate::run::{fly_engine, FromFile};
+use muav_validate::sim::closed_loop::{LoopOptions, LoopSample, SampleObserver};
 use muav_validate::sim::trace::Trace;
 use muav_validate::state::StateLayout;
 
@@ -26,26 +28,6 @@ fn peak_rss_kb() -> u64 {
         .find_map(|l| l.strip_prefix("VmHWM:"))
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
         .expect("VmHWM in /proc/self/status")
-}
-
-/// Heap bytes of a trace's per-sample rows (each row a Vec: its values plus ~16 B of
-/// allocator header; the outer arrays, 24 B per row, at up to twice their length).
-fn trace_bytes(t: &Trace) -> usize {
-    let rows = |v: &Vec<Vec<f64>>| -> usize {
-        v.iter().map(|r| r.len() * 8 + 16).sum::<usize>() + 48 * v.len()
-    };
-    let mut n = rows(&t.truth) + rows(&t.setpoint) + rows(&t.inputs) + 16 * t.time.len() * 3;
-    for m in &t.measurements {
-        n += rows(&m.values) + 16 * m.time.len();
-    }
-    if let Some(e) = &t.estimation {
-        n += rows(&e.estimate)
-            + rows(&e.variance)
-            + rows(&e.augmented)
-            + rows(&e.augmented_variance);
-        n += 32 * e.nis.len() + 16 * e.nees.len();
-    }
-    n
 }
 
 /// The paper case flown for `duration` s: a waypoint every 30 s (step references cycling
@@ -91,60 +73,108 @@ fn soak(duration: f64) -> Experiment {
     e
 }
 
-fn fly(e: &Experiment) -> RunOutcome {
-    run_experiment_with(
-        e,
-        &FromFile,
-        RunOptions {
-            consistency: true,
-            ..RunOptions::new(Feedback::Estimate)
-        },
-    )
-    .unwrap()
+/// Flies `e` with UKF feedback, handing every sample to `observer`; rows kept or not.
+fn fly(e: &Experiment, keep_samples: bool, observer: &mut dyn SampleObserver) -> Trace {
+    let model = Model::new(&e.model_vehicle, e.plant.gravity);
+    let options = LoopOptions {
+        consistency: true,
+        keep_samples,
+    };
+    fly_engine(e, &model, &FromFile, Feedback::Estimate, options, observer).unwrap()
 }
 
-/// Worst |p − p*| over the last 5 s before each waypoint change (settled holds).
-fn worst_settled_position_error(out: &RunOutcome, layout: StateLayout) -> f64 {
-    let t = &out.engine;
-    let mut worst = 0.0f64;
-    for (k, time) in t.time.iter().enumerate() {
-        let phase = time % 30.0;
-        if !(25.0..=29.99).contains(&phase) {
-            continue;
+/// Worst |p − p*| over the last 5 s before each waypoint change (settled holds), judged
+/// sample by sample.
+#[derive(Default)]
+struct SettledError {
+    worst: f64,
+    samples: usize,
+}
+
+impl SampleObserver for SettledError {
+    fn observe(&mut self, s: &LoopSample<'_>) {
+        self.samples += 1;
+        if !(25.0..=29.99).contains(&(s.time % 30.0)) {
+            return;
         }
-        let e = layout
+        let e = StateLayout::new(2)
             .position()
-            .map(|i| (t.truth[k][i] - t.setpoint[k][i]).powi(2))
+            .map(|i| (s.truth[i] - s.setpoint[i]).powi(2))
             .sum::<f64>()
             .sqrt();
-        worst = worst.max(e);
+        self.worst = self.worst.max(e);
     }
-    worst
+}
+
+/// One observed sample: time, truth, setpoint, inputs and the estimate's plant part.
+type Row = (f64, Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
+
+#[test]
+fn an_unkept_flight_shows_its_observer_every_sample_a_kept_trace_holds() {
+    let e = soak(3.0);
+    let mut rows: Vec<Row> = Vec::new();
+    let mut record = |s: &LoopSample<'_>| {
+        let est = s.estimate.expect("a filter runs");
+        rows.push((
+            s.time,
+            s.truth.to_vec(),
+            s.setpoint.to_vec(),
+            s.inputs.to_vec(),
+            est.x.as_slice()[..s.truth.len()].to_vec(),
+        ))
+    };
+    let unkept = fly(&e, false, &mut record);
+    let kept = fly(&e, true, &mut |_: &LoopSample<'_>| {});
+    assert!(unkept.time.is_empty() && unkept.truth.is_empty());
+    assert!(unkept.measurements.iter().all(|m| m.values.is_empty()));
+    let (ue, ke) = (
+        unkept.estimation.as_ref().unwrap(),
+        kept.estimation.as_ref().unwrap(),
+    );
+    assert!(ue.estimate.is_empty() && ue.nees.is_empty() && ue.nis.is_empty());
+    assert_eq!(rows.len(), kept.time.len());
+    assert!(rows.len() > 250, "{} samples", rows.len());
+    for (k, (t, x, r, u, xh)) in rows.iter().enumerate() {
+        assert_eq!(*t, kept.time[k]);
+        assert_eq!(x, &kept.truth[k], "truth at sample {k}");
+        assert_eq!(r, &kept.setpoint[k]);
+        assert_eq!(u, &kept.inputs[k]);
+        assert_eq!(xh, &ke.estimate[k], "estimate at sample {k}");
+    }
+    assert_eq!(ue.min_eigenvalue, ke.min_eigenvalue);
+    assert_eq!(ue.max_asymmetry, ke.max_asymmetry);
+    assert_eq!(unkept.diverged, kept.diverged);
 }
 
 #[test]
 #[ignore = "the 600 s soak, by hand (about a minute)"]
-fn a_600_s_flight_stays_bounded_definite_and_grows_memory_only_by_its_trace() {
-    let layout = StateLayout::new(2);
-    let short = fly(&soak(60.0));
+fn a_600_s_flight_stays_bounded_definite_and_in_flat_memory() {
+    let mut short = SettledError::default();
+    let t60 = fly(&soak(60.0), false, &mut short);
+    assert!(t60.diverged.is_none(), "{:?}", t60.diverged);
     let rss_60 = peak_rss_kb();
-    let bytes_60 = trace_bytes(&short.engine);
-    drop(short);
+    drop(t60);
     let started = std::time::Instant::now();
-    let long = fly(&soak(600.0));
+    let mut long = SettledError::default();
+    let t600 = fly(&soak(600.0), false, &mut long);
     let wall = started.elapsed().as_secs_f64();
     let rss_600 = peak_rss_kb();
-    let bytes_600 = trace_bytes(&long.engine);
-    assert!(long.diverged.is_none(), "{:?}", long.diverged);
-    let est = long.engine.estimation.as_ref().unwrap();
-    let settled = worst_settled_position_error(&long, layout);
-    let grown_kb = rss_600.saturating_sub(rss_60) as f64;
-    let trace_kb = (bytes_600.saturating_sub(bytes_60)) as f64 / 1024.0;
+    assert!(t600.diverged.is_none(), "{:?}", t600.diverged);
+    let est = t600.estimation.as_ref().unwrap();
     println!(
-        "600 s soak ({wall:.1} s wall): worst settled position error {settled:.4} m; covariance min eigenvalue {:.3e}, max asymmetry {:.3e}; peak RSS {rss_60} kB after 60 s, {rss_600} kB after 600 s (+{grown_kb:.0} kB), trace heap +{trace_kb:.0} kB",
-        est.min_eigenvalue, est.max_asymmetry
+        "600 s soak ({wall:.1} s wall, {} samples): worst settled position error {:.4} m; covariance min eigenvalue {:.3e}, max asymmetry {:.3e}; peak RSS {rss_60} kB after 60 s, {rss_600} kB after 600 s ({:+.1} %)",
+        long.samples,
+        long.worst,
+        est.min_eigenvalue,
+        est.max_asymmetry,
+        100.0 * (rss_600 as f64 / rss_60 as f64 - 1.0)
     );
-    assert!(settled < 0.1, "not settled at the waypoints: {settled} m");
+    assert_eq!(long.samples, 60_001, "the observer saw every sample");
+    assert!(
+        long.worst < 0.1,
+        "not settled at the waypoints: {} m",
+        long.worst
+    );
     assert!(
         est.min_eigenvalue > 0.0,
         "covariance lost definiteness: {}",
@@ -155,8 +185,11 @@ fn a_600_s_flight_stays_bounded_definite_and_grows_memory_only_by_its_trace() {
         "covariance asymmetric: {}",
         est.max_asymmetry
     );
+    // Flat: the 600 s flight may reach at most 10 % above the 60 s one's peak (the bound the
+    // issue sets; a per-sample leak of even 16 B would add 1 MB over 60,000 samples, several
+    // % of the ~15 MB a test process holds).
     assert!(
-        grown_kb <= 1.3 * trace_kb + 8192.0,
-        "memory grew by {grown_kb:.0} kB, the trace by {trace_kb:.0} kB: something else grows"
+        rss_600 as f64 <= 1.1 * rss_60 as f64,
+        "peak RSS grew from {rss_60} kB to {rss_600} kB"
     );
 }

@@ -152,12 +152,6 @@ pub enum LoopError {
         got: usize,
         expected: usize,
     },
-    #[error("sensor '{sensor}' has {got} channels in its measurement and {expected} declared")]
-    SensorChannels {
-        sensor: String,
-        got: usize,
-        expected: usize,
-    },
 }
 
 /// A filter and the estimate it starts from.
@@ -189,6 +183,48 @@ pub struct LoopOptions {
     /// smallest eigenvalue and asymmetry every 100th); campaigns that do not report them skip
     /// them.
     pub consistency: bool,
+    /// Keep every sample's rows in the trace. Off, a run of any length flies in constant
+    /// memory: the trace then holds no rows, only where and why it diverged and the
+    /// estimator's running figures (smallest eigenvalue, asymmetry, step time); a
+    /// [`SampleObserver`] given to [`fly_observed`] sees every sample instead.
+    pub keep_samples: bool,
+}
+
+impl Default for LoopOptions {
+    /// Everything recorded and kept.
+    fn default() -> Self {
+        Self {
+            consistency: true,
+            keep_samples: true,
+        }
+    }
+}
+
+/// One sample of a run, as the loop records it (the rows of a [`Trace`] at one time).
+#[derive(Clone, Copy, Debug)]
+pub struct LoopSample<'a> {
+    /// s
+    pub time: f64,
+    /// True plant state (paper order).
+    pub truth: &'a [f64],
+    /// The reference's setpoint x* in force.
+    pub setpoint: &'a [f64],
+    /// Inputs commanded from this sample on.
+    pub inputs: &'a [f64],
+    /// The filter's estimate after this sample's updates, when one runs.
+    pub estimate: Option<&'a Estimate>,
+}
+
+/// Sees every sample of a run as it is flown (for runs too long to keep, or to stream
+/// them out); any `FnMut(&LoopSample)` is one.
+pub trait SampleObserver {
+    fn observe(&mut self, sample: &LoopSample<'_>);
+}
+
+impl<F: FnMut(&LoopSample<'_>)> SampleObserver for F {
+    fn observe(&mut self, sample: &LoopSample<'_>) {
+        self(sample)
+    }
 }
 
 /// `period` as a whole number of `base_period`s.
@@ -259,6 +295,8 @@ struct Filter {
     /// [`Estimator::checks_own_covariance`]), the layout naming its channels, and the
     /// factorization's scratch.
     check: bool,
+    /// Keep the per-sample rows ([`LoopOptions::keep_samples`]).
+    keep: bool,
     layout: StateLayout,
     scratch: (nalgebra::DMatrix<f64>, Vec<f64>),
 }
@@ -278,6 +316,25 @@ pub fn fly<P: LoopPlant + ?Sized>(
     layout: StateLayout,
     duration: f64,
     options: LoopOptions,
+) -> Result<Trace, LoopError> {
+    fly_observed(
+        plant,
+        flight,
+        layout,
+        duration,
+        options,
+        &mut |_: &LoopSample<'_>| {},
+    )
+}
+
+/// [`fly`], handing every sample to `observer` as it is recorded.
+pub fn fly_observed<P: LoopPlant + ?Sized>(
+    plant: &mut P,
+    flight: &mut Flight,
+    layout: StateLayout,
+    duration: f64,
+    options: LoopOptions,
+    observer: &mut dyn SampleObserver,
 ) -> Result<Trace, LoopError> {
     let (nx, nu) = (layout.nx(), layout.nu());
     let plant_dt = plant.dt();
@@ -323,6 +380,7 @@ pub fn fly<P: LoopPlant + ?Sized>(
             },
             disturbance: aug.disturbance.clone(),
             check: !estimator.checks_own_covariance(),
+            keep: options.keep_samples,
             estimator,
             estimate: Some(initial),
             busy: std::time::Duration::ZERO,
@@ -401,16 +459,16 @@ pub fn fly<P: LoopPlant + ?Sized>(
                 } else {
                     sensor.sample(&sample, &mut y[s]);
                 }
-                let expected = sensor.channels().len();
-                if y[s].len() != expected {
-                    return Err(LoopError::SensorChannels {
-                        sensor: sensor.name().to_string(),
-                        got: y[s].len(),
-                        expected,
-                    });
+                if let Some(fault) =
+                    sensor_fault(sensor.as_ref(), &trace.measurements[s].channels, t, &y[s])
+                {
+                    trace.diverged = Some(fault);
+                    return Ok(finish(trace, filter));
                 }
-                trace.measurements[s].time.push(t);
-                trace.measurements[s].values.push(y[s].clone());
+                if options.keep_samples {
+                    trace.measurements[s].time.push(t);
+                    trace.measurements[s].values.push(y[s].clone());
+                }
             }
         }
         if let Some(f) = filter.as_mut() {
@@ -438,14 +496,7 @@ pub fn fly<P: LoopPlant + ?Sized>(
                 .estimate
                 .as_ref()
                 .expect("a filter step that succeeded left an estimate");
-            record_estimate(
-                &mut f.trace,
-                e,
-                &x,
-                nx,
-                options.consistency,
-                k == ticks || k % 100 == 0,
-            );
+            record_estimate(&mut f.trace, e, &x, nx, options, k == ticks || k % 100 == 0);
         }
         if k % per_control == 0 {
             flight.reference.setpoint_into(&layout, t, &mut reference);
@@ -497,14 +548,23 @@ pub fn fly<P: LoopPlant + ?Sized>(
                 return Ok(finish(trace, filter));
             }
         }
-        trace.time.push(t);
-        trace.truth.push(x);
-        trace.setpoint.push(reference.clone());
-        trace.inputs.push(inputs.clone());
-        trace.saturated.push(status.saturated);
-        trace.uncancelled.push(status.uncancelled);
-        if let Some(a) = plant.actuator_sample() {
-            trace.actuators.push(a);
+        observer.observe(&LoopSample {
+            time: t,
+            truth: &x,
+            setpoint: &reference,
+            inputs: &inputs,
+            estimate: filter.as_ref().and_then(|f| f.estimate.as_ref()),
+        });
+        if options.keep_samples {
+            trace.time.push(t);
+            trace.truth.push(x);
+            trace.setpoint.push(reference.clone());
+            trace.inputs.push(inputs.clone());
+            trace.saturated.push(status.saturated);
+            trace.uncancelled.push(status.uncancelled);
+            if let Some(a) = plant.actuator_sample() {
+                trace.actuators.push(a);
+            }
         }
         if k == ticks {
             break;
@@ -565,6 +625,52 @@ fn non_finite_input(controller: &dyn Controller, time: f64, inputs: &[f64]) -> O
             input_name(j)
         )),
     })
+}
+
+/// A sensor's measurement the loop cannot use, as the fault that stops the run (None when
+/// it is usable): its declared channels changed from the `recorded` ones the run started
+/// with (the channel named is the first one that differs), or a value is infinite (NaN is
+/// a lost channel and allowed).
+fn sensor_fault(
+    sensor: &dyn Sensor,
+    recorded: &[crate::sensor::Channel],
+    time: f64,
+    y: &[f64],
+) -> Option<Divergence> {
+    let declared = sensor.channels();
+    let fault = |channel: String, problem: String, value: Option<f64>| Divergence {
+        time,
+        channel: Some(channel.clone()),
+        value,
+        reason: DivergenceReason::Fault(format!(
+            "sensor '{}' {problem} (channel {channel})",
+            sensor.name()
+        )),
+    };
+    if declared.len() != y.len() {
+        let first = (0..declared.len().max(y.len()))
+            .find(|&i| declared.get(i).map(|c| &c.name) != recorded.get(i).map(|c| &c.name))
+            .unwrap_or(declared.len().min(y.len()));
+        let channel = declared
+            .get(first)
+            .or_else(|| recorded.get(first))
+            .map_or_else(|| format!("#{}", first + 1), |c| c.name.clone());
+        return Some(fault(
+            channel,
+            format!(
+                "now declares {} channels; its measurements have {}",
+                declared.len(),
+                y.len()
+            ),
+            None,
+        ));
+    }
+    let i = y.iter().position(|v| v.is_infinite())?;
+    Some(fault(
+        declared[i].name.clone(),
+        format!("returned {}, neither a number nor NaN (lost)", y[i]),
+        Some(y[i]),
+    ))
 }
 
 /// What is wrong with an estimate an estimator handed back: (channel, problem), or None.
@@ -683,39 +789,46 @@ fn filter_step(
     }
     f.busy += started.elapsed();
     f.steps += 1;
-    f.trace.nis.push((total.nis, total.channels));
+    if f.keep {
+        f.trace.nis.push((total.nis, total.channels));
+    }
     f.estimate = Some(e);
     Ok(())
 }
 
 /// Records the estimate of one sample (and the consistency figures when asked; the
-/// eigenvalue and asymmetry only when `full`).
+/// eigenvalue and asymmetry only when `full`; the rows only when kept).
 fn record_estimate(
     tr: &mut EstimationTrace,
     e: &Estimate,
     x: &[f64],
     nx: usize,
-    consistency: bool,
+    options: LoopOptions,
     full: bool,
 ) {
     let n = e.x.len();
-    if consistency {
-        let err = DVector::from_fn(nx, |i, _| e.x[i] - x[i]);
-        let pxx = e.p.view((0, 0), (nx, nx)).into_owned();
+    if options.consistency {
         // Definiteness is checked at every sample by the NEES Cholesky (a failure gives an
         // infinite NEES, and the filter itself fails at its next factorization); the smallest
         // eigenvalue and the asymmetry are sampled every 100th (an eigen-decomposition costs
         // as much as a fifth of a filter step).
-        let nees = pxx
-            .cholesky()
-            .map(|c| err.dot(&c.solve(&err)))
-            .unwrap_or(f64::INFINITY);
         if full {
             let eig = e.p.clone().symmetric_eigen().eigenvalues.min();
             tr.min_eigenvalue = tr.min_eigenvalue.min(eig);
             tr.max_asymmetry = tr.max_asymmetry.max((&e.p - e.p.transpose()).amax());
         }
-        tr.nees.push(nees);
+        if options.keep_samples {
+            let err = DVector::from_fn(nx, |i, _| e.x[i] - x[i]);
+            let pxx = e.p.view((0, 0), (nx, nx)).into_owned();
+            let nees = pxx
+                .cholesky()
+                .map(|c| err.dot(&c.solve(&err)))
+                .unwrap_or(f64::INFINITY);
+            tr.nees.push(nees);
+        }
+    }
+    if !options.keep_samples {
+        return;
     }
     tr.estimate.push(e.x.iter().take(nx).copied().collect());
     tr.variance.push((0..nx).map(|i| e.p[(i, i)]).collect());
