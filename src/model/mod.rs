@@ -19,6 +19,7 @@
 //!   R̄ = diag(R_b, Qᵀ, I) because J_v(point) = [I, −[R r_i]× T, ·] and J_ω,0 = [0, T, 0]. The
 //!   Ω matrix of eq. (28) is derived from the rotor positions and spins, not typed in.
 
+mod block_solve;
 pub mod christoffel;
 pub mod jacobian;
 
@@ -661,6 +662,28 @@ impl Model {
         let (position, rotational) = (self.layout.position(), self.layout.rotational());
         let (r0, nr) = (rotational.start, rotational.len());
         let inv_m: T = c(1.0 / self.total_mass);
+        // The fixed-size form for up to four joints (bit-identical to the loop below).
+        debug_assert_eq!((position.start, position.end, r0), (0, 3, 3));
+        match nr {
+            3 => return block_solve::solve_fixed::<T, 3>(&d.mass_matrix, inv_m, b),
+            4 => return block_solve::solve_fixed::<T, 4>(&d.mass_matrix, inv_m, b),
+            5 => return block_solve::solve_fixed::<T, 5>(&d.mass_matrix, inv_m, b),
+            6 => return block_solve::solve_fixed::<T, 6>(&d.mass_matrix, inv_m, b),
+            7 => return block_solve::solve_fixed::<T, 7>(&d.mass_matrix, inv_m, b),
+            _ => {}
+        }
+        self.solve_mass_matrix_generic(d, inv_m, b)
+    }
+
+    /// [`Self::solve_mass_matrix`] for any size (the Schur complement in `d`'s scratch).
+    fn solve_mass_matrix_generic<T: Scalar>(
+        &self,
+        d: &mut ModelData<T>,
+        inv_m: T,
+        b: &mut [T],
+    ) -> Result<(), usize> {
+        let (position, rotational) = (self.layout.position(), self.layout.rotational());
+        let (r0, nr) = (rotational.start, rotational.len());
         let ModelData {
             mass_matrix: bm,
             schur,
@@ -989,5 +1012,46 @@ mod tests {
             DMatrix::from_row_slice(3, 3, &[4.0, 2.0, 0.0, 2.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
         let mut b = vec![1.0; 3];
         assert_eq!(cholesky_solve_in_place(&mut indefinite, &mut b), Err(1));
+    }
+
+    /// The fixed-size block solve (up to four joints) gives the generic loop's result to the
+    /// bit, and fails at the same pivot of an indefinite B.
+    #[test]
+    fn fixed_size_mass_matrix_solve_is_bit_identical_to_the_generic_one() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        for file in ["tests/data/arm_1dof.urdf", "urdf/muav.urdf", "tests/data/arm_3dof.urdf"] {
+            let vehicle = crate::vehicle::load_urdf(&root.join(file)).unwrap();
+            let model = Model::new(&vehicle, 9.81);
+            let nq = model.layout().nq();
+            let mut d = model.data::<f64>();
+            for case in 0..20 {
+                let xi: Vec<f64> = (0..nq)
+                    .map(|i| ((case * 7 + i * 3) % 11) as f64 * 0.13 - 0.6)
+                    .collect();
+                let rate: Vec<f64> = (0..nq).map(|i| 0.1 * i as f64 - 0.2).collect();
+                model.kinematics(&xi, &rate, &mut d);
+                model.assemble_mass_matrix(&mut d);
+                let b: Vec<f64> = (0..nq).map(|i| (i as f64 * 1.7).sin()).collect();
+                let (mut fixed, mut generic) = (b.clone(), b.clone());
+                model.solve_mass_matrix(&mut d, &mut fixed).unwrap();
+                let inv_m = 1.0 / model.total_mass;
+                model
+                    .solve_mass_matrix_generic(&mut d, inv_m, &mut generic)
+                    .unwrap();
+                assert_eq!(fixed, generic, "{file}, case {case}");
+            }
+            // An indefinite B (a negative inertia planted on the second rotational pivot).
+            let r1 = model.layout().rotational().start + 1;
+            d.mass_matrix[(r1, r1)] = -1.0;
+            let (mut fixed, mut generic) = (vec![1.0; nq], vec![1.0; nq]);
+            let inv_m = 1.0 / model.total_mass;
+            let failed = model.solve_mass_matrix(&mut d, &mut fixed);
+            assert_eq!(failed, Err(r1), "{file}");
+            assert_eq!(
+                failed,
+                model.solve_mass_matrix_generic(&mut d, inv_m, &mut generic),
+                "{file}: the same pivot"
+            );
+        }
     }
 }

@@ -1,0 +1,90 @@
+//! The mass-matrix solve B x = b by its block structure, in a fixed-size form for the common
+//! joint counts (the rotational block NR = 3 + n known at compile time: local arrays, loops
+//! the compiler unrolls, no bounds checks) beside the generic one for any n.
+//!
+//! B = [m 1₃, A; Aᵀ, D] (m the total mass, A the translation–rotation block): the Schur
+//! complement S = D − AᵀA/m is factored S = L Lᵀ (Cholesky–Banachiewicz), then
+//! x₂ = S⁻¹ (b₂ − Aᵀ b₁/m) and x₁ = (b₁ − A x₂)/m. Both forms do the same floating-point
+//! operations in the same order, so their results agree to the bit (a test checks it).
+
+use crate::scalar::Scalar;
+use nalgebra::DMatrix;
+
+/// Solves B x = b in place by the block structure for a rotational block of size `NR`
+/// (B is `3 + NR` square, its translation block m 1₃ with `inv_m` = 1/m). Returns the
+/// failing pivot (in B's rows) when S is not positive definite.
+pub(super) fn solve_fixed<T: Scalar, const NR: usize>(
+    bm: &DMatrix<T>,
+    inv_m: T,
+    b: &mut [T],
+) -> Result<(), usize> {
+    const R0: usize = 3;
+    debug_assert_eq!(bm.nrows(), R0 + NR);
+    let zero = T::zero();
+    // A (3 × NR) and the upper triangle of D, copied out once.
+    let mut a = [[zero; NR]; R0];
+    for (k, row) in a.iter_mut().enumerate() {
+        for (i, v) in row.iter_mut().enumerate() {
+            *v = bm[(k, R0 + i)];
+        }
+    }
+    // L(i, k) at l[i][k]; first the Schur complement's lower triangle.
+    let mut l = [[zero; NR]; NR];
+    for i in 0..NR {
+        for j in i..NR {
+            let mut s = bm[(R0 + i, R0 + j)];
+            for row in &a {
+                s -= row[i] * row[j] * inv_m;
+            }
+            l[j][i] = s;
+        }
+    }
+    for i in 0..NR {
+        for j in 0..i {
+            let mut acc = l[i][j];
+            for k in 0..j {
+                acc -= l[i][k] * l[j][k];
+            }
+            l[i][j] = acc / l[j][j];
+        }
+        let mut diag = l[i][i];
+        for k in 0..i {
+            diag -= l[i][k] * l[i][k];
+        }
+        if diag.re().is_nan() || diag.re() <= 0.0 {
+            return Err(R0 + i);
+        }
+        l[i][i] = nalgebra::ComplexField::sqrt(diag);
+    }
+    let (b1, b2) = b.split_at_mut(R0);
+    let mut x = [zero; NR];
+    for (i, v) in x.iter_mut().enumerate() {
+        *v = b2[i];
+        for (row, bk) in a.iter().zip(b1.iter()) {
+            *v -= row[i] * *bk * inv_m;
+        }
+    }
+    for i in 0..NR {
+        let mut acc = x[i];
+        for k in 0..i {
+            acc -= l[i][k] * x[k];
+        }
+        x[i] = acc / l[i][i];
+    }
+    for i in (0..NR).rev() {
+        let xi = x[i] / l[i][i];
+        x[i] = xi;
+        for k in 0..i {
+            x[k] -= l[i][k] * xi;
+        }
+    }
+    b2.copy_from_slice(&x);
+    for (row, v) in a.iter().zip(b1.iter_mut()) {
+        let mut s = *v;
+        for (aki, x2) in row.iter().zip(x.iter()) {
+            s -= *aki * *x2;
+        }
+        *v = s * inv_m;
+    }
+    Ok(())
+}
