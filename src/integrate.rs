@@ -1,20 +1,23 @@
 //! Fixed-step integrators over the analytic model's ẋ = f(x, F).
 
 use crate::model::{Model, ModelData, ModelError};
+use crate::scalar::{c, Real};
 
 /// Classical fourth-order Runge–Kutta, with its stage buffers (no allocation per step):
 /// x⁺ = x + dt/6 (k₁ + 2k₂ + 2k₃ + k₄), with the inputs at t, t + dt/2, t + dt/2, t + dt.
+/// Generic over the scalar: `Rk4<Batch<L>>` steps L states at once, each lane to the bit as
+/// `Rk4<f64>` steps it (the same operations in the same order).
 #[derive(Clone, Debug)]
-pub struct Rk4 {
-    k: [Vec<f64>; 4],
-    stage: Vec<f64>,
+pub struct Rk4<T: Real = f64> {
+    k: [Vec<T>; 4],
+    stage: Vec<T>,
 }
 
-impl Rk4 {
+impl<T: Real> Rk4<T> {
     pub fn new(nx: usize) -> Self {
         Self {
-            k: std::array::from_fn(|_| vec![0.0; nx]),
-            stage: vec![0.0; nx],
+            k: std::array::from_fn(|_| vec![T::zero(); nx]),
+            stage: vec![T::zero(); nx],
         }
     }
 
@@ -22,9 +25,9 @@ impl Rk4 {
     pub fn step(
         &mut self,
         model: &Model,
-        data: &mut ModelData<f64>,
-        x: &mut [f64],
-        inputs: &[f64],
+        data: &mut ModelData<T>,
+        x: &mut [T],
+        inputs: &[T],
         dt: f64,
     ) -> Result<(), ModelError> {
         self.step_varying(model, data, x, [inputs, inputs, inputs], dt)
@@ -35,10 +38,10 @@ impl Rk4 {
     pub fn step_disturbed(
         &mut self,
         model: &Model,
-        data: &mut ModelData<f64>,
-        x: &mut [f64],
-        inputs: &[f64],
-        disturbance: &[f64],
+        data: &mut ModelData<T>,
+        x: &mut [T],
+        inputs: &[T],
+        disturbance: &[T],
         dt: f64,
     ) -> Result<(), ModelError> {
         self.step_with(
@@ -55,9 +58,9 @@ impl Rk4 {
     pub fn step_varying(
         &mut self,
         model: &Model,
-        data: &mut ModelData<f64>,
-        x: &mut [f64],
-        inputs: [&[f64]; 3],
+        data: &mut ModelData<T>,
+        x: &mut [T],
+        inputs: [&[T]; 3],
         dt: f64,
     ) -> Result<(), ModelError> {
         self.step_with(model, data, x, inputs, None, dt)
@@ -66,33 +69,36 @@ impl Rk4 {
     fn step_with(
         &mut self,
         model: &Model,
-        data: &mut ModelData<f64>,
-        x: &mut [f64],
-        inputs: [&[f64]; 3],
-        disturbance: Option<&[f64]>,
+        data: &mut ModelData<T>,
+        x: &mut [T],
+        inputs: [&[T]; 3],
+        disturbance: Option<&[T]>,
         dt: f64,
     ) -> Result<(), ModelError> {
-        let f = |x: &[f64], u: &[f64], data: &mut ModelData<f64>, out: &mut [f64]| match disturbance
-        {
+        let f = |x: &[T], u: &[T], data: &mut ModelData<T>, out: &mut [T]| match disturbance {
             None => model.derivative(x, u, data, out),
             Some(dist) => model.derivative_disturbed(x, u, dist, data, out),
         };
+        // The f64 expressions x + 0.5 dt k and x + dt/6 (k₁ + 2k₂ + 2k₃ + k₄), operation for
+        // operation (constants folded the same way).
+        let (half_dt, full_dt, sixth_dt, two): (T, T, T, T) =
+            (c(0.5 * dt), c(dt), c(dt / 6.0), c(2.0));
         let [k1, k2, k3, k4] = &mut self.k;
         f(x, inputs[0], data, k1)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k1.iter()) {
-            *s = xi + 0.5 * dt * ki;
+            *s = *xi + half_dt * *ki;
         }
         f(&self.stage, inputs[1], data, k2)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k2.iter()) {
-            *s = xi + 0.5 * dt * ki;
+            *s = *xi + half_dt * *ki;
         }
         f(&self.stage, inputs[1], data, k3)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k3.iter()) {
-            *s = xi + dt * ki;
+            *s = *xi + full_dt * *ki;
         }
         f(&self.stage, inputs[2], data, k4)?;
         for (i, xi) in x.iter_mut().enumerate() {
-            *xi += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            *xi += sixth_dt * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
         }
         Ok(())
     }

@@ -5,6 +5,7 @@
 //! ([`model`]) that drives trim, control and estimation.
 
 pub mod agreement;
+pub mod batch;
 pub mod campaign;
 pub mod claims;
 pub mod clearance;

@@ -10,16 +10,16 @@
 //!   the matrix of paper eq. (2). (Erratum: eq. 2 calls [p q r] body rates while eq. 5 uses ω_b
 //!   as a world-frame vector; here ω is world-frame and Q gives body rates.)
 
-use crate::scalar::{c, cos, sin, sin_cos, Scalar};
+use crate::scalar::{c, cos, sin, sin_cos, Real};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 /// R_b = Rz(ψ) Ry(θ) Rx(φ).
-pub fn rotation_zyx<T: Scalar>(phi: T, theta: T, psi: T) -> Matrix3<T> {
+pub fn rotation_zyx<T: Real>(phi: T, theta: T, psi: T) -> Matrix3<T> {
     rotation_zyx_from(sin_cos(phi), sin_cos(theta), sin_cos(psi))
 }
 
 /// [`rotation_zyx`] from the (sin, cos) pairs of φ, θ, ψ.
-pub fn rotation_zyx_from<T: Scalar>(
+pub fn rotation_zyx_from<T: Real>(
     (sf, cf): (T, T),
     (st, ct): (T, T),
     (sp, cp): (T, T),
@@ -39,7 +39,7 @@ pub fn rotation_zyx_from<T: Scalar>(
 
 /// R_b exactly as printed in paper eq. (4), typos included: θ where φ belongs in entries
 /// (1,2), (1,3), (2,2), (2,3). Only for the planted-defect regression tests.
-pub fn rotation_zyx_as_printed<T: Scalar>(phi: T, theta: T, psi: T) -> Matrix3<T> {
+pub fn rotation_zyx_as_printed<T: Real>(phi: T, theta: T, psi: T) -> Matrix3<T> {
     let (sf, cf) = (sin(phi), cos(phi));
     let (st, ct) = (sin(theta), cos(theta));
     let (sp, cp) = (sin(psi), cos(psi));
@@ -58,12 +58,12 @@ pub fn rotation_zyx_as_printed<T: Scalar>(phi: T, theta: T, psi: T) -> Matrix3<T
 
 /// Columns of T(Φ): the world-frame axes about which φ̇, θ̇, ψ̇ rotate.
 /// a₁ = (c_ψ c_θ, s_ψ c_θ, −s_θ), a₂ = (−s_ψ, c_ψ, 0), a₃ = (0, 0, 1).
-pub fn euler_rate_axes<T: Scalar>(theta: T, psi: T) -> [Vector3<T>; 3] {
+pub fn euler_rate_axes<T: Real>(theta: T, psi: T) -> [Vector3<T>; 3] {
     euler_rate_axes_from(sin_cos(theta), sin_cos(psi))
 }
 
 /// [`euler_rate_axes`] from the (sin, cos) pairs of θ and ψ.
-pub fn euler_rate_axes_from<T: Scalar>((st, ct): (T, T), (sp, cp): (T, T)) -> [Vector3<T>; 3] {
+pub fn euler_rate_axes_from<T: Real>((st, ct): (T, T), (sp, cp): (T, T)) -> [Vector3<T>; 3] {
     let zero = T::zero();
     [
         Vector3::new(cp * ct, sp * ct, -st),
@@ -73,7 +73,7 @@ pub fn euler_rate_axes_from<T: Scalar>((st, ct): (T, T), (sp, cp): (T, T)) -> [V
 }
 
 /// T(Φ) with ω_world = T Φ̇.
-pub fn euler_rate_matrix<T: Scalar>(theta: T, psi: T) -> Matrix3<T> {
+pub fn euler_rate_matrix<T: Real>(theta: T, psi: T) -> Matrix3<T> {
     let [a1, a2, a3] = euler_rate_axes(theta, psi);
     Matrix3::from_columns(&[a1, a2, a3])
 }
@@ -94,13 +94,13 @@ pub fn unwrap_near(angle: f64, reference: f64) -> f64 {
 
 /// Rotation by `angle` about the unit vector `axis` (Rodrigues):
 /// R = I + sin q K + (1 − cos q) K², K = [axis]×.
-pub fn axis_angle<T: Scalar>(axis: &Vector3<f64>, angle: T) -> Matrix3<T> {
+pub fn axis_angle<T: Real>(axis: &Vector3<f64>, angle: T) -> Matrix3<T> {
     let k = axis.cross_matrix();
     axis_angle_from(&k, &(k * k), sin_cos(angle))
 }
 
 /// Rodrigues' formula from K = [a]ₓ, K², and (sin q, cos q): 1 + sin q K + (1 − cos q) K².
-pub fn axis_angle_from<T: Scalar>(
+pub fn axis_angle_from<T: Real>(
     k: &Matrix3<f64>,
     k2: &Matrix3<f64>,
     (s, co): (T, T),
@@ -115,13 +115,13 @@ pub fn axis_angle_from<T: Scalar>(
 /// a b for 3×3 matrices, written out (the model's kinematics call nalgebra's generic product
 /// out of line; measured, inlining it changed the instruction count by under 1 %).
 #[inline(always)]
-pub fn mul3<T: Scalar>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
+pub fn mul3<T: Real>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
     Matrix3::from_fn(|r, k| a[(r, 0)] * b[(0, k)] + a[(r, 1)] * b[(1, k)] + a[(r, 2)] * b[(2, k)])
 }
 
 /// a b with a constant (f64) b.
 #[inline(always)]
-pub fn mul3_const<T: Scalar>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
+pub fn mul3_const<T: Real>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
     Matrix3::from_fn(|r, k| {
         a[(r, 0)] * c::<T>(b[(0, k)])
             + a[(r, 1)] * c::<T>(b[(1, k)])
@@ -131,7 +131,7 @@ pub fn mul3_const<T: Scalar>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
 
 /// R I Rᵀ (a body inertia I, constant, expressed in the world frame by R).
 #[inline(always)]
-pub fn congruence3<T: Scalar>(r: &Matrix3<T>, i: &Matrix3<f64>) -> Matrix3<T> {
+pub fn congruence3<T: Real>(r: &Matrix3<T>, i: &Matrix3<f64>) -> Matrix3<T> {
     let ri = mul3_const(r, i);
     Matrix3::from_fn(|a, b| {
         ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)]
@@ -139,7 +139,7 @@ pub fn congruence3<T: Scalar>(r: &Matrix3<T>, i: &Matrix3<f64>) -> Matrix3<T> {
 }
 
 /// f64 matrix as a generic-scalar matrix.
-pub fn lift3<T: Scalar>(m: &Matrix3<f64>) -> Matrix3<T> {
+pub fn lift3<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
     m.map(c::<T>)
 }
 

@@ -8,28 +8,87 @@ use num_dual::DualNum;
 pub trait Scalar: RealField + DualNum<Primitive = f64> + Copy {}
 impl<T> Scalar for T where T: RealField + DualNum<Primitive = f64> + Copy {}
 
+/// What the analytic model's evaluation needs of its scalar: field arithmetic, sin/cos and a
+/// square root, constants from `f64`, and a positivity test for its factorizations. Every
+/// [`Scalar`] is one (the same operations: results are unchanged); so is a
+/// [`crate::batch::Batch`] of f64 lanes, which evaluates several states in one pass.
+pub trait Real:
+    nalgebra::Scalar
+    + Copy
+    + num_traits::Zero
+    + num_traits::One
+    + nalgebra::ClosedAddAssign
+    + nalgebra::ClosedSubAssign
+    + nalgebra::ClosedMulAssign
+    + nalgebra::ClosedDivAssign
+    + std::ops::Neg<Output = Self>
+{
+    /// `x` as this scalar.
+    fn constant(x: f64) -> Self;
+    fn sine(self) -> Self;
+    fn cosine(self) -> Self;
+    /// (sin, cos).
+    fn sine_cosine(self) -> (Self, Self);
+    fn square_root(self) -> Self;
+    /// The value as f64, for messages (the real part; a batch's first lane).
+    fn real_part(self) -> f64;
+    /// Whether the value is a positive number (every lane of a batch; NaN is not).
+    fn is_positive_number(self) -> bool;
+}
+
+impl<T: Scalar> Real for T {
+    #[inline(always)]
+    fn constant(x: f64) -> Self {
+        T::from(x)
+    }
+    #[inline(always)]
+    fn sine(self) -> Self {
+        ComplexField::sin(self)
+    }
+    #[inline(always)]
+    fn cosine(self) -> Self {
+        ComplexField::cos(self)
+    }
+    #[inline(always)]
+    fn sine_cosine(self) -> (Self, Self) {
+        ComplexField::sin_cos(self)
+    }
+    #[inline(always)]
+    fn square_root(self) -> Self {
+        ComplexField::sqrt(self)
+    }
+    #[inline(always)]
+    fn real_part(self) -> f64 {
+        self.re()
+    }
+    #[inline(always)]
+    fn is_positive_number(self) -> bool {
+        !(self.re().is_nan() || self.re() <= 0.0)
+    }
+}
+
 /// `f64` constant as a scalar.
 #[inline(always)]
-pub fn c<T: Scalar>(x: f64) -> T {
-    T::from(x)
+pub fn c<T: Real>(x: f64) -> T {
+    T::constant(x)
 }
 
 /// sin (disambiguates nalgebra's and num-dual's methods of the same name).
 #[inline(always)]
-pub fn sin<T: Scalar>(x: T) -> T {
-    ComplexField::sin(x)
+pub fn sin<T: Real>(x: T) -> T {
+    x.sine()
 }
 
 /// (sin, cos) in one call.
 #[inline]
-pub fn sin_cos<T: Scalar>(x: T) -> (T, T) {
-    ComplexField::sin_cos(x)
+pub fn sin_cos<T: Real>(x: T) -> (T, T) {
+    x.sine_cosine()
 }
 
 /// cos.
 #[inline(always)]
-pub fn cos<T: Scalar>(x: T) -> T {
-    ComplexField::cos(x)
+pub fn cos<T: Real>(x: T) -> T {
+    x.cosine()
 }
 
 /// The real (non-derivative) part of a scalar.

@@ -38,6 +38,7 @@ pub mod sigma;
 pub mod srukf;
 pub mod ukf;
 
+use crate::batch::Batch;
 use crate::integrate::Rk4;
 use crate::model::{Model, ModelData, ModelError};
 use crate::sensor::Sensor;
@@ -455,6 +456,22 @@ pub struct ProcessModel {
     disturbance: Vec<usize>,
     /// Scratch: the disturbance in component form.
     components: Vec<f64>,
+    /// The same in [`LANES`] lanes, for [`Self::propagate_columns`].
+    lanes: Lanes,
+}
+
+/// States propagated together by [`ProcessModel::propagate_columns`].
+pub const LANES: usize = 4;
+
+/// Scratch of the batched propagation: model data, integrator, state, inputs and
+/// disturbance, each in [`LANES`] lanes.
+#[derive(Clone, Debug)]
+struct Lanes {
+    data: ModelData<Batch<LANES>>,
+    rk: Rk4<Batch<LANES>>,
+    x: Vec<Batch<LANES>>,
+    inputs: Vec<Batch<LANES>>,
+    components: Vec<Batch<LANES>>,
 }
 
 impl ProcessModel {
@@ -471,6 +488,13 @@ impl ProcessModel {
             dt,
             disturbance: augmentation.disturbance.iter().map(|(c, _)| *c).collect(),
             components: vec![0.0; model.layout().nq()],
+            lanes: Lanes {
+                data: model.data(),
+                rk: Rk4::new(model.layout().nx()),
+                x: vec![Batch::splat(0.0); model.layout().nx()],
+                inputs: vec![Batch::splat(0.0); model.layout().nu()],
+                components: vec![Batch::splat(0.0); model.layout().nq()],
+            },
         }
     }
 
@@ -509,6 +533,70 @@ impl ProcessModel {
             r
         };
         result.map_err(|source| EstimateError::Model { time, source })
+    }
+
+    /// Propagates the columns `columns` of `chi` (each a filter state z) in place, as
+    /// [`Self::propagate`] does one by one, [`LANES`] at a time: every column's result is
+    /// bit-identical to propagating it alone (the batch does each lane's operations in the
+    /// same order). A batch that fails is propagated again column by column, so that the
+    /// error names the same point and carries the same figures as the one-by-one loop.
+    pub fn propagate_columns(
+        &mut self,
+        chi: &mut DMatrix<f64>,
+        columns: &[usize],
+        inputs: &[f64],
+        time: f64,
+    ) -> Result<(), EstimateError> {
+        let nx = self.model.layout().nx();
+        for (u, v) in self.lanes.inputs.iter_mut().zip(inputs) {
+            *u = Batch::splat(*v);
+        }
+        for chunk in columns.chunks(LANES) {
+            // A short last batch repeats its last column in the spare lanes (a state that
+            // is known to evaluate, discarded afterwards).
+            let column = |l: usize| chunk[l.min(chunk.len() - 1)];
+            let lanes = &mut self.lanes;
+            for (r, x) in lanes.x.iter_mut().enumerate() {
+                *x = Batch(std::array::from_fn(|l| chi[(r, column(l))]));
+            }
+            let result = if self.disturbance.is_empty() {
+                lanes.rk.step(
+                    &self.model,
+                    &mut lanes.data,
+                    &mut lanes.x,
+                    &lanes.inputs,
+                    self.dt,
+                )
+            } else {
+                lanes.components.fill(Batch::splat(0.0));
+                for (k, &c) in self.disturbance.iter().enumerate() {
+                    lanes.components[c] = Batch(std::array::from_fn(|l| chi[(nx + k, column(l))]));
+                }
+                lanes.rk.step_disturbed(
+                    &self.model,
+                    &mut lanes.data,
+                    &mut lanes.x,
+                    &lanes.inputs,
+                    &lanes.components,
+                    self.dt,
+                )
+            };
+            if result.is_ok() {
+                for (l, &i) in chunk.iter().enumerate() {
+                    for (r, x) in lanes.x.iter().enumerate() {
+                        chi[(r, i)] = x.0[l];
+                    }
+                }
+                continue;
+            }
+            let mut z = vec![0.0; chi.nrows()];
+            for &i in chunk {
+                z.copy_from_slice(chi.column(i).as_slice());
+                self.propagate(&mut z, inputs, time)?;
+                chi.column_mut(i).copy_from_slice(&z);
+            }
+        }
+        Ok(())
     }
 }
 

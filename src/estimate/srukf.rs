@@ -147,11 +147,9 @@ impl Estimator for SrUkf {
         for mut c in chi.column_iter_mut() {
             c += &estimate.x;
         }
-        for i in 0..chi.ncols() {
-            self.column.copy_from_slice(chi.column(i).as_slice());
-            self.process.propagate(&mut self.column, inputs, time)?;
-            chi.column_mut(i).copy_from_slice(&self.column);
-        }
+        let every: Vec<usize> = (0..chi.ncols()).collect();
+        self.process
+            .propagate_columns(&mut chi, &every, inputs, time)?;
         let mut x = DVector::zeros(n);
         for (i, w) in self.set.wm.iter().enumerate() {
             x.axpy(*w, &chi.column(i), 1.0);

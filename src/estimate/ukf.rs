@@ -194,14 +194,11 @@ impl Estimator for Ukf {
                 Vec::new()
             };
         let centre_before: Vec<f64> = self.chi.column(0).iter().copied().collect();
-        for i in 0..self.chi.ncols() {
-            if translations.contains(&i) {
-                continue;
-            }
-            self.column.copy_from_slice(self.chi.column(i).as_slice());
-            self.process.propagate(&mut self.column, inputs, time)?;
-            self.chi.column_mut(i).copy_from_slice(&self.column);
-        }
+        let propagated: Vec<usize> = (0..self.chi.ncols())
+            .filter(|i| !translations.contains(i))
+            .collect();
+        self.process
+            .propagate_columns(&mut self.chi, &propagated, inputs, time)?;
         for &i in &translations {
             for (r, before) in centre_before.iter().enumerate() {
                 let offset = if self.is_passive[r] {

@@ -7,13 +7,13 @@
 //! x₂ = S⁻¹ (b₂ − Aᵀ b₁/m) and x₁ = (b₁ − A x₂)/m. Both forms do the same floating-point
 //! operations in the same order, so their results agree to the bit (a test checks it).
 
-use crate::scalar::Scalar;
+use crate::scalar::Real;
 use nalgebra::DMatrix;
 
 /// Solves B x = b in place by the block structure for a rotational block of size `NR`
 /// (B is `3 + NR` square, its translation block m 1₃ with `inv_m` = 1/m). Returns the
 /// failing pivot (in B's rows) when S is not positive definite.
-pub(super) fn solve_fixed<T: Scalar, const NR: usize>(
+pub(super) fn solve_fixed<T: Real, const NR: usize>(
     bm: &DMatrix<T>,
     inv_m: T,
     b: &mut [T],
@@ -51,10 +51,10 @@ pub(super) fn solve_fixed<T: Scalar, const NR: usize>(
         for k in 0..i {
             diag -= l[i][k] * l[i][k];
         }
-        if diag.re().is_nan() || diag.re() <= 0.0 {
+        if !diag.is_positive_number() {
             return Err(R0 + i);
         }
-        l[i][i] = nalgebra::ComplexField::sqrt(diag);
+        l[i][i] = diag.square_root();
     }
     let (b1, b2) = b.split_at_mut(R0);
     let mut x = [zero; NR];

@@ -28,7 +28,7 @@ use crate::rotation::{
     rotation_zyx_as_printed, rotation_zyx_from,
 };
 use crate::scalar::sin_cos;
-use crate::scalar::{c, Scalar};
+use crate::scalar::{c, Real};
 use crate::state::StateLayout;
 use crate::vehicle::Vehicle;
 use nalgebra::{DMatrix, Matrix3, Vector3};
@@ -107,7 +107,7 @@ pub struct Model {
 /// Scratch space for one model evaluation with scalar `T`. Create once with
 /// [`Model::data`], reuse for every call.
 #[derive(Clone, Debug)]
-pub struct ModelData<T: Scalar> {
+pub struct ModelData<T: Real> {
     nq: usize,
     /// Body orientation R_k (link frame → world).
     pub rot: Vec<Matrix3<T>>,
@@ -212,7 +212,7 @@ impl Model {
     }
 
     /// Scratch space for scalar `T`.
-    pub fn data<T: Scalar>(&self) -> ModelData<T> {
+    pub fn data<T: Real>(&self) -> ModelData<T> {
         let nb = self.bodies.len();
         let nq = self.layout.nq();
         let position = self.layout.position();
@@ -255,7 +255,7 @@ impl Model {
     /// ω_{j+1} = ω_j + z q̇_j, α_{j+1} = α_j + (ω_j × z) q̇_j,
     /// o_{j+1} = o_j + r, a_o,{j+1} = a_o,j + α_j × r + ω_j × (ω_j × r).
     /// CoM: d = R_k c_k, a_c = a_o + α × d + ω × (ω × d), J_v,c = J_v,o + J_ω × d.
-    pub fn kinematics<T: Scalar>(&self, xi: &[T], xi_dot: &[T], d: &mut ModelData<T>) {
+    pub fn kinematics<T: Real>(&self, xi: &[T], xi_dot: &[T], d: &mut ModelData<T>) {
         let l = self.layout;
         let nq = l.nq();
         let (roll, pitch, yaw) = (l.roll(), l.pitch(), l.yaw());
@@ -356,7 +356,7 @@ impl Model {
     /// translation–rotation block has columns a_i × Σ m_k ρ_k, and the rotation block is
     /// a_iᵀ J a_j with the composite inertia about o, J = Σ (I_k + m_k (|ρ_k|² 1 − ρ_k ρ_kᵀ)).
     /// Only the joint columns need per-body sums.
-    fn assemble_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>) {
+    fn assemble_mass_matrix<T: Real>(&self, d: &mut ModelData<T>) {
         let l = self.layout;
         let nq = l.nq();
         let (position, attitude, rotational) = (l.position(), l.attitude(), l.rotational());
@@ -420,7 +420,7 @@ impl Model {
     }
 
     /// B(ξ) (n+6 square, symmetric positive definite away from θ = ±π/2).
-    pub fn mass_matrix<T: Scalar>(&self, xi: &[T], d: &mut ModelData<T>) -> DMatrix<T> {
+    pub fn mass_matrix<T: Real>(&self, xi: &[T], d: &mut ModelData<T>) -> DMatrix<T> {
         let zeros = vec![T::zero(); self.layout.nq()];
         self.kinematics(xi, &zeros, d);
         self.assemble_mass_matrix(d);
@@ -428,7 +428,7 @@ impl Model {
     }
 
     /// C(ξ, ξ̇) ξ̇ + g(ξ) into `out`, after [`Self::kinematics`] at (ξ, ξ̇).
-    fn bias_and_gravity<T: Scalar>(
+    fn bias_and_gravity<T: Real>(
         &self,
         d: &ModelData<T>,
         with_velocity: bool,
@@ -473,12 +473,7 @@ impl Model {
     }
 
     /// The Coriolis–centrifugal vector C(ξ, ξ̇) ξ̇.
-    pub fn coriolis_vector<T: Scalar>(
-        &self,
-        xi: &[T],
-        xi_dot: &[T],
-        d: &mut ModelData<T>,
-    ) -> Vec<T> {
+    pub fn coriolis_vector<T: Real>(&self, xi: &[T], xi_dot: &[T], d: &mut ModelData<T>) -> Vec<T> {
         self.kinematics(xi, xi_dot, d);
         let mut out = vec![T::zero(); self.layout.nq()];
         self.bias_and_gravity(d, true, false, &mut out);
@@ -486,7 +481,7 @@ impl Model {
     }
 
     /// The gravity vector g(ξ) = ∂U/∂ξ, U = Σ m_k g e₃ᵀ c_k.
-    pub fn gravity_vector<T: Scalar>(&self, xi: &[T], d: &mut ModelData<T>) -> Vec<T> {
+    pub fn gravity_vector<T: Real>(&self, xi: &[T], d: &mut ModelData<T>) -> Vec<T> {
         let zeros = vec![T::zero(); self.layout.nq()];
         self.kinematics(xi, &zeros, d);
         let mut out = vec![T::zero(); self.layout.nq()];
@@ -495,7 +490,7 @@ impl Model {
     }
 
     /// Potential energy U = Σ m_k g c_k,z (J).
-    pub fn potential_energy<T: Scalar>(&self, d: &ModelData<T>) -> T {
+    pub fn potential_energy<T: Real>(&self, d: &ModelData<T>) -> T {
         self.bodies
             .iter()
             .enumerate()
@@ -508,7 +503,7 @@ impl Model {
     /// The rotor forces f_r act at o + a_r and the drag torques τ_r on the base, so with the
     /// resultant F = Σ f_r and its moment about the base origin τ = Σ (a_r × f_r + τ_r),
     /// u_i = J_v,o,iᵀ F + J_ω,iᵀ τ (since (J_ω × a)·f = J_ω·(a × f)).
-    fn add_generalized_input<T: Scalar>(&self, d: &ModelData<T>, inputs: &[T], out: &mut [T]) {
+    fn add_generalized_input<T: Real>(&self, d: &ModelData<T>, inputs: &[T], out: &mut [T]) {
         let rot = d.rot[0];
         let mut force = Vector3::zeros();
         let mut moment = Vector3::zeros();
@@ -530,7 +525,7 @@ impl Model {
     }
 
     /// u(ξ, F) = R̄ N F (paper eq. 27).
-    pub fn generalized_input<T: Scalar>(
+    pub fn generalized_input<T: Real>(
         &self,
         xi: &[T],
         inputs: &[T],
@@ -544,7 +539,7 @@ impl Model {
     }
 
     /// ξ̈ = B⁻¹ (u − C ξ̇ − g) into `xi_ddot`.
-    pub fn accelerations<T: Scalar>(
+    pub fn accelerations<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
@@ -556,7 +551,7 @@ impl Model {
 
     /// ξ̈ = B⁻¹ (u + u_d − C ξ̇ − g) with the generalized force u_d of a disturbance in
     /// component form (see [`Self::add_disturbance`]).
-    pub fn accelerations_disturbed<T: Scalar>(
+    pub fn accelerations_disturbed<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
@@ -567,7 +562,7 @@ impl Model {
         self.accelerations_with(x, inputs, Some(disturbance), d, xi_ddot)
     }
 
-    fn accelerations_with<T: Scalar>(
+    fn accelerations_with<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
@@ -600,7 +595,7 @@ impl Model {
         self.solve_mass_matrix(d, xi_ddot)
             .map_err(|pivot| ModelError::SingularMassMatrix {
                 pivot,
-                theta: xi[self.layout.pitch()].re(),
+                theta: xi[self.layout.pitch()].real_part(),
             })
     }
 
@@ -610,7 +605,7 @@ impl Model {
     /// entering like the inputs do: u_i += J_v,o,iᵀ F + J_ω,0,iᵀ (R_b τ_b), u_{6+j} += τ_j.
     /// Any generalized force has exactly one such form (the map is square and invertible
     /// away from the Euler singularity).
-    pub fn add_disturbance<T: Scalar>(&self, d: &ModelData<T>, dist: &[T], out: &mut [T]) {
+    pub fn add_disturbance<T: Real>(&self, d: &ModelData<T>, dist: &[T], out: &mut [T]) {
         let l = self.layout;
         let position = l.position();
         let force = Vector3::from_column_slice(&dist[position.clone()]);
@@ -657,7 +652,7 @@ impl Model {
     /// B = [m 1₃, A; Aᵀ, D] (m the total mass):
     /// (D − AᵀA/m) x₂ = b₂ − Aᵀ b₁/m by Cholesky, then x₁ = (b₁ − A x₂)/m.
     /// The Schur complement of an SPD matrix is SPD; a failed pivot is reported in B's rows.
-    fn solve_mass_matrix<T: Scalar>(&self, d: &mut ModelData<T>, b: &mut [T]) -> Result<(), usize> {
+    fn solve_mass_matrix<T: Real>(&self, d: &mut ModelData<T>, b: &mut [T]) -> Result<(), usize> {
         // Translation block: the position rows; the rest: the rotational coordinates.
         let (position, rotational) = (self.layout.position(), self.layout.rotational());
         let (r0, nr) = (rotational.start, rotational.len());
@@ -676,7 +671,7 @@ impl Model {
     }
 
     /// [`Self::solve_mass_matrix`] for any size (the Schur complement in `d`'s scratch).
-    fn solve_mass_matrix_generic<T: Scalar>(
+    fn solve_mass_matrix_generic<T: Real>(
         &self,
         d: &mut ModelData<T>,
         inv_m: T,
@@ -717,7 +712,7 @@ impl Model {
     }
 
     /// ẋ = f(x, F) = [ξ̇; B⁻¹(u − C ξ̇ − g)] into `x_dot`.
-    pub fn derivative<T: Scalar>(
+    pub fn derivative<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
@@ -739,7 +734,7 @@ impl Model {
     }
 
     /// ẋ = f(x, F, d): [`Self::derivative`] with a disturbance in component form.
-    pub fn derivative_disturbed<T: Scalar>(
+    pub fn derivative_disturbed<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
@@ -780,7 +775,7 @@ impl Model {
     }
 
     /// Kinetic energy ½ ξ̇ᵀ B ξ̇ computed body by body from the kinematics at (ξ, ξ̇).
-    pub fn kinetic_energy<T: Scalar>(&self, d: &ModelData<T>) -> T {
+    pub fn kinetic_energy<T: Real>(&self, d: &ModelData<T>) -> T {
         let half: T = c(0.5);
         self.bodies
             .iter()
@@ -898,7 +893,7 @@ impl Model {
     }
 }
 
-impl<T: Scalar> ModelData<T> {
+impl<T: Real> ModelData<T> {
     /// Column i of J_v of the base origin: the unit vector of the axis of position
     /// coordinate i, zero for any other coordinate.
     #[inline]
@@ -918,7 +913,7 @@ impl<T: Scalar> ModelData<T> {
 
 /// Solves A x = b in place for symmetric positive definite A (Cholesky, A overwritten by L).
 /// Returns the failing pivot index if A is not positive definite.
-pub fn cholesky_solve_in_place<T: Scalar>(a: &mut DMatrix<T>, b: &mut [T]) -> Result<(), usize> {
+pub fn cholesky_solve_in_place<T: Real>(a: &mut DMatrix<T>, b: &mut [T]) -> Result<(), usize> {
     let n = a.nrows();
     // The matrix is symmetric, so its column-major buffer read row by row is the same
     // matrix: L(i, k) is kept at s[i n + k]. Row by row (Cholesky–Banachiewicz), every inner
@@ -939,10 +934,10 @@ pub fn cholesky_solve_in_place<T: Scalar>(a: &mut DMatrix<T>, b: &mut [T]) -> Re
         for v in &row_i[..i] {
             diag -= *v * *v;
         }
-        if diag.re().is_nan() || diag.re() <= 0.0 {
+        if !diag.is_positive_number() {
             return Err(i);
         }
-        row_i[i] = nalgebra::ComplexField::sqrt(diag);
+        row_i[i] = diag.square_root();
     }
     cholesky_solve_factored(a, b);
     Ok(())
@@ -950,7 +945,7 @@ pub fn cholesky_solve_in_place<T: Scalar>(a: &mut DMatrix<T>, b: &mut [T]) -> Re
 
 /// Solves L Lᵀ x = b in place, with L from [`cholesky_solve_in_place`] (L(i, k) at buffer
 /// index i n + k): forward along the rows of L, backward along them too (column sweeps of Lᵀ).
-pub fn cholesky_solve_factored<T: Scalar>(l: &DMatrix<T>, b: &mut [T]) {
+pub fn cholesky_solve_factored<T: Real>(l: &DMatrix<T>, b: &mut [T]) {
     let n = l.nrows();
     let s = l.as_slice();
     for i in 0..n {
@@ -1019,7 +1014,11 @@ mod tests {
     #[test]
     fn fixed_size_mass_matrix_solve_is_bit_identical_to_the_generic_one() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-        for file in ["tests/data/arm_1dof.urdf", "urdf/muav.urdf", "tests/data/arm_3dof.urdf"] {
+        for file in [
+            "tests/data/arm_1dof.urdf",
+            "urdf/muav.urdf",
+            "tests/data/arm_3dof.urdf",
+        ] {
             let vehicle = crate::vehicle::load_urdf(&root.join(file)).unwrap();
             let model = Model::new(&vehicle, 9.81);
             let nq = model.layout().nq();
