@@ -393,6 +393,44 @@ impl FilterLayout {
         }
     }
 
+    /// ŷᵢ = h(χᵢ, contextᵢ) of sensor `index` for every column χᵢ of `chi` (filter states),
+    /// into the columns of `ys` (the sensor's channels × the columns), through
+    /// [`Sensor::predict_many`]: each column as [`Self::predict_measurement`] gives it.
+    pub fn predict_measurements(
+        &mut self,
+        chi: &DMatrix<f64>,
+        sensor: &mut dyn Sensor,
+        index: usize,
+        inputs: &[f64],
+        ys: &mut DMatrix<f64>,
+    ) {
+        let (rows, npts) = (chi.nrows(), chi.ncols());
+        let z = |i: usize| &chi.as_slice()[i * rows..(i + 1) * rows];
+        let components: Vec<Vec<f64>> = (0..npts)
+            .map(|i| {
+                let mut c = vec![0.0; self.components.len()];
+                self.disturbance_of(z(i), &mut c);
+                c
+            })
+            .collect();
+        let bias_range = self.augmentation.bias_offset(self.nx, index);
+        let zeros = &self.zeros[..sensor.bias_states().min(self.zeros.len())];
+        let contexts: Vec<crate::sensor::MeasurementContext> = (0..npts)
+            .map(|i| crate::sensor::MeasurementContext {
+                inputs,
+                disturbance: &components[i],
+                bias: match bias_range {
+                    Some((at, len)) => &z(i)[at..at + len],
+                    None => zeros,
+                },
+            })
+            .collect();
+        let xs: Vec<&[f64]> = (0..npts).map(|i| &z(i)[..self.nx]).collect();
+        let m = ys.nrows();
+        let mut out: Vec<&mut [f64]> = ys.as_mut_slice().chunks_mut(m).collect();
+        sensor.predict_many(&xs, &contexts, &mut out);
+    }
+
     /// ŷ = h(x, context) of sensor `index` at filter state `z`, into `y`.
     pub fn predict_measurement(
         &mut self,
@@ -460,8 +498,7 @@ pub struct ProcessModel {
     lanes: Lanes,
 }
 
-/// States propagated together by [`ProcessModel::propagate_columns`].
-pub const LANES: usize = 4;
+pub use crate::batch::LANES;
 
 /// Scratch of the batched propagation: model data, integrator, state, inputs and
 /// disturbance, each in [`LANES`] lanes.

@@ -263,22 +263,15 @@ impl Estimator for Ukf {
         let ys = match &selection {
             Some(_) => DMatrix::from_fn(m, npts, |r, i| self.chi[(rows[r].1, i)]),
             None => {
-                let mut full = vec![0.0; y.len()];
-                let mut ys = DMatrix::zeros(m, npts);
-                for i in 0..npts {
-                    self.column.copy_from_slice(self.chi.column(i).as_slice());
-                    self.layout.predict_measurement(
-                        &self.column,
-                        measurement.sensor,
-                        measurement.index,
-                        measurement.inputs,
-                        &mut full,
-                    );
-                    for (a, &(r, _)) in rows.iter().enumerate() {
-                        ys[(a, i)] = full[r];
-                    }
-                }
-                ys
+                let mut full = DMatrix::zeros(y.len(), npts);
+                self.layout.predict_measurements(
+                    &self.chi,
+                    measurement.sensor,
+                    measurement.index,
+                    measurement.inputs,
+                    &mut full,
+                );
+                DMatrix::from_fn(m, npts, |a, i| full[(rows[a].0, i)])
             }
         };
         let y_mean = self.mean(&ys);

@@ -13,6 +13,8 @@ use nalgebra::DMatrix;
 /// Solves B x = b in place by the block structure for a rotational block of size `NR`
 /// (B is `3 + NR` square, its translation block m 1₃ with `inv_m` = 1/m). Returns the
 /// failing pivot (in B's rows) when S is not positive definite.
+// Indexed loops: they read as the factorization's formulas and keep its operation order.
+#[allow(clippy::needless_range_loop)]
 pub(super) fn solve_fixed<T: Real, const NR: usize>(
     bm: &DMatrix<T>,
     inv_m: T,

@@ -16,6 +16,7 @@
 //! 1.86e-3 m/s²/√Hz and bias random walk 6e-3 m/s³/√Hz.
 
 use super::{Channel, MeasurementContext, NoiseSource, PlantSample, Sensor};
+use crate::batch::{Batch, LANES};
 use crate::model::{Model, ModelData};
 use crate::rotation::{euler_rate_matrix, rotation_zyx};
 use crate::state::StateLayout;
@@ -84,6 +85,9 @@ pub struct Imu {
     model: Model,
     data: ModelData<f64>,
     xi_ddot: Vec<f64>,
+    /// The measurement model's scratch in [`LANES`] lanes: model data, state, inputs,
+    /// disturbance and ξ̈ (see [`Sensor::predict_many`]).
+    lanes: (ModelData<Batch<LANES>>, [Vec<Batch<LANES>>; 4]),
 }
 
 impl Imu {
@@ -111,6 +115,16 @@ impl Imu {
             model: model.clone(),
             data: model.data(),
             xi_ddot: vec![0.0; model.layout().nq()],
+            lanes: (
+                model.data(),
+                [
+                    model.layout().nx(),
+                    model.layout().nu(),
+                    model.layout().nq(),
+                    model.layout().nq(),
+                ]
+                .map(|n| vec![Batch::splat(0.0); n]),
+            ),
         }
     }
 
@@ -121,6 +135,13 @@ impl Imu {
 
     pub fn spec(&self) -> &ImuSpec {
         &self.spec
+    }
+}
+
+/// Lane l of every entry of `out` from `sources[l]`.
+fn pack(out: &mut [Batch<LANES>], sources: [&[f64]; LANES]) {
+    for (r, v) in out.iter_mut().enumerate() {
+        *v = Batch(std::array::from_fn(|l| sources[l][r]));
     }
 }
 
@@ -195,6 +216,43 @@ impl Sensor for Imu {
         kinematic_reading(x, &layout, a, self.model.gravity(), y);
         for (v, b) in y.iter_mut().zip(context.bias) {
             *v += b;
+        }
+    }
+    /// The model's accelerations for [`LANES`] states at once (each lane bit-identical to
+    /// [`Self::predict`]'s; a batch that fails is predicted one by one, which gives NaN
+    /// readings for exactly the failing states).
+    fn predict_many(
+        &mut self,
+        xs: &[&[f64]],
+        contexts: &[MeasurementContext],
+        ys: &mut [&mut [f64]],
+    ) {
+        let Some(first) = xs.first() else { return };
+        let layout = StateLayout::from_nq(first.len() / 2);
+        for (start, chunk) in (0..xs.len()).step_by(LANES).zip(xs.chunks(LANES)) {
+            let lane = |l: usize| start + l.min(chunk.len() - 1);
+            let (data, [x, u, dist, acc]) = &mut self.lanes;
+            pack(x, std::array::from_fn(|l| xs[lane(l)]));
+            pack(u, std::array::from_fn(|l| contexts[lane(l)].inputs));
+            pack(dist, std::array::from_fn(|l| contexts[lane(l)].disturbance));
+            if self
+                .model
+                .accelerations_disturbed(x, u, dist, data, acc)
+                .is_err()
+            {
+                for i in start..start + chunk.len() {
+                    self.predict(xs[i], &contexts[i], ys[i]);
+                }
+                continue;
+            }
+            for l in 0..chunk.len() {
+                let i = start + l;
+                let a: [f64; 3] = std::array::from_fn(|k| acc[layout.position().start + k].0[l]);
+                kinematic_reading(xs[i], &layout, a, self.model.gravity(), ys[i]);
+                for (v, b) in ys[i].iter_mut().zip(contexts[i].bias) {
+                    *v += b;
+                }
+            }
         }
     }
     fn bias_states(&self) -> usize {

@@ -116,6 +116,20 @@ pub trait Sensor: Send {
     fn sample(&mut self, truth: &PlantSample, y: &mut [f64]);
     /// The nominal measurement model ŷ = h(x, context), noise-free, into `y`.
     fn predict(&mut self, x: &[f64], context: &MeasurementContext, y: &mut [f64]);
+    /// [`Self::predict`] for several states at once: `xs[i]` with `contexts[i]` into `ys[i]`
+    /// (the filters hand over every sigma point). The default predicts them one by one; an
+    /// override (the IMU batches its model evaluations) gives each state's prediction to the
+    /// bit as [`Self::predict`] does.
+    fn predict_many(
+        &mut self,
+        xs: &[&[f64]],
+        contexts: &[MeasurementContext],
+        ys: &mut [&mut [f64]],
+    ) {
+        for ((x, context), y) in xs.iter().zip(contexts).zip(ys.iter_mut()) {
+            self.predict(x, context, y);
+        }
+    }
     /// When h is a selection of state entries (ŷ_r = x[i_r]): those indices, so that the
     /// filters can update in closed form.
     fn selection(&self) -> Option<&[usize]> {

@@ -1,0 +1,136 @@
+//! Batched evaluation (four states in the lanes of one model evaluation) is bit-identical to
+//! evaluating each state alone: the filters' sigma-point propagation, with and without
+//! disturbance states, and the IMU's measurement model; a state that fails fails the same
+//! way (the same error, every state before it propagated, NaN readings for it alone).
+
+mod common;
+
+use muav_validate::estimate::{AugmentationConfig, EstimateError, ProcessModel};
+use muav_validate::model::Model;
+use muav_validate::sensor::imu::{Imu, ImuSpec};
+use muav_validate::sensor::{MeasurementContext, Sensor};
+use nalgebra::DMatrix;
+
+fn model() -> Model {
+    let v = muav_validate::vehicle::load_urdf(&common::manifest("urdf/muav.urdf")).unwrap();
+    Model::new(&v, 9.81)
+}
+
+/// `count` filter states of `rows` entries around a hover at 2 m with the arm at 90°, each
+/// perturbed differently in every entry.
+fn states(rows: usize, count: usize) -> DMatrix<f64> {
+    let l = model().layout();
+    DMatrix::from_fn(rows, count, |r, i| {
+        let base = if r == l.position().end - 1 {
+            2.0
+        } else if r == l.joint(1) {
+            std::f64::consts::FRAC_PI_2
+        } else {
+            0.0
+        };
+        base + 0.02 * (((r * 7 + i * 13) % 17) as f64 - 8.0)
+    })
+}
+
+const INPUTS: [f64; 6] = [11.7, 11.6, 11.6, 11.7, 0.1, -0.05];
+
+#[test]
+fn batched_sigma_point_propagation_is_bit_identical_to_one_by_one() {
+    let m = model();
+    let (nx, nq) = (m.layout().nx(), m.layout().nq());
+    let aware = AugmentationConfig {
+        disturbance: (0..nq).map(|c| (c, 1e-3)).collect(),
+        sensor_bias: Vec::new(),
+    };
+    for (augmentation, rows) in [(AugmentationConfig::default(), nx), (aware, nx + nq)] {
+        // 11 columns: two full batches and a short one, over a subset with a gap.
+        let chi = states(rows, 12);
+        let columns: Vec<usize> = (0..12).filter(|&i| i != 5).collect();
+        let mut batched = chi.clone();
+        let mut process = ProcessModel::augmented(&m, 0.01, &augmentation);
+        process
+            .propagate_columns(&mut batched, &columns, &INPUTS, 0.0)
+            .unwrap();
+        let mut alone = chi.clone();
+        let mut z = vec![0.0; rows];
+        for &i in &columns {
+            z.copy_from_slice(alone.column(i).as_slice());
+            process.propagate(&mut z, &INPUTS, 0.0).unwrap();
+            alone.column_mut(i).copy_from_slice(&z);
+        }
+        assert_eq!(batched, alone, "rows {rows}");
+        assert_eq!(
+            batched.column(5),
+            chi.column(5),
+            "column 5 was not asked for"
+        );
+        assert_ne!(batched.column(0), chi.column(0), "column 0 moved");
+    }
+}
+
+#[test]
+fn a_failing_sigma_point_fails_the_batch_as_it_fails_alone() {
+    let m = model();
+    let nx = m.layout().nx();
+    let mut chi = states(nx, 6);
+    chi[(m.layout().pitch(), 4)] = f64::NAN;
+    let every: Vec<usize> = (0..6).collect();
+    let mut process = ProcessModel::new(&m, 0.01);
+    let mut batched = chi.clone();
+    let batch_error = process
+        .propagate_columns(&mut batched, &every, &INPUTS, 1.5)
+        .unwrap_err();
+    let mut alone = chi.clone();
+    let mut z = vec![0.0; nx];
+    let mut alone_error: Option<EstimateError> = None;
+    for i in 0..6 {
+        z.copy_from_slice(alone.column(i).as_slice());
+        if let Err(e) = process.propagate(&mut z, &INPUTS, 1.5) {
+            alone_error = Some(e);
+            break;
+        }
+        alone.column_mut(i).copy_from_slice(&z);
+    }
+    assert_eq!(
+        batch_error.to_string(),
+        alone_error.expect("the NaN point fails").to_string()
+    );
+    for i in 0..4 {
+        assert_eq!(batched.column(i), alone.column(i), "column {i}");
+    }
+}
+
+#[test]
+fn the_imus_batched_measurement_model_is_bit_identical_to_one_by_one() {
+    let m = model();
+    let (nx, nq) = (m.layout().nx(), m.layout().nq());
+    let mut imu = Imu::new(ImuSpec::default_at(200.0, 1), &m);
+    let mut x = states(nx, 7);
+    x[(m.layout().pitch(), 2)] = f64::NAN;
+    let disturbance: Vec<Vec<f64>> = (0..7)
+        .map(|i| (0..nq).map(|c| 0.01 * (i + c) as f64).collect())
+        .collect();
+    let bias: Vec<[f64; 6]> = (0..7).map(|i| [1e-3 * i as f64; 6]).collect();
+    let contexts: Vec<MeasurementContext> = (0..7)
+        .map(|i| MeasurementContext {
+            inputs: &INPUTS,
+            disturbance: &disturbance[i],
+            bias: &bias[i],
+        })
+        .collect();
+    let xs: Vec<&[f64]> = (0..7)
+        .map(|i| &x.as_slice()[i * nx..(i + 1) * nx])
+        .collect();
+    let mut batched = vec![vec![0.0; 6]; 7];
+    let mut out: Vec<&mut [f64]> = batched.iter_mut().map(|v| v.as_mut_slice()).collect();
+    imu.predict_many(&xs, &contexts, &mut out);
+    for i in 0..7 {
+        let mut alone = [0.0; 6];
+        imu.predict(xs[i], &contexts[i], &mut alone);
+        // NaN != NaN: compare the bits.
+        let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&batched[i]), bits(&alone), "state {i}");
+    }
+    assert!(batched[2][3..].iter().all(|v| v.is_nan()), "the NaN state");
+    assert!(batched[1].iter().chain(&batched[3]).all(|v| v.is_finite()));
+}
