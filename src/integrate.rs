@@ -1,5 +1,6 @@
 //! Fixed-step integrators over the analytic model's ẋ = f(x, F).
 
+use crate::batch::{Batch, LANES};
 use crate::model::{Model, ModelData, ModelError};
 use crate::scalar::{c, Real};
 
@@ -66,6 +67,9 @@ impl<T: Real> Rk4<T> {
         self.step_with(model, data, x, inputs, None, dt)
     }
 
+    // Always inlined, with the model's evaluation, so that a caller compiled for wider vector
+    // instructions ([`Rk4::step_lanes`]) compiles all of it for them.
+    #[inline(always)]
     fn step_with(
         &mut self,
         model: &Model,
@@ -101,6 +105,44 @@ impl<T: Real> Rk4<T> {
             *xi += sixth_dt * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
         }
         Ok(())
+    }
+}
+
+impl Rk4<Batch<LANES>> {
+    /// One step of [`LANES`] states (inputs and disturbance held, as in
+    /// [`Rk4::step_disturbed`]; no disturbance: [`Rk4::step`]), compiled for AVX when the
+    /// processor has it: four f64 lanes in one register instead of two. The arithmetic is
+    /// IEEE lane by lane either way (no fused multiply-add: Rust does not contract), so the
+    /// results are the same to the bit.
+    pub fn step_lanes(
+        &mut self,
+        model: &Model,
+        data: &mut ModelData<Batch<LANES>>,
+        x: &mut [Batch<LANES>],
+        inputs: &[Batch<LANES>],
+        disturbance: Option<&[Batch<LANES>]>,
+        dt: f64,
+    ) -> Result<(), ModelError> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor has AVX (checked just above).
+            return unsafe { self.step_lanes_avx(model, data, x, inputs, disturbance, dt) };
+        }
+        self.step_with(model, data, x, [inputs; 3], disturbance, dt)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn step_lanes_avx(
+        &mut self,
+        model: &Model,
+        data: &mut ModelData<Batch<LANES>>,
+        x: &mut [Batch<LANES>],
+        inputs: &[Batch<LANES>],
+        disturbance: Option<&[Batch<LANES>]>,
+        dt: f64,
+    ) -> Result<(), ModelError> {
+        self.step_with(model, data, x, [inputs; 3], disturbance, dt)
     }
 }
 

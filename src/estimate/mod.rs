@@ -596,28 +596,23 @@ impl ProcessModel {
             for (r, x) in lanes.x.iter_mut().enumerate() {
                 *x = Batch(std::array::from_fn(|l| chi[(r, column(l))]));
             }
-            let result = if self.disturbance.is_empty() {
-                lanes.rk.step(
-                    &self.model,
-                    &mut lanes.data,
-                    &mut lanes.x,
-                    &lanes.inputs,
-                    self.dt,
-                )
+            let disturbance = if self.disturbance.is_empty() {
+                None
             } else {
                 lanes.components.fill(Batch::splat(0.0));
                 for (k, &c) in self.disturbance.iter().enumerate() {
                     lanes.components[c] = Batch(std::array::from_fn(|l| chi[(nx + k, column(l))]));
                 }
-                lanes.rk.step_disturbed(
-                    &self.model,
-                    &mut lanes.data,
-                    &mut lanes.x,
-                    &lanes.inputs,
-                    &lanes.components,
-                    self.dt,
-                )
+                Some(lanes.components.as_slice())
             };
+            let result = lanes.rk.step_lanes(
+                &self.model,
+                &mut lanes.data,
+                &mut lanes.x,
+                &lanes.inputs,
+                disturbance,
+                self.dt,
+            );
             if result.is_ok() {
                 for (l, &i) in chunk.iter().enumerate() {
                     for (r, x) in lanes.x.iter().enumerate() {

@@ -15,6 +15,7 @@ use nalgebra::DMatrix;
 /// failing pivot (in B's rows) when S is not positive definite.
 // Indexed loops: they read as the factorization's formulas and keep its operation order.
 #[allow(clippy::needless_range_loop)]
+#[inline(always)]
 pub(super) fn solve_fixed<T: Real, const NR: usize>(
     bm: &DMatrix<T>,
     inv_m: T,

@@ -255,6 +255,7 @@ impl Model {
     /// ω_{j+1} = ω_j + z q̇_j, α_{j+1} = α_j + (ω_j × z) q̇_j,
     /// o_{j+1} = o_j + r, a_o,{j+1} = a_o,j + α_j × r + ω_j × (ω_j × r).
     /// CoM: d = R_k c_k, a_c = a_o + α × d + ω × (ω × d), J_v,c = J_v,o + J_ω × d.
+    #[inline(always)]
     pub fn kinematics<T: Real>(&self, xi: &[T], xi_dot: &[T], d: &mut ModelData<T>) {
         let l = self.layout;
         let nq = l.nq();
@@ -356,6 +357,7 @@ impl Model {
     /// translation–rotation block has columns a_i × Σ m_k ρ_k, and the rotation block is
     /// a_iᵀ J a_j with the composite inertia about o, J = Σ (I_k + m_k (|ρ_k|² 1 − ρ_k ρ_kᵀ)).
     /// Only the joint columns need per-body sums.
+    #[inline(always)]
     fn assemble_mass_matrix<T: Real>(&self, d: &mut ModelData<T>) {
         let l = self.layout;
         let nq = l.nq();
@@ -428,6 +430,7 @@ impl Model {
     }
 
     /// C(ξ, ξ̇) ξ̇ + g(ξ) into `out`, after [`Self::kinematics`] at (ξ, ξ̇).
+    #[inline(always)]
     fn bias_and_gravity<T: Real>(
         &self,
         d: &ModelData<T>,
@@ -503,6 +506,7 @@ impl Model {
     /// The rotor forces f_r act at o + a_r and the drag torques τ_r on the base, so with the
     /// resultant F = Σ f_r and its moment about the base origin τ = Σ (a_r × f_r + τ_r),
     /// u_i = J_v,o,iᵀ F + J_ω,iᵀ τ (since (J_ω × a)·f = J_ω·(a × f)).
+    #[inline(always)]
     fn add_generalized_input<T: Real>(&self, d: &ModelData<T>, inputs: &[T], out: &mut [T]) {
         let rot = d.rot[0];
         let mut force = Vector3::zeros();
@@ -539,6 +543,7 @@ impl Model {
     }
 
     /// ξ̈ = B⁻¹ (u − C ξ̇ − g) into `xi_ddot`.
+    #[inline(always)]
     pub fn accelerations<T: Real>(
         &self,
         x: &[T],
@@ -551,6 +556,7 @@ impl Model {
 
     /// ξ̈ = B⁻¹ (u + u_d − C ξ̇ − g) with the generalized force u_d of a disturbance in
     /// component form (see [`Self::add_disturbance`]).
+    #[inline(always)]
     pub fn accelerations_disturbed<T: Real>(
         &self,
         x: &[T],
@@ -562,6 +568,7 @@ impl Model {
         self.accelerations_with(x, inputs, Some(disturbance), d, xi_ddot)
     }
 
+    #[inline(always)]
     fn accelerations_with<T: Real>(
         &self,
         x: &[T],
@@ -605,6 +612,7 @@ impl Model {
     /// entering like the inputs do: u_i += J_v,o,iᵀ F + J_ω,0,iᵀ (R_b τ_b), u_{6+j} += τ_j.
     /// Any generalized force has exactly one such form (the map is square and invertible
     /// away from the Euler singularity).
+    #[inline(always)]
     pub fn add_disturbance<T: Real>(&self, d: &ModelData<T>, dist: &[T], out: &mut [T]) {
         let l = self.layout;
         let position = l.position();
@@ -652,6 +660,7 @@ impl Model {
     /// B = [m 1₃, A; Aᵀ, D] (m the total mass):
     /// (D − AᵀA/m) x₂ = b₂ − Aᵀ b₁/m by Cholesky, then x₁ = (b₁ − A x₂)/m.
     /// The Schur complement of an SPD matrix is SPD; a failed pivot is reported in B's rows.
+    #[inline(always)]
     fn solve_mass_matrix<T: Real>(&self, d: &mut ModelData<T>, b: &mut [T]) -> Result<(), usize> {
         // Translation block: the position rows; the rest: the rotational coordinates.
         let (position, rotational) = (self.layout.position(), self.layout.rotational());
@@ -671,6 +680,7 @@ impl Model {
     }
 
     /// [`Self::solve_mass_matrix`] for any size (the Schur complement in `d`'s scratch).
+    #[inline(always)]
     fn solve_mass_matrix_generic<T: Real>(
         &self,
         d: &mut ModelData<T>,
@@ -712,6 +722,7 @@ impl Model {
     }
 
     /// ẋ = f(x, F) = [ξ̇; B⁻¹(u − C ξ̇ − g)] into `x_dot`.
+    #[inline(always)]
     pub fn derivative<T: Real>(
         &self,
         x: &[T],
@@ -734,6 +745,7 @@ impl Model {
     }
 
     /// ẋ = f(x, F, d): [`Self::derivative`] with a disturbance in component form.
+    #[inline(always)]
     pub fn derivative_disturbed<T: Real>(
         &self,
         x: &[T],
@@ -913,6 +925,7 @@ impl<T: Real> ModelData<T> {
 
 /// Solves A x = b in place for symmetric positive definite A (Cholesky, A overwritten by L).
 /// Returns the failing pivot index if A is not positive definite.
+#[inline(always)]
 pub fn cholesky_solve_in_place<T: Real>(a: &mut DMatrix<T>, b: &mut [T]) -> Result<(), usize> {
     let n = a.nrows();
     // The matrix is symmetric, so its column-major buffer read row by row is the same
@@ -945,6 +958,7 @@ pub fn cholesky_solve_in_place<T: Real>(a: &mut DMatrix<T>, b: &mut [T]) -> Resu
 
 /// Solves L Lᵀ x = b in place, with L from [`cholesky_solve_in_place`] (L(i, k) at buffer
 /// index i n + k): forward along the rows of L, backward along them too (column sweeps of Lᵀ).
+#[inline(always)]
 pub fn cholesky_solve_factored<T: Real>(l: &DMatrix<T>, b: &mut [T]) {
     let n = l.nrows();
     let s = l.as_slice();

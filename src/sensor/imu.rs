@@ -138,6 +138,38 @@ impl Imu {
     }
 }
 
+/// The model's accelerations for [`LANES`] states, compiled for AVX when the processor has
+/// it (the same results to the bit: IEEE arithmetic lane by lane, as in
+/// [`crate::integrate::Rk4::step_lanes`]).
+fn accelerations_lanes(
+    model: &Model,
+    x: &[Batch<LANES>],
+    u: &[Batch<LANES>],
+    dist: &[Batch<LANES>],
+    data: &mut ModelData<Batch<LANES>>,
+    acc: &mut [Batch<LANES>],
+) -> Result<(), crate::model::ModelError> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor has AVX (checked just above).
+        return unsafe { accelerations_avx(model, x, u, dist, data, acc) };
+    }
+    model.accelerations_disturbed(x, u, dist, data, acc)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn accelerations_avx(
+    model: &Model,
+    x: &[Batch<LANES>],
+    u: &[Batch<LANES>],
+    dist: &[Batch<LANES>],
+    data: &mut ModelData<Batch<LANES>>,
+    acc: &mut [Batch<LANES>],
+) -> Result<(), crate::model::ModelError> {
+    model.accelerations_disturbed(x, u, dist, data, acc)
+}
+
 /// Lane l of every entry of `out` from `sources[l]`.
 fn pack(out: &mut [Batch<LANES>], sources: [&[f64]; LANES]) {
     for (r, v) in out.iter_mut().enumerate() {
@@ -235,11 +267,7 @@ impl Sensor for Imu {
             pack(x, std::array::from_fn(|l| xs[lane(l)]));
             pack(u, std::array::from_fn(|l| contexts[lane(l)].inputs));
             pack(dist, std::array::from_fn(|l| contexts[lane(l)].disturbance));
-            if self
-                .model
-                .accelerations_disturbed(x, u, dist, data, acc)
-                .is_err()
-            {
+            if accelerations_lanes(&self.model, x, u, dist, data, acc).is_err() {
                 for i in start..start + chunk.len() {
                     self.predict(xs[i], &contexts[i], ys[i]);
                 }
