@@ -79,32 +79,44 @@ impl<T: Real> Rk4<T> {
         disturbance: Option<&[T]>,
         dt: f64,
     ) -> Result<(), ModelError> {
-        let f = |x: &[T], u: &[T], data: &mut ModelData<T>, out: &mut [T]| match disturbance {
-            None => model.derivative(x, u, data, out),
-            Some(dist) => model.derivative_disturbed(x, u, dist, data, out),
-        };
         // The f64 expressions x + 0.5 dt k and x + dt/6 (k₁ + 2k₂ + 2k₃ + k₄), operation for
         // operation (constants folded the same way).
         let (half_dt, full_dt, sixth_dt, two): (T, T, T, T) =
             (c(0.5 * dt), c(dt), c(dt / 6.0), c(2.0));
         let [k1, k2, k3, k4] = &mut self.k;
-        f(x, inputs[0], data, k1)?;
+        derivative(model, x, inputs[0], disturbance, data, k1)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k1.iter()) {
             *s = *xi + half_dt * *ki;
         }
-        f(&self.stage, inputs[1], data, k2)?;
+        derivative(model, &self.stage, inputs[1], disturbance, data, k2)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k2.iter()) {
             *s = *xi + half_dt * *ki;
         }
-        f(&self.stage, inputs[1], data, k3)?;
+        derivative(model, &self.stage, inputs[1], disturbance, data, k3)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k3.iter()) {
             *s = *xi + full_dt * *ki;
         }
-        f(&self.stage, inputs[2], data, k4)?;
+        derivative(model, &self.stage, inputs[2], disturbance, data, k4)?;
         for (i, xi) in x.iter_mut().enumerate() {
             *xi += sixth_dt * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
         }
         Ok(())
+    }
+}
+
+/// ẋ = f(x, F[, d]) (always inlined, like [`Rk4::step_with`]; a closure could not be).
+#[inline(always)]
+fn derivative<T: Real>(
+    model: &Model,
+    x: &[T],
+    u: &[T],
+    disturbance: Option<&[T]>,
+    data: &mut ModelData<T>,
+    out: &mut [T],
+) -> Result<(), ModelError> {
+    match disturbance {
+        None => model.derivative(x, u, data, out),
+        Some(dist) => model.derivative_disturbed(x, u, dist, data, out),
     }
 }
 

@@ -19,6 +19,7 @@ pub fn rotation_zyx<T: Real>(phi: T, theta: T, psi: T) -> Matrix3<T> {
 }
 
 /// [`rotation_zyx`] from the (sin, cos) pairs of φ, θ, ψ.
+#[inline(always)]
 pub fn rotation_zyx_from<T: Real>(
     (sf, cf): (T, T),
     (st, ct): (T, T),
@@ -39,6 +40,7 @@ pub fn rotation_zyx_from<T: Real>(
 
 /// R_b exactly as printed in paper eq. (4), typos included: θ where φ belongs in entries
 /// (1,2), (1,3), (2,2), (2,3). Only for the planted-defect regression tests.
+#[inline(always)]
 pub fn rotation_zyx_as_printed<T: Real>(phi: T, theta: T, psi: T) -> Matrix3<T> {
     let (sf, cf) = (sin(phi), cos(phi));
     let (st, ct) = (sin(theta), cos(theta));
@@ -63,6 +65,7 @@ pub fn euler_rate_axes<T: Real>(theta: T, psi: T) -> [Vector3<T>; 3] {
 }
 
 /// [`euler_rate_axes`] from the (sin, cos) pairs of θ and ψ.
+#[inline(always)]
 pub fn euler_rate_axes_from<T: Real>((st, ct): (T, T), (sp, cp): (T, T)) -> [Vector3<T>; 3] {
     let zero = T::zero();
     [
@@ -100,6 +103,7 @@ pub fn axis_angle<T: Real>(axis: &Vector3<f64>, angle: T) -> Matrix3<T> {
 }
 
 /// Rodrigues' formula from K = [a]ₓ, K², and (sin q, cos q): 1 + sin q K + (1 − cos q) K².
+#[inline(always)]
 pub fn axis_angle_from<T: Real>(
     k: &Matrix3<f64>,
     k2: &Matrix3<f64>,
@@ -139,6 +143,7 @@ pub fn congruence3<T: Real>(r: &Matrix3<T>, i: &Matrix3<f64>) -> Matrix3<T> {
 }
 
 /// f64 matrix as a generic-scalar matrix.
+#[inline(always)]
 pub fn lift3<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
     m.map(c::<T>)
 }
