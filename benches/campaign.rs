@@ -1,5 +1,6 @@
 //! Campaign throughput (issue 7 target): paper-case trials (20 s, UKF feedback, LQR-I) on one
-//! and on two worker threads; at least 3 trials per second per core and 1.8× on 2 cores.
+//! and on two worker threads; at least 3 trials per second per core and 1.8× on 2 cores
+//! (issue 14: 6 per second per core and 1.85×).
 //! Criterion's throughput line gives trials per second.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};

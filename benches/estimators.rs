@@ -1,6 +1,8 @@
 //! Estimator hot paths (issue 5 targets): one predict + update for n = 16 with RK4
 //! prediction for every filter (UKF ≤ 150 µs), and a whole 20 s paper case with UKF feedback
-//! (≤ 0.5 s).
+//! (≤ 0.5 s). Issue 14: the UKF step ≤ 50 µs, with disturbance states ≤ 80 µs, the EKF step
+//! ≤ 50 µs, the paper case ≤ 200 ms; issue 11: the disturbance-aware step ≤ 150 µs, one IMU
+//! update ≤ 20 µs, the 20 s `paper_case_imu` run ≤ 1 s.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use muav_validate::estimate::{build_estimator, Estimate, Measurement};

@@ -1,5 +1,7 @@
 //! The analytic model's hot paths (issue 3 targets): one evaluation of f(x, F) (≤ 2 µs), its
 //! exact Jacobians with respect to x and F by automatic differentiation (≤ 50 µs), one RK4 step.
+//! Issue 14 sets f at ≤ 400 ns; the filters evaluate it four states at a time
+//! (`batch::Batch<4>`, see the README's performance section for both figures).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use muav_validate::integrate::Rk4;
