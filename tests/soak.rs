@@ -147,7 +147,7 @@ fn an_unkept_flight_shows_its_observer_every_sample_a_kept_trace_holds() {
 }
 
 #[test]
-#[ignore = "the 600 s soak, by hand (about a minute)"]
+#[ignore = "the 600 s soak, by hand (about 15 s)"]
 fn a_600_s_flight_stays_bounded_definite_and_in_flat_memory() {
     let mut short = SettledError::default();
     let t60 = fly(&soak(60.0), false, &mut short);
