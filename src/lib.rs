@@ -33,4 +33,5 @@ pub mod sensor;
 pub mod sim;
 pub mod state;
 pub mod summary;
+pub mod tangent;
 pub mod vehicle;

@@ -110,23 +110,34 @@ pub fn axis_angle_from<T: Real>(
     (s, co): (T, T),
 ) -> Matrix3<T> {
     let v = T::one() - co;
-    Matrix3::from_fn(|r, col| {
+    matrix3(|r, col| {
         let i = if r == col { T::one() } else { T::zero() };
         i + s * c::<T>(k[(r, col)]) + v * c::<T>(k2[(r, col)])
     })
+}
+
+/// A 3×3 matrix from its entries (column-major storage filled directly; nalgebra's
+/// `from_fn` is compiled out of line for a wide scalar such as the EKF's tangents).
+#[inline(always)]
+pub fn matrix3<T: Real>(f: impl Fn(usize, usize) -> T) -> Matrix3<T> {
+    Matrix3::from_data(nalgebra::ArrayStorage([
+        [f(0, 0), f(1, 0), f(2, 0)],
+        [f(0, 1), f(1, 1), f(2, 1)],
+        [f(0, 2), f(1, 2), f(2, 2)],
+    ]))
 }
 
 /// a b for 3×3 matrices, written out (the model's kinematics call nalgebra's generic product
 /// out of line; measured, inlining it changed the instruction count by under 1 %).
 #[inline(always)]
 pub fn mul3<T: Real>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
-    Matrix3::from_fn(|r, k| a[(r, 0)] * b[(0, k)] + a[(r, 1)] * b[(1, k)] + a[(r, 2)] * b[(2, k)])
+    matrix3(|r, k| a[(r, 0)] * b[(0, k)] + a[(r, 1)] * b[(1, k)] + a[(r, 2)] * b[(2, k)])
 }
 
 /// a b with a constant (f64) b.
 #[inline(always)]
 pub fn mul3_const<T: Real>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
-    Matrix3::from_fn(|r, k| {
+    matrix3(|r, k| {
         a[(r, 0)] * c::<T>(b[(0, k)])
             + a[(r, 1)] * c::<T>(b[(1, k)])
             + a[(r, 2)] * c::<T>(b[(2, k)])
@@ -137,15 +148,40 @@ pub fn mul3_const<T: Real>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
 #[inline(always)]
 pub fn congruence3<T: Real>(r: &Matrix3<T>, i: &Matrix3<f64>) -> Matrix3<T> {
     let ri = mul3_const(r, i);
-    Matrix3::from_fn(|a, b| {
-        ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)]
-    })
+    matrix3(|a, b| ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)])
 }
 
 /// f64 matrix as a generic-scalar matrix.
 #[inline(always)]
 pub fn lift3<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
-    m.map(c::<T>)
+    matrix3(|r, k| c::<T>(m[(r, k)]))
+}
+
+/// f64 vector as a generic-scalar vector.
+#[inline(always)]
+pub fn lift<T: Real>(v: &Vector3<f64>) -> Vector3<T> {
+    Vector3::new(c(v.x), c(v.y), c(v.z))
+}
+
+/// m v, written out: for f64 (and lane by lane for a batch) the bits of nalgebra's product,
+/// which sums a₀x₀, then a₁x₁, then a₂x₂ (its multiplications by α = 1 are exact).
+#[inline(always)]
+pub fn mat_vec<T: Real>(m: &Matrix3<T>, v: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        m[(0, 0)] * v.x + m[(0, 1)] * v.y + m[(0, 2)] * v.z,
+        m[(1, 0)] * v.x + m[(1, 1)] * v.y + m[(1, 2)] * v.z,
+        m[(2, 0)] * v.x + m[(2, 1)] * v.y + m[(2, 2)] * v.z,
+    )
+}
+
+/// a × b, nalgebra's formula (so the same bits), always inlined.
+#[inline(always)]
+pub fn cross<T: Real>(a: &Vector3<T>, b: &Vector3<T>) -> Vector3<T> {
+    Vector3::new(
+        a.y * b.z - a.z * b.y,
+        a.z * b.x - a.x * b.z,
+        a.x * b.y - a.y * b.x,
+    )
 }
 
 /// Helper for tests and callers: R_b from nalgebra's own Euler convention (same ZYX order).

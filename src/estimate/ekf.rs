@@ -7,52 +7,79 @@ use super::{
     Estimate, EstimateError, Estimator, EstimatorConfig, FilterLayout, Measurement, ProcessModel,
     UpdateInfo,
 };
-use crate::model::{Model, ModelData};
+use crate::model::{Model, ModelData, ModelError};
+use crate::scalar::Real;
+use crate::tangent::Tangent;
 use nalgebra::{DMatrix, DVector};
 use num_dual::Dual64;
 
 pub struct Ekf {
     process: ProcessModel,
     model: Model,
-    data: ModelData<Dual64>,
     /// Q* of the whole filter state (the plant part, then the extra states' σ² dt).
     q: Vec<f64>,
     /// R* per sensor.
     r: Vec<Vec<f64>>,
     layout: FilterLayout,
     described: Augmentation,
-    x: Vec<Dual64>,
-    /// The disturbance in component form (duals; zero where not estimated).
-    dist: Vec<Dual64>,
-    u: Vec<Dual64>,
-    k: [Vec<Dual64>; 4],
-    stage: Vec<Dual64>,
+    /// The RK4 step in [`DIRECTIONS`] tangent directions at once (Φ's columns).
+    step: TangentStep<Tangent<DIRECTIONS>>,
 }
 
-impl Ekf {
-    pub fn new(model: &Model, config: &EstimatorConfig, sensor_names: &[&str]) -> Self {
+/// Columns of Φ differentiated per pass of the model: measured fastest of 4, 8 and 16 for
+/// the paper's n = 16 (13 columns: two passes; with disturbance states 19: three).
+pub const DIRECTIONS: usize = 8;
+
+/// What the RK4 step's arithmetic needs beyond [`Real`]: num-dual's `Dual * 2.0` (both
+/// parts scaled by an f64), which the step uses for its 2k₂ and 2k₃.
+pub trait Twice: Real {
+    fn twice(self) -> Self;
+}
+
+impl Twice for Dual64 {
+    #[inline(always)]
+    fn twice(self) -> Self {
+        self * 2.0
+    }
+}
+
+impl<const L: usize> Twice for Tangent<L> {
+    #[inline(always)]
+    fn twice(self) -> Self {
+        self.scale(2.0)
+    }
+}
+
+/// One RK4 step of the model in a derivative-carrying scalar, with its buffers: the state,
+/// the disturbance (component form; zero where not estimated) and the inputs, seeded by
+/// the caller.
+struct TangentStep<T: Real> {
+    data: ModelData<T>,
+    x: Vec<T>,
+    dist: Vec<T>,
+    u: Vec<T>,
+    k: [Vec<T>; 4],
+    stage: Vec<T>,
+    disturbed: bool,
+}
+
+impl<T: Twice> TangentStep<T> {
+    fn new(model: &Model, disturbed: bool) -> Self {
         let l = model.layout();
-        let n = l.nx();
-        let z = Dual64::from_re(0.0);
-        let mut q = config.process_noise.clone();
-        q.extend(config.augmentation.process_noise(config.dt));
+        let z = T::zero();
         Self {
-            process: ProcessModel::augmented(model, config.dt, &config.augmentation),
-            model: model.clone(),
             data: model.data(),
-            q,
-            r: config.measurement_noise.clone(),
-            layout: FilterLayout::new(&l, &config.augmentation),
-            described: config.augmentation.describe(&l, sensor_names),
-            x: vec![z; n],
+            x: vec![z; l.nx()],
             dist: vec![z; l.nq()],
             u: vec![z; l.nu()],
-            k: std::array::from_fn(|_| vec![z; n]),
-            stage: vec![z; n],
+            k: std::array::from_fn(|_| vec![z; l.nx()]),
+            stage: vec![z; l.nx()],
+            disturbed,
         }
     }
 
-    fn derivative(&mut self, which: usize, out: usize) -> Result<(), crate::model::ModelError> {
+    #[inline(always)]
+    fn derivative(&mut self, model: &Model, which: usize, out: usize) -> Result<(), ModelError> {
         let [k1, k2, k3, k4] = &mut self.k;
         let x = if which == 0 { &self.x } else { &self.stage };
         let out = match out {
@@ -61,35 +88,125 @@ impl Ekf {
             2 => k3,
             _ => k4,
         };
-        if self.layout.augmentation.disturbance.is_empty() {
-            self.model.derivative(x, &self.u, &mut self.data, out)
+        if self.disturbed {
+            model.derivative_disturbed(x, &self.u, &self.dist, &mut self.data, out)
         } else {
-            self.model
-                .derivative_disturbed(x, &self.u, &self.dist, &mut self.data, out)
+            model.derivative(x, &self.u, &mut self.data, out)
         }
     }
 
-    /// One RK4 step of `self.x` with dual numbers (the tangent carries one column of Φ).
-    fn rk4_dual(&mut self, dt: f64) -> Result<(), crate::model::ModelError> {
-        let h = Dual64::from_re(dt);
-        let half = Dual64::from_re(0.5 * dt);
-        self.derivative(0, 0)?;
+    /// One RK4 step of `self.x` (the value and the tangents together).
+    #[inline(always)]
+    fn rk4(&mut self, model: &Model, dt: f64) -> Result<(), ModelError> {
+        let h = T::constant(dt);
+        let half = T::constant(0.5 * dt);
+        self.derivative(model, 0, 0)?;
         for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(self.k[0].iter()) {
             *s = *x + half * *k;
         }
-        self.derivative(1, 1)?;
+        self.derivative(model, 1, 1)?;
         for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(self.k[1].iter()) {
             *s = *x + half * *k;
         }
-        self.derivative(1, 2)?;
+        self.derivative(model, 1, 2)?;
         for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(self.k[2].iter()) {
             *s = *x + h * *k;
         }
-        self.derivative(1, 3)?;
-        let sixth = Dual64::from_re(dt / 6.0);
+        self.derivative(model, 1, 3)?;
+        let sixth = T::constant(dt / 6.0);
         let [k1, k2, k3, k4] = &self.k;
         for i in 0..self.x.len() {
-            self.x[i] += sixth * (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]);
+            self.x[i] += sixth * (k1[i] + k2[i].twice() + k3[i].twice() + k4[i]);
+        }
+        Ok(())
+    }
+}
+
+impl TangentStep<Tangent<DIRECTIONS>> {
+    /// [`TangentStep::rk4`], compiled for AVX when the processor has it (the same IEEE
+    /// operations lane by lane, no fused multiply-add: the same bits).
+    fn rk4_lanes(&mut self, model: &Model, dt: f64) -> Result<(), ModelError> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the processor has AVX (checked just above).
+            return unsafe { self.rk4_avx(model, dt) };
+        }
+        self.rk4(model, dt)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn rk4_avx(&mut self, model: &Model, dt: f64) -> Result<(), ModelError> {
+        self.rk4(model, dt)
+    }
+}
+
+/// The columns of Φ = ∂F/∂z that are differentiated, in order: the plant state's from the
+/// attitude on (f depends on no position), then the estimated disturbance components.
+/// Returns the filter column and how to seed it: `Ok(state index)` or `Err(component)`.
+fn direction(layout: &FilterLayout, d: usize) -> (usize, Result<usize, usize>) {
+    let plant = layout.nx - 3;
+    if d < plant {
+        (3 + d, Ok(3 + d))
+    } else {
+        let j = d - plant;
+        (layout.nx + j, Err(layout.augmentation.disturbance[j].0))
+    }
+}
+
+impl Ekf {
+    pub fn new(model: &Model, config: &EstimatorConfig, sensor_names: &[&str]) -> Self {
+        let l = model.layout();
+        let mut q = config.process_noise.clone();
+        q.extend(config.augmentation.process_noise(config.dt));
+        let layout = FilterLayout::new(&l, &config.augmentation);
+        let disturbed = !layout.augmentation.disturbance.is_empty();
+        Self {
+            process: ProcessModel::augmented(model, config.dt, &config.augmentation),
+            model: model.clone(),
+            q,
+            r: config.measurement_noise.clone(),
+            layout,
+            described: config.augmentation.describe(&l, sensor_names),
+            step: TangentStep::new(model, disturbed),
+        }
+    }
+
+    /// Φ into `phi` (identity on entry): the differentiated columns [`DIRECTIONS`] at a
+    /// time, each pass one RK4 step of the value with that many tangents.
+    fn jacobian(
+        &mut self,
+        z: &[f64],
+        components: &[f64],
+        inputs: &[f64],
+        phi: &mut DMatrix<f64>,
+    ) -> Result<(), ModelError> {
+        let count = self.layout.nx - 3 + self.layout.augmentation.disturbance.len();
+        let step = &mut self.step;
+        for first in (0..count).step_by(DIRECTIONS) {
+            for (d, &v) in step.x.iter_mut().zip(z) {
+                *d = Tangent::from_re(v);
+            }
+            for (d, &v) in step.dist.iter_mut().zip(components) {
+                *d = Tangent::from_re(v);
+            }
+            for (d, &v) in step.u.iter_mut().zip(inputs) {
+                *d = Tangent::from_re(v);
+            }
+            let lanes = DIRECTIONS.min(count - first);
+            for k in 0..lanes {
+                match direction(&self.layout, first + k).1 {
+                    Ok(i) => step.x[i].eps[k] = 1.0,
+                    Err(c) => step.dist[c].eps[k] = 1.0,
+                }
+            }
+            step.rk4_lanes(&self.model, self.process.dt)?;
+            for k in 0..lanes {
+                let col = direction(&self.layout, first + k).0;
+                for (row, t) in step.x.iter().enumerate() {
+                    phi[(row, col)] = t.eps[k];
+                }
+            }
         }
         Ok(())
     }
@@ -122,35 +239,12 @@ impl Estimator for Ekf {
         time: f64,
     ) -> Result<Estimate, EstimateError> {
         let n = estimate.x.len();
-        let nx = self.layout.nx;
-        let nd = self.layout.augmentation.disturbance.len();
-        let dt = self.process.dt;
         let mut phi = DMatrix::<f64>::identity(n, n);
-        for (d, &v) in self.u.iter_mut().zip(inputs) {
-            *d = Dual64::from_re(v);
-        }
-        let mut components = vec![0.0; self.dist.len()];
+        let mut components = vec![0.0; self.step.dist.len()];
         self.layout
             .disturbance_of(estimate.x.as_slice(), &mut components);
-        for col in (3..nx).chain(nx..nx + nd) {
-            for (d, &v) in self.x.iter_mut().zip(estimate.x.iter()) {
-                *d = Dual64::from_re(v);
-            }
-            for (d, &v) in self.dist.iter_mut().zip(&components) {
-                *d = Dual64::from_re(v);
-            }
-            if col < nx {
-                self.x[col].eps = 1.0;
-            } else {
-                let c = self.layout.augmentation.disturbance[col - nx].0;
-                self.dist[c].eps = 1.0;
-            }
-            self.rk4_dual(dt)
-                .map_err(|source| EstimateError::Model { time, source })?;
-            for (row, d) in self.x.iter().enumerate() {
-                phi[(row, col)] = d.eps;
-            }
-        }
+        self.jacobian(estimate.x.as_slice(), &components, inputs, &mut phi)
+            .map_err(|source| EstimateError::Model { time, source })?;
         let mut x: Vec<f64> = estimate.x.iter().copied().collect();
         self.process.propagate(&mut x, inputs, time)?;
         let mut p = &phi * &estimate.p * phi.transpose();
@@ -222,5 +316,63 @@ impl Estimator for Ekf {
             return Err(EstimateError::NonFinite { time });
         }
         Ok((estimate, UpdateInfo { nis, channels: m }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vehicle::load_urdf;
+    use std::path::Path;
+
+    /// Φ's columns from the multi-direction pass are, to the bit, those of one `Dual64` RK4
+    /// step per column (the EKF's earlier algorithm), with and without a disturbance, at a
+    /// state away from every symmetry (each column's rounding differs).
+    #[test]
+    fn tangent_passes_give_the_columns_of_one_dual_per_column() {
+        let v = load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf")).unwrap();
+        let model = Model::new(&v, 9.81);
+        let l = model.layout();
+        let (nx, nq) = (l.nx(), l.nq());
+        let z: Vec<f64> = (0..nx).map(|i| 0.1 * (i as f64 + 1.0).sin()).collect();
+        let u: Vec<f64> = (0..l.nu()).map(|i| 0.3 + 0.05 * i as f64).collect();
+        let dist: Vec<f64> = (0..nq).map(|i| 0.02 * (i as f64 - 2.5)).collect();
+        for disturbed in [false, true] {
+            // Every direction the filter can ask for: the non-position states, then every
+            // disturbance component.
+            let dirs: Vec<Result<usize, usize>> = (3..nx).map(Ok).chain((0..nq).map(Err)).collect();
+            let mut lanes = TangentStep::<Tangent<DIRECTIONS>>::new(&model, disturbed);
+            let mut one = TangentStep::<Dual64>::new(&model, disturbed);
+            for chunk in dirs.chunks(DIRECTIONS) {
+                lanes.x = z.iter().map(|v| Tangent::from_re(*v)).collect();
+                lanes.dist = dist.iter().map(|v| Tangent::from_re(*v)).collect();
+                lanes.u = u.iter().map(|v| Tangent::from_re(*v)).collect();
+                for (k, d) in chunk.iter().enumerate() {
+                    match *d {
+                        Ok(i) => lanes.x[i].eps[k] = 1.0,
+                        Err(c) => lanes.dist[c].eps[k] = 1.0,
+                    }
+                }
+                lanes.rk4_lanes(&model, 0.01).unwrap();
+                for (k, d) in chunk.iter().enumerate() {
+                    one.x = z.iter().map(|v| Dual64::from_re(*v)).collect();
+                    one.dist = dist.iter().map(|v| Dual64::from_re(*v)).collect();
+                    one.u = u.iter().map(|v| Dual64::from_re(*v)).collect();
+                    match *d {
+                        Ok(i) => one.x[i].eps = 1.0,
+                        Err(c) => one.dist[c].eps = 1.0,
+                    }
+                    one.rk4(&model, 0.01).unwrap();
+                    for (row, (a, b)) in lanes.x.iter().zip(&one.x).enumerate() {
+                        assert_eq!(a.re.to_bits(), b.re.to_bits(), "value {row}");
+                        assert_eq!(
+                            a.eps[k].to_bits(),
+                            b.eps.to_bits(),
+                            "∂x{row}/∂{d:?} (disturbed {disturbed})"
+                        );
+                    }
+                }
+            }
+        }
     }
 }

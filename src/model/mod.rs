@@ -24,8 +24,8 @@ pub mod christoffel;
 pub mod jacobian;
 
 use crate::rotation::{
-    axis_angle_from, congruence3, euler_rate_axes_from, lift3, mul3, mul3_const,
-    rotation_zyx_as_printed, rotation_zyx_from,
+    axis_angle_from, congruence3, cross, euler_rate_axes_from, lift, lift3, mat_vec, mul3,
+    mul3_const, rotation_zyx_as_printed, rotation_zyx_from,
 };
 use crate::scalar::sin_cos;
 use crate::scalar::{c, Real};
@@ -276,7 +276,7 @@ impl Model {
         let mut origin = Vector3::from_column_slice(&xi[position.clone()]);
         let mut omega = a1 * dphi + a2 * dtheta + a3 * dpsi;
         let mut alpha =
-            a3.cross(&a2) * (dpsi * dtheta) + (a3 * dpsi + a2 * dtheta).cross(&a1) * dphi;
+            cross(&a3, &a2) * (dpsi * dtheta) + cross(&(a3 * dpsi + a2 * dtheta), &a1) * dphi;
         let mut v_origin = Vector3::from_column_slice(&xi_dot[position]);
         let mut a_origin = zero3;
 
@@ -298,13 +298,13 @@ impl Model {
                 let joint = l.joint(k - 1);
                 let qj = xi[joint];
                 let dqj = xi_dot[joint];
-                let r = rot * j.translation.map(c::<T>);
+                let r = mat_vec(&rot, &lift(&j.translation));
                 let joint_frame = mul3_const(&rot, &j.rotation);
-                let z = joint_frame * j.axis.map(c::<T>);
+                let z = mat_vec(&joint_frame, &lift(&j.axis));
                 // Velocity-level quantities of the child, from the parent's (still in locals).
-                let new_alpha = alpha + omega.cross(&z) * dqj;
-                a_origin += alpha.cross(&r) + omega.cross(&omega.cross(&r));
-                v_origin += omega.cross(&r);
+                let new_alpha = alpha + cross(&omega, &z) * dqj;
+                a_origin += cross(&alpha, &r) + cross(&omega, &cross(&omega, &r));
+                v_origin += cross(&omega, &r);
                 omega += z * dqj;
                 alpha = new_alpha;
                 origin += r;
@@ -316,7 +316,7 @@ impl Model {
                 let (prev, next) = (k - 1, k);
                 for i in rotational.start..joint {
                     let jw_prev = d.jw[prev * nq + i];
-                    d.jv_origin_next[i] = d.jv_origin[i] + jw_prev.cross(&r);
+                    d.jv_origin_next[i] = d.jv_origin[i] + cross(&jw_prev, &r);
                     d.jw[next * nq + i] = jw_prev;
                 }
                 d.jv_origin_next[joint] = zero3;
@@ -324,7 +324,7 @@ impl Model {
                 std::mem::swap(&mut d.jv_origin, &mut d.jv_origin_next);
             }
             let body = &self.bodies[k];
-            let dcom = rot * body.com.map(c::<T>);
+            let dcom = mat_vec(&rot, &lift(&body.com));
             d.rot[k] = rot;
             d.origin[k] = origin;
             d.com[k] = origin + dcom;
@@ -339,12 +339,13 @@ impl Model {
                 congruence3(&rot, &body.inertia)
             };
             d.omega[k] = omega;
-            d.v_com[k] = v_origin + omega.cross(&dcom);
+            d.v_com[k] = v_origin + cross(&omega, &dcom);
             d.alpha_bias[k] = alpha;
-            d.a_com_bias[k] = a_origin + alpha.cross(&dcom) + omega.cross(&omega.cross(&dcom));
+            d.a_com_bias[k] =
+                a_origin + cross(&alpha, &dcom) + cross(&omega, &cross(&omega, &dcom));
             // Body k moves with the attitude and joints 0 .. k (up to, excluding, joint k).
             for i in rotational.start..l.joint(k) {
-                d.jv[k * nq + i] = d.jv_origin[i] + d.jw[k * nq + i].cross(&dcom);
+                d.jv[k * nq + i] = d.jv_origin[i] + cross(&d.jw[k * nq + i], &dcom);
             }
         }
     }
@@ -396,7 +397,7 @@ impl Model {
                     continue;
                 }
                 let jvi = d.jv[k * nq + i] * m;
-                let ijwi = d.inertia[k] * d.jw[k * nq + i];
+                let ijwi = mat_vec(&d.inertia[k], &d.jw[k * nq + i]);
                 for j in i.max(first_joint)..active {
                     let v = jvi.dot(&d.jv[k * nq + j]) + ijwi.dot(&d.jw[k * nq + j]);
                     d.mass_matrix[(i, j)] += v;
@@ -405,11 +406,11 @@ impl Model {
         }
         for i in attitude.clone() {
             let ai = d.jw[i];
-            let col = ai.cross(&first_moment);
+            let col = cross(&ai, &first_moment);
             for (axis, r) in position.clone().enumerate() {
                 d.mass_matrix[(r, i)] = col[axis];
             }
-            let jai = composite * ai;
+            let jai = mat_vec(&composite, &ai);
             for j in i..attitude.end {
                 d.mass_matrix[(i, j)] = jai.dot(&d.jw[j]);
             }
@@ -454,8 +455,8 @@ impl Model {
                 Vector3::zeros()
             };
             let torque = if with_velocity {
-                let iw = d.inertia[k] * d.omega[k];
-                d.inertia[k] * d.alpha_bias[k] + d.omega[k].cross(&iw)
+                let iw = mat_vec(&d.inertia[k], &d.omega[k]);
+                mat_vec(&d.inertia[k], &d.alpha_bias[k]) + cross(&d.omega[k], &iw)
             } else {
                 Vector3::zeros()
             };
@@ -512,12 +513,12 @@ impl Model {
         let mut force = Vector3::zeros();
         let mut moment = Vector3::zeros();
         for (r, &thrust) in self.rotors.iter().zip(inputs) {
-            let f = r.axis.map(c::<T>) * thrust;
-            moment += r.position.map(c::<T>).cross(&f) + r.torque_per_thrust.map(c::<T>) * thrust;
+            let f = lift::<T>(&r.axis) * thrust;
+            moment += cross(&lift(&r.position), &f) + lift::<T>(&r.torque_per_thrust) * thrust;
             force += f;
         }
-        let force = rot * force;
-        let moment = rot * moment;
+        let force = mat_vec(&rot, &force);
+        let moment = mat_vec(&rot, &moment);
         let l = self.layout;
         let position = l.position();
         for (i, o) in out.iter_mut().enumerate().take(l.base().end) {
@@ -814,7 +815,7 @@ impl Model {
         let mut l = Vector3::zeros();
         for (k, b) in self.bodies.iter().enumerate() {
             p += d.v_com[k] * b.mass;
-            l += (d.com[k] - com).cross(&(d.v_com[k] * b.mass)) + d.inertia[k] * d.omega[k];
+            l += cross(&(d.com[k] - com), &(d.v_com[k] * b.mass)) + d.inertia[k] * d.omega[k];
         }
         (p, l)
     }
@@ -824,7 +825,7 @@ impl Model {
     pub fn rotor_mixer(&self) -> nalgebra::Matrix4<f64> {
         let mut m = nalgebra::Matrix4::zeros();
         for (c, r) in self.rotors.iter().enumerate() {
-            let moment = r.position.cross(&r.axis) + r.torque_per_thrust;
+            let moment = cross(&r.position, &r.axis) + r.torque_per_thrust;
             m[(0, c)] = r.axis.z;
             m[(1, c)] = moment.x;
             m[(2, c)] = moment.y;
@@ -859,7 +860,7 @@ impl Model {
             let force = rot * r.axis;
             let torque = rot * r.torque_per_thrust;
             for i in l.base() {
-                let jv_point = d.jv_origin_base(i, &position) + d.jw[i].cross(&arm);
+                let jv_point = d.jv_origin_base(i, &position) + cross(&d.jw[i], &arm);
                 out[(i, col)] = jv_point.dot(&force) + d.jw[i].dot(&torque);
             }
         }
