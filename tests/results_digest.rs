@@ -3,6 +3,12 @@
 //! a criterion's value or a campaign trial changes the digest. A change that is meant to
 //! alter results regenerates the file (`MUAV_UPDATE_DIGEST=1 cargo test --release --test
 //! results_digest`) and says why in its commit.
+//!
+//! Beside the bits, the same runs' figures (every criterion's value, the final truth and
+//! estimate, the estimation RMSEs, every number of the CI campaign's trials) are kept in
+//! `tests/data/results_values.json` and must agree within 1e-12 relative: a change meant to
+//! alter results only by rounding (a reordered but exact computation) regenerates the digest
+//! but not this file, which then shows that the change stayed at round-off.
 
 mod common;
 
@@ -68,24 +74,108 @@ fn runs() -> Vec<(String, Experiment, Feedback)> {
     out
 }
 
-fn campaign_digest() -> String {
+/// The CI campaign's trials as JSON, and its digest.
+fn campaign() -> (serde_json::Value, String) {
     let path = manifest("tests/data/ci_campaign.toml");
     let exp = load_experiment(&path).unwrap();
     let spec = muav_validate::campaign::CampaignSpec::from_experiment(&exp).unwrap();
     let trials = muav_validate::campaign::run_campaign(&exp, &spec, None, Some(2), &|| {}).unwrap();
     let mut d = Digest::default();
     d.text(&serde_json::to_string(&trials).unwrap());
-    d.hex()
+    (serde_json::to_value(&trials).unwrap(), d.hex())
+}
+
+/// A run's figures for the round-off comparison.
+fn outcome_values(out: &RunOutcome) -> serde_json::Value {
+    let last = |rows: &[Vec<f64>]| rows.last().cloned().unwrap_or_default();
+    let criteria: BTreeMap<&str, f64> = out
+        .criteria
+        .iter()
+        .map(|c| (c.name.as_str(), c.value))
+        .collect();
+    serde_json::json!({
+        "passed": out.passed,
+        "criteria": criteria,
+        "final_truth": last(&out.engine.truth),
+        "final_estimate": out.engine.estimation.as_ref().map(|t| last(&t.estimate)),
+        "rmse": out.estimation.as_ref().map(|m| m.rmse.iter().map(|(_, v)| *v).collect::<Vec<_>>()),
+    })
+}
+
+/// Where `now` differs from `stored` beyond round-off: numbers by more than 1e-12 of their
+/// magnitude, anything else at all. The magnitude of a number inside an array is the
+/// array's largest (a state's component that happens to be near zero moves by the rounding
+/// of the state, which is relative to the state's size, not to the component's).
+fn beyond_round_off(
+    path: &str,
+    stored: &serde_json::Value,
+    now: &serde_json::Value,
+    scale: f64,
+    out: &mut Vec<String>,
+) {
+    use serde_json::Value;
+    // A closed-loop flight of 2,000 filter steps keeps an exact reordering's rounding
+    // (1e-16 per operation) near 1e-14; 1e-12 is the bound.
+    const RELATIVE: f64 = 1e-12;
+    match (stored, now) {
+        (Value::Number(a), Value::Number(b)) => {
+            let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
+            let size = scale.max(a.abs()).max(b.abs());
+            if (a - b).abs() > RELATIVE * size {
+                out.push(format!("{path}: {a:e} -> {b:e}"));
+            }
+        }
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => {
+            let size = a
+                .iter()
+                .filter_map(Value::as_f64)
+                .fold(0.0_f64, |m, v| m.max(v.abs()));
+            for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                beyond_round_off(&format!("{path}[{i}]"), x, y, size, out);
+            }
+        }
+        (Value::Object(a), Value::Object(b)) if a.len() == b.len() => {
+            for (k, x) in a {
+                match b.get(k) {
+                    Some(y) => beyond_round_off(&format!("{path}.{k}"), x, y, 0.0, out),
+                    None => out.push(format!("{path}.{k}: missing")),
+                }
+            }
+        }
+        (a, b) if a == b => {}
+        (a, b) => out.push(format!("{path}: {a} -> {b}")),
+    }
 }
 
 #[test]
 fn shipped_experiments_and_the_ci_campaign_give_the_stored_results() {
     let mut now = BTreeMap::new();
+    let mut values = serde_json::Map::new();
     for (key, exp, feedback) in runs() {
         let out = run_experiment(&exp, feedback, true).unwrap();
-        now.insert(key, outcome_digest(&out).hex());
+        now.insert(key.clone(), outcome_digest(&out).hex());
+        values.insert(key, outcome_values(&out));
     }
-    now.insert("ci_campaign".to_string(), campaign_digest());
+    let (trials, digest) = campaign();
+    now.insert("ci_campaign".to_string(), digest);
+    values.insert("ci_campaign".to_string(), trials);
+    let values = serde_json::Value::Object(values);
+    let values_file = manifest("tests/data/results_values.json");
+    if std::env::var_os("MUAV_UPDATE_VALUES").is_some() {
+        std::fs::write(
+            &values_file,
+            serde_json::to_string_pretty(&values).unwrap() + "\n",
+        )
+        .unwrap();
+    }
+    let stored_values: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&values_file).unwrap()).unwrap();
+    let mut moved = Vec::new();
+    beyond_round_off("", &stored_values, &values, 0.0, &mut moved);
+    assert!(
+        moved.is_empty(),
+        "results moved beyond round-off: {moved:?}"
+    );
     let file = manifest("tests/data/results_digest.json");
     if std::env::var_os("MUAV_UPDATE_DIGEST").is_some() {
         std::fs::write(&file, serde_json::to_string_pretty(&now).unwrap() + "\n").unwrap();
@@ -108,4 +198,34 @@ fn shipped_experiments_and_the_ci_campaign_give_the_stored_results() {
         changed.is_empty() && missing.is_empty(),
         "results changed: {changed:?}; missing: {missing:?}"
     );
+}
+
+/// The round-off comparison can fail: a number moved by 1e-11 of its magnitude, a changed
+/// flag and a missing key are reported; 1e-13, and a near-zero state component moved by
+/// 1e-13 of its state's size, are not.
+#[test]
+fn the_round_off_comparison_flags_what_moved_more() {
+    use serde_json::json;
+    let stored = json!({"a": {"v": 2.0, "ok": true, "x": [1.0, 1e-9]}});
+    let check = |now: serde_json::Value| {
+        let mut out = Vec::new();
+        beyond_round_off("", &stored, &now, 0.0, &mut out);
+        out
+    };
+    assert!(
+        check(json!({"a": {"v": 2.0 + 2e-13, "ok": true, "x": [1.0, 1e-9 + 1e-13]}})).is_empty()
+    );
+    assert_eq!(
+        check(json!({"a": {"v": 2.0 + 2e-11, "ok": true, "x": [1.0, 1e-9]}})).len(),
+        1
+    );
+    assert_eq!(
+        check(json!({"a": {"v": 2.0, "ok": false, "x": [1.0, 1e-9]}})).len(),
+        1
+    );
+    assert_eq!(
+        check(json!({"a": {"v": 2.0, "ok": true, "x": [1.0, 2e-9]}})).len(),
+        1
+    );
+    assert_eq!(check(json!({"a": {"v": 2.0, "ok": true}})).len(), 1);
 }
