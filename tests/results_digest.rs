@@ -6,7 +6,8 @@
 //!
 //! Beside the bits, the same runs' figures (every criterion's value, the final truth and
 //! estimate, the estimation RMSEs, every number of the CI campaign's trials) are kept in
-//! `tests/data/results_values.json` and must agree within 1e-12 relative: a change meant to
+//! `tests/data/results_values.json` and must agree within 1e-12 relative (with a floor of
+//! 1e-14 in SI units, see [`beyond_round_off`]): a change meant to
 //! alter results only by rounding (a reordered but exact computation) regenerates the digest
 //! but not this file, which then shows that the change stayed at round-off.
 
@@ -103,7 +104,7 @@ fn outcome_values(out: &RunOutcome) -> serde_json::Value {
 }
 
 /// Where `now` differs from `stored` beyond round-off: numbers by more than 1e-12 of their
-/// magnitude, anything else at all. The magnitude of a number inside an array is the
+/// magnitude plus 1e-14, anything else at all. The magnitude of a number inside an array is the
 /// array's largest (a state's component that happens to be near zero moves by the rounding
 /// of the state, which is relative to the state's size, not to the component's).
 fn beyond_round_off(
@@ -117,11 +118,16 @@ fn beyond_round_off(
     // A closed-loop flight of 2,000 filter steps keeps an exact reordering's rounding
     // (1e-16 per operation) near 1e-14; 1e-12 is the bound.
     const RELATIVE: f64 = 1e-12;
+    // The figures are SI (m, rad, m/s, N) and many are errors: differences of states of
+    // order one, whose rounding is a few ulps of one (2.2e-16 each), whatever the size of the
+    // difference. A final error of 1e-3 rad moves by 2e-15 when the angles it is the
+    // difference of move by 9 ulps, which is round-off, not a result; 1e-14 is the floor.
+    const ABSOLUTE: f64 = 1e-14;
     match (stored, now) {
         (Value::Number(a), Value::Number(b)) => {
             let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
             let size = scale.max(a.abs()).max(b.abs());
-            if (a - b).abs() > RELATIVE * size {
+            if (a - b).abs() > RELATIVE * size + ABSOLUTE {
                 out.push(format!("{path}: {a:e} -> {b:e}"));
             }
         }
@@ -200,9 +206,10 @@ fn shipped_experiments_and_the_ci_campaign_give_the_stored_results() {
     );
 }
 
-/// The round-off comparison can fail: a number moved by 1e-11 of its magnitude, a changed
-/// flag and a missing key are reported; 1e-13, and a near-zero state component moved by
-/// 1e-13 of its state's size, are not.
+/// The round-off comparison can fail: a number moved by 1e-11 of its magnitude, a small
+/// one by 1e-13, a changed flag and a missing key are reported; 1e-13 of a number's size, a
+/// near-zero state component moved by 1e-13 of its state's size and a small error moved by
+/// 5e-15 are not.
 #[test]
 fn the_round_off_comparison_flags_what_moved_more() {
     use serde_json::json;
@@ -228,4 +235,12 @@ fn the_round_off_comparison_flags_what_moved_more() {
         1
     );
     assert_eq!(check(json!({"a": {"v": 2.0, "ok": true}})).len(), 1);
+    let small = json!({"e": 1e-3});
+    let moved = |now: serde_json::Value| {
+        let mut out = Vec::new();
+        beyond_round_off("", &small, &now, 0.0, &mut out);
+        out.len()
+    };
+    assert_eq!(moved(json!({"e": 1e-3 + 5e-15})), 0);
+    assert_eq!(moved(json!({"e": 1e-3 + 1e-13})), 1);
 }

@@ -3,7 +3,7 @@
 
 use super::sigma::{matrix_sqrt, SigmaSet};
 use super::{
-    available_rows, check_measurement, joseph_covariance, kalman_gain, symmetrize, Augmentation,
+    available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Augmentation,
     Estimate, EstimateError, Estimator, EstimatorConfig, EstimatorKind, FilterLayout, Measurement,
     ProcessModel, SqrtMethod, UpdateInfo,
 };
@@ -245,35 +245,32 @@ impl Estimator for Ukf {
     ) -> Result<(Estimate, UpdateInfo), EstimateError> {
         check_measurement(&measurement, &self.r)?;
         let y = measurement.y;
-        let selection = measurement.sensor.selection().map(|s| available_rows(s, y));
-        let rows: Vec<(usize, usize)> = match &selection {
-            Some(rows) => rows.clone(),
-            None => (0..y.len())
-                .filter(|r| y[*r].is_finite())
-                .map(|r| (r, usize::MAX))
-                .collect(),
-        };
+        if let Some(selection) = measurement.sensor.selection() {
+            let rows = available_rows(selection, y);
+            // A selection is linear, h(x) = H x, and the sigma points reproduce the mean and
+            // P exactly, so eqs. (40)–(46) give ȳ = H x̄, P_y = H P Hᵀ + R*, P_xy = P Hᵀ: the
+            // closed form is the same update without the 2n + 1 points (and their rounding).
+            let mut estimate = estimate;
+            let info = linear_update(&mut estimate, &rows, y, &self.r[measurement.index], time)?;
+            return Ok((estimate, info));
+        }
+        let rows: Vec<usize> = (0..y.len()).filter(|r| y[*r].is_finite()).collect();
         let m = rows.len();
         if m == 0 {
             return Ok((estimate, UpdateInfo::NONE));
         }
         self.generate(&estimate, "P⁻ (update sigma points)", time)?;
         let npts = self.chi.ncols();
-        // Eq. (40): ŷᵢ = h(χᵢ) (H χᵢ for a selection).
-        let ys = match &selection {
-            Some(_) => DMatrix::from_fn(m, npts, |r, i| self.chi[(rows[r].1, i)]),
-            None => {
-                let mut full = DMatrix::zeros(y.len(), npts);
-                self.layout.predict_measurements(
-                    &self.chi,
-                    measurement.sensor,
-                    measurement.index,
-                    measurement.inputs,
-                    &mut full,
-                );
-                DMatrix::from_fn(m, npts, |a, i| full[(rows[a].0, i)])
-            }
-        };
+        // Eq. (40): ŷᵢ = h(χᵢ).
+        let mut full = DMatrix::zeros(y.len(), npts);
+        self.layout.predict_measurements(
+            &self.chi,
+            measurement.sensor,
+            measurement.index,
+            measurement.inputs,
+            &mut full,
+        );
+        let ys = DMatrix::from_fn(m, npts, |a, i| full[(rows[a], i)]);
         let y_mean = self.mean(&ys);
         let x_mean = self.mean(&self.chi);
         let n = x_mean.len();
@@ -296,19 +293,14 @@ impl Estimator for Ukf {
             }
         }
         let r_star = &self.r[measurement.index];
-        for (c, &(r, _)) in rows.iter().enumerate() {
+        for (c, &r) in rows.iter().enumerate() {
             py[(c, c)] += r_star[r];
         }
-        let nu = DVector::from_fn(m, |c, _| y[rows[c].0] - y_mean[c]);
-        // Eq. (44): K = P_xy P_y⁻¹.
-        let py_nonlinear = selection.is_none().then(|| py.clone());
-        let (k, nis) = kalman_gain(py, &pxy, &nu, time)?;
+        let nu = DVector::from_fn(m, |c, _| y[rows[c]] - y_mean[c]);
+        // Eq. (44): K = P_xy P_y⁻¹; eq. (46).
+        let (k, nis) = kalman_gain(py.clone(), &pxy, &nu, time)?;
         let x = &estimate.x + &k * &nu;
-        let p = match py_nonlinear {
-            // Joseph form with the linear H (equals eq. 46 here).
-            None => joseph_covariance(&estimate.p, &k, &rows, r_star),
-            Some(py) => symmetrize(&estimate.p - &k * py * k.transpose()),
-        };
+        let p = symmetrize(&estimate.p - &k * py * k.transpose());
         if x.iter().any(|v| !v.is_finite()) {
             return Err(EstimateError::NonFinite { time });
         }
@@ -364,5 +356,114 @@ mod tests {
         let eu = full.predict(Estimate { x, p }, &u, 0.0).unwrap();
         assert!((&ef.x - &eu.x).amax() < 1e-13, "{}", (&ef.x - &eu.x).amax());
         assert!((&ef.p - &eu.p).amax() < 1e-15 + 1e-12 * eu.p.amax());
+    }
+
+    /// The pose sensor without its selection: the filter must update it through the sigma
+    /// points (eqs. 40–46), the algorithm the closed form replaces.
+    struct Opaque(crate::sensor::pose::PoseSensor);
+
+    impl crate::sensor::Sensor for Opaque {
+        fn name(&self) -> &str {
+            "opaque pose"
+        }
+        fn channels(&self) -> &[crate::sensor::Channel] {
+            self.0.channels()
+        }
+        fn period(&self) -> f64 {
+            self.0.period()
+        }
+        fn noise_variance(&self) -> &[f64] {
+            self.0.noise_variance()
+        }
+        fn sample(&mut self, truth: &crate::sensor::PlantSample, y: &mut [f64]) {
+            self.0.sample(truth, y)
+        }
+        fn predict(&mut self, x: &[f64], c: &crate::sensor::MeasurementContext, y: &mut [f64]) {
+            self.0.predict(x, c, y)
+        }
+    }
+
+    /// For a linear sensor the closed-form update and the sigma-point update are the same
+    /// update: equal to rounding (a few ulps of x and of P's largest entry), with a lost
+    /// channel too. And the closed form does not depend on the sigma points at all.
+    #[test]
+    fn the_closed_form_linear_update_is_the_sigma_point_update() {
+        let v = load_urdf(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf"))
+            .unwrap();
+        let model = Model::new(&v, 9.81);
+        let l = model.layout();
+        let nx = l.nx();
+        let r = crate::sensor::pose::paper_measurement_noise(&l);
+        let mut cfg = EstimatorConfig {
+            kind: EstimatorKind::Ukf,
+            sqrt: SqrtMethod::Cholesky,
+            alpha: 1.0,
+            beta: 2.0,
+            kappa: 0.0,
+            simplex_w0: 0.0,
+            process_noise: crate::estimate::paper_process_noise(nx),
+            measurement_noise: vec![r.clone()],
+            dt: 0.01,
+            augmentation: Default::default(),
+        };
+        let x = DVector::from_fn(nx, |i, _| 0.1 * (i as f64 + 0.5).cos());
+        let a = DMatrix::from_fn(nx, nx, |i, j| (((i * 7 + j * 3) % 11) as f64 - 5.0) * 1e-3);
+        let p = &a * a.transpose() + DMatrix::<f64>::identity(nx, nx) * 1e-4;
+        let u = [11.0, 12.0, 11.5, 12.2, 0.1, 0.2];
+        let pose = || crate::sensor::pose::PoseSensor::new(&l, 0.01, &r, 0.0, 1);
+        for (sqrt, alpha) in [(SqrtMethod::Cholesky, 1.0), (SqrtMethod::Svd, 0.5)] {
+            cfg.sqrt = sqrt;
+            cfg.alpha = alpha;
+            let mut y: Vec<f64> = crate::sensor::pose::pose_channels(&l)
+                .iter()
+                .map(|&i| x[i] + 0.02)
+                .collect();
+            for lost in [None, Some(2)] {
+                if let Some(c) = lost {
+                    y[c] = f64::NAN;
+                }
+                let mut closed = Ukf::new(&model, &cfg, &[]).unwrap();
+                let mut sigma = Ukf::new(&model, &cfg, &[]).unwrap();
+                let (mut s1, mut s2) = (pose(), Opaque(pose()));
+                let e = || Estimate {
+                    x: x.clone(),
+                    p: p.clone(),
+                };
+                let m1 = Measurement {
+                    index: 0,
+                    sensor: &mut s1,
+                    y: &y,
+                    inputs: &u,
+                };
+                let m2 = Measurement {
+                    index: 0,
+                    sensor: &mut s2,
+                    y: &y,
+                    inputs: &u,
+                };
+                let (a, ia) = closed.update(e(), m1, 0.0).unwrap();
+                let (b, ib) = sigma.update(e(), m2, 0.0).unwrap();
+                assert_eq!(ia.channels, ib.channels);
+                assert!(
+                    (ia.nis - ib.nis).abs() < 1e-10 * ib.nis,
+                    "{} {}",
+                    ia.nis,
+                    ib.nis
+                );
+                let dx = (&a.x - &b.x).amax();
+                let dp = (&a.p - &b.p).amax();
+                assert!(
+                    dx < 1e-14 * b.x.amax().max(1.0),
+                    "x moved {dx:e} ({sqrt:?})"
+                );
+                assert!(dp < 1e-13 * b.p.amax(), "P moved {dp:e} ({sqrt:?})");
+                // The closed form is exactly the shared linear update.
+                let mut direct = e();
+                let rows = available_rows(&crate::sensor::pose::pose_channels(&l), &y);
+                linear_update(&mut direct, &rows, &y, &r, 0.0).unwrap();
+                assert_eq!(direct.x, a.x);
+                assert_eq!(direct.p, a.p);
+            }
+        }
     }
 }
