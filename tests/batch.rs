@@ -134,3 +134,58 @@ fn the_imus_batched_measurement_model_is_bit_identical_to_one_by_one() {
     assert!(batched[2][3..].iter().all(|v| v.is_nan()), "the NaN state");
     assert!(batched[1].iter().chain(&batched[3]).all(|v| v.is_finite()));
 }
+
+/// States that differ from the first only in the IMU's biases (the sigma points along the
+/// bias states) reuse the first's accelerations: still each one's reading to the bit, also
+/// when the first state fails (NaN readings for all of them), and a state that differs in its
+/// disturbance is evaluated on its own.
+#[test]
+fn states_differing_only_in_the_imu_biases_read_as_predicted_alone() {
+    let m = model();
+    let (nx, nq) = (m.layout().nx(), m.layout().nq());
+    let mut imu = Imu::new(ImuSpec::default_at(200.0, 1), &m);
+    for failing_first in [false, true] {
+        let mut x = states(nx, 6);
+        for i in [1, 3, 4] {
+            for r in 0..nx {
+                x[(r, i)] = x[(r, 0)];
+            }
+        }
+        if failing_first {
+            for i in [0, 1, 3, 4] {
+                x[(m.layout().pitch(), i)] = f64::NAN;
+            }
+        }
+        let base: Vec<f64> = (0..nq).map(|c| 0.01 * c as f64).collect();
+        let other: Vec<f64> = base.iter().map(|v| v + 0.5).collect();
+        let disturbance = [&base, &base, &base, &base, &other, &base];
+        let bias: Vec<[f64; 6]> = (0..6).map(|i| [1e-3 * i as f64; 6]).collect();
+        let contexts: Vec<MeasurementContext> = (0..6)
+            .map(|i| MeasurementContext {
+                inputs: &INPUTS,
+                disturbance: disturbance[i],
+                bias: &bias[i],
+            })
+            .collect();
+        let xs: Vec<&[f64]> = (0..6)
+            .map(|i| &x.as_slice()[i * nx..(i + 1) * nx])
+            .collect();
+        let mut batched = vec![vec![0.0; 6]; 6];
+        let mut out: Vec<&mut [f64]> = batched.iter_mut().map(|v| v.as_mut_slice()).collect();
+        imu.predict_many(&xs, &contexts, &mut out);
+        let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        for i in 0..6 {
+            let mut alone = [0.0; 6];
+            imu.predict(xs[i], &contexts[i], &mut alone);
+            assert_eq!(
+                bits(&batched[i]),
+                bits(&alone),
+                "state {i} (failing first {failing_first})"
+            );
+        }
+        if !failing_first {
+            assert_ne!(bits(&batched[0]), bits(&batched[1]), "the biases count");
+        }
+        assert_eq!(batched[3][3..].iter().all(|v| v.is_nan()), failing_first);
+    }
+}

@@ -362,6 +362,8 @@ pub struct FilterLayout {
     /// The plant state's layout (the first nx filter states).
     layout: crate::state::StateLayout,
     components: Vec<f64>,
+    /// [`Self::predict_measurements`]'s components of every column (kept between calls).
+    columns_components: Vec<f64>,
     zeros: Vec<f64>,
 }
 
@@ -373,6 +375,7 @@ impl FilterLayout {
             augmentation: augmentation.clone(),
             layout: *layout,
             components: vec![0.0; layout.nq()],
+            columns_components: Vec::new(),
             // Room for any sensor's biases that are not estimated (read as zero).
             zeros: vec![0.0; 64],
         }
@@ -406,19 +409,21 @@ impl FilterLayout {
     ) {
         let (rows, npts) = (chi.nrows(), chi.ncols());
         let z = |i: usize| &chi.as_slice()[i * rows..(i + 1) * rows];
-        let components: Vec<Vec<f64>> = (0..npts)
-            .map(|i| {
-                let mut c = vec![0.0; self.components.len()];
-                self.disturbance_of(z(i), &mut c);
-                c
-            })
-            .collect();
+        // Every column's disturbance components, one after the other, in a buffer kept
+        // between calls.
+        let nc = self.components.len();
+        let mut flat = std::mem::take(&mut self.columns_components);
+        flat.resize(npts * nc, 0.0);
+        for (i, c) in flat.chunks_mut(nc.max(1)).enumerate().take(npts) {
+            self.disturbance_of(z(i), c);
+        }
+        let components: Vec<&[f64]> = (0..npts).map(|i| &flat[i * nc..(i + 1) * nc]).collect();
         let bias_range = self.augmentation.bias_offset(self.nx, index);
         let zeros = &self.zeros[..sensor.bias_states().min(self.zeros.len())];
         let contexts: Vec<crate::sensor::MeasurementContext> = (0..npts)
             .map(|i| crate::sensor::MeasurementContext {
                 inputs,
-                disturbance: &components[i],
+                disturbance: components[i],
                 bias: match bias_range {
                     Some((at, len)) => &z(i)[at..at + len],
                     None => zeros,
@@ -429,6 +434,9 @@ impl FilterLayout {
         let m = ys.nrows();
         let mut out: Vec<&mut [f64]> = ys.as_mut_slice().chunks_mut(m).collect();
         sensor.predict_many(&xs, &contexts, &mut out);
+        drop(contexts);
+        drop(components);
+        self.columns_components = flat;
     }
 
     /// ŷ = h(x, context) of sensor `index` at filter state `z`, into `y`.

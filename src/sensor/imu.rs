@@ -88,6 +88,9 @@ pub struct Imu {
     /// The measurement model's scratch in [`LANES`] lanes: model data, state, inputs,
     /// disturbance and ξ̈ (see [`Sensor::predict_many`]).
     lanes: (ModelData<Batch<LANES>>, [Vec<Batch<LANES>>; 4]),
+    /// [`Sensor::predict_many`]'s scratch: the states evaluated, and each state's base
+    /// acceleration (None where its batch failed).
+    scratch: (Vec<usize>, Vec<Option<[f64; 3]>>),
 }
 
 impl Imu {
@@ -125,6 +128,7 @@ impl Imu {
                 ]
                 .map(|n| vec![Batch::splat(0.0); n]),
             ),
+            scratch: (Vec::new(), Vec::new()),
         }
     }
 
@@ -261,27 +265,49 @@ impl Sensor for Imu {
     ) {
         let Some(first) = xs.first() else { return };
         let layout = StateLayout::from_nq(first.len() / 2);
-        for (start, chunk) in (0..xs.len()).step_by(LANES).zip(xs.chunks(LANES)) {
-            let lane = |l: usize| start + l.min(chunk.len() - 1);
+        // A state that differs from the first only in the sensor's biases (a sigma point
+        // along a bias state: a Cholesky factor is lower triangular and the biases come
+        // last) has the first's accelerations: the same arithmetic on the same numbers.
+        let bits = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        let like_first = |i: usize| {
+            i > 0
+                && bits(xs[i], xs[0])
+                && bits(contexts[i].inputs, contexts[0].inputs)
+                && bits(contexts[i].disturbance, contexts[0].disturbance)
+        };
+        let (mut order, mut acc_of) = std::mem::take(&mut self.scratch);
+        order.clear();
+        order.extend((0..xs.len()).filter(|&i| !like_first(i)));
+        acc_of.clear();
+        acc_of.resize(xs.len(), None);
+        for chunk in order.chunks(LANES) {
+            let lane = |l: usize| chunk[l.min(chunk.len() - 1)];
             let (data, [x, u, dist, acc]) = &mut self.lanes;
             pack(x, std::array::from_fn(|l| xs[lane(l)]));
             pack(u, std::array::from_fn(|l| contexts[lane(l)].inputs));
             pack(dist, std::array::from_fn(|l| contexts[lane(l)].disturbance));
-            if accelerations_lanes(&self.model, x, u, dist, data, acc).is_err() {
-                for i in start..start + chunk.len() {
-                    self.predict(xs[i], &contexts[i], ys[i]);
-                }
-                continue;
-            }
-            for l in 0..chunk.len() {
-                let i = start + l;
-                let a: [f64; 3] = std::array::from_fn(|k| acc[layout.position().start + k].0[l]);
-                kinematic_reading(xs[i], &layout, a, self.model.gravity(), ys[i]);
-                for (v, b) in ys[i].iter_mut().zip(contexts[i].bias) {
-                    *v += b;
+            // A batch that fails is predicted one by one below (NaN readings for exactly
+            // the failing states).
+            if accelerations_lanes(&self.model, x, u, dist, data, acc).is_ok() {
+                for (l, &i) in chunk.iter().enumerate() {
+                    acc_of[i] = Some(std::array::from_fn(|k| {
+                        acc[layout.position().start + k].0[l]
+                    }));
                 }
             }
         }
+        for i in 0..xs.len() {
+            match acc_of[if like_first(i) { 0 } else { i }] {
+                Some(a) => {
+                    kinematic_reading(xs[i], &layout, a, self.model.gravity(), ys[i]);
+                    for (v, b) in ys[i].iter_mut().zip(contexts[i].bias) {
+                        *v += b;
+                    }
+                }
+                None => self.predict(xs[i], &contexts[i], ys[i]),
+            }
+        }
+        self.scratch = (order, acc_of);
     }
     fn bias_states(&self) -> usize {
         6
