@@ -77,6 +77,8 @@ impl<const L: usize> Sub for Tangent<L> {
 
 impl<const L: usize> Mul for Tangent<L> {
     type Output = Self;
+    // The product rule adds.
+    #[allow(clippy::suspicious_arithmetic_impl)]
     #[inline(always)]
     fn mul(self, o: Self) -> Self {
         Self {
@@ -88,6 +90,8 @@ impl<const L: usize> Mul for Tangent<L> {
 
 impl<const L: usize> Div for Tangent<L> {
     type Output = Self;
+    // The quotient rule multiplies and subtracts.
+    #[allow(clippy::suspicious_arithmetic_impl)]
     #[inline(always)]
     fn div(self, o: Self) -> Self {
         let inv = 1.0 / o.re;

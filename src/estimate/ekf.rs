@@ -1,6 +1,7 @@
 //! The extended Kalman filter with exact Jacobians: Φ = ∂F/∂x of the RK4-discretized model by
 //! forward-mode automatic differentiation through the RK4 step (the paper calls the
-//! Jacobians impractical; with AD they are one dual evaluation per column).
+//! Jacobians impractical; with AD they are one evaluation of the step per [`DIRECTIONS`]
+//! columns, with a value carrying that many tangents, [`crate::tangent::Tangent`]).
 
 use super::{
     available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Augmentation,
