@@ -27,9 +27,11 @@ pub struct Ekf {
     step: TangentStep<Tangent<DIRECTIONS>>,
 }
 
-/// Columns of Φ differentiated per pass of the model: measured fastest of 4, 8 and 16 for
-/// the paper's n = 16 (13 columns: two passes; with disturbance states 19: three).
-pub const DIRECTIONS: usize = 8;
+/// Columns of Φ differentiated per pass of the model: for the paper's n = 16 (13 columns)
+/// one pass; with disturbance states (19), two. Measured on a noisy machine: 4 per pass was
+/// 27 % slower than 8; over six interleaved runs the EKF step took 1.20× the UKF step with 16
+/// per pass and 1.31× with 8.
+pub const DIRECTIONS: usize = 16;
 
 /// What the RK4 step's arithmetic needs beyond [`Real`]: num-dual's `Dual * 2.0` (both
 /// parts scaled by an f64), which the step uses for its 2k₂ and 2k₃.
