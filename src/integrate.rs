@@ -1,6 +1,5 @@
 //! Fixed-step integrators over the analytic model's ẋ = f(x, F).
 
-use crate::batch::{Batch, LANES};
 use crate::model::{Model, ModelData, ModelError};
 use crate::scalar::{c, Real};
 
@@ -120,8 +119,9 @@ fn derivative<T: Real>(
     }
 }
 
-impl Rk4<Batch<LANES>> {
-    /// One step of [`LANES`] states (inputs and disturbance held, as in
+impl<T: Real> Rk4<T> {
+    /// One step of a wide scalar's states ([`crate::batch::LANES`] sigma points as a [`crate::batch::Batch`], or a value
+    /// with its tangents for the EKF's Jacobian; inputs and disturbance held, as in
     /// [`Rk4::step_disturbed`]; no disturbance: [`Rk4::step`]), compiled for AVX when the
     /// processor has it: four f64 lanes in one register instead of two. The arithmetic is
     /// IEEE lane by lane either way (no fused multiply-add: Rust does not contract), so the
@@ -129,10 +129,10 @@ impl Rk4<Batch<LANES>> {
     pub fn step_lanes(
         &mut self,
         model: &Model,
-        data: &mut ModelData<Batch<LANES>>,
-        x: &mut [Batch<LANES>],
-        inputs: &[Batch<LANES>],
-        disturbance: Option<&[Batch<LANES>]>,
+        data: &mut ModelData<T>,
+        x: &mut [T],
+        inputs: &[T],
+        disturbance: Option<&[T]>,
         dt: f64,
     ) -> Result<(), ModelError> {
         #[cfg(target_arch = "x86_64")]
@@ -148,10 +148,10 @@ impl Rk4<Batch<LANES>> {
     fn step_lanes_avx(
         &mut self,
         model: &Model,
-        data: &mut ModelData<Batch<LANES>>,
-        x: &mut [Batch<LANES>],
-        inputs: &[Batch<LANES>],
-        disturbance: Option<&[Batch<LANES>]>,
+        data: &mut ModelData<T>,
+        x: &mut [T],
+        inputs: &[T],
+        disturbance: Option<&[T]>,
         dt: f64,
     ) -> Result<(), ModelError> {
         self.step_with(model, data, x, [inputs; 3], disturbance, dt)

@@ -8,11 +8,11 @@ use super::{
     Estimate, EstimateError, Estimator, EstimatorConfig, FilterLayout, Measurement, ProcessModel,
     UpdateInfo,
 };
+use crate::integrate::Rk4;
 use crate::model::{Model, ModelData, ModelError};
 use crate::scalar::Real;
 use crate::tangent::Tangent;
 use nalgebra::{DMatrix, DVector};
-use num_dual::Dual64;
 
 pub struct Ekf {
     process: ProcessModel,
@@ -33,127 +33,62 @@ pub struct Ekf {
 /// per pass and 1.31× with 8.
 pub const DIRECTIONS: usize = 16;
 
-/// What the RK4 step's arithmetic needs beyond [`Real`]: num-dual's `Dual * 2.0` (both
-/// parts scaled by an f64), which the step uses for its 2k₂ and 2k₃.
-pub trait Twice: Real {
-    fn twice(self) -> Self;
-}
-
-impl Twice for Dual64 {
-    #[inline(always)]
-    fn twice(self) -> Self {
-        self * 2.0
-    }
-}
-
-impl<const L: usize> Twice for Tangent<L> {
-    #[inline(always)]
-    fn twice(self) -> Self {
-        self.scale(2.0)
-    }
-}
-
-/// One RK4 step of the model in a derivative-carrying scalar, with its buffers: the state,
-/// the disturbance (component form; zero where not estimated) and the inputs, seeded by
-/// the caller.
+/// The EKF's RK4 step in a derivative-carrying scalar, with its buffers: the integrator and
+/// the model data, the state, the disturbance (component form; zero where not estimated)
+/// and the inputs, seeded by the caller.
 struct TangentStep<T: Real> {
+    rk: Rk4<T>,
     data: ModelData<T>,
     x: Vec<T>,
     dist: Vec<T>,
     u: Vec<T>,
-    k: [Vec<T>; 4],
-    stage: Vec<T>,
     disturbed: bool,
 }
 
-impl<T: Twice> TangentStep<T> {
+impl<T: Real> TangentStep<T> {
     fn new(model: &Model, disturbed: bool) -> Self {
         let l = model.layout();
         let z = T::zero();
         Self {
+            rk: Rk4::new(l.nx()),
             data: model.data(),
             x: vec![z; l.nx()],
             dist: vec![z; l.nq()],
             u: vec![z; l.nu()],
-            k: std::array::from_fn(|_| vec![z; l.nx()]),
-            stage: vec![z; l.nx()],
             disturbed,
         }
     }
 
-    #[inline(always)]
-    fn derivative(&mut self, model: &Model, which: usize, out: usize) -> Result<(), ModelError> {
-        let [k1, k2, k3, k4] = &mut self.k;
-        let x = if which == 0 { &self.x } else { &self.stage };
-        let out = match out {
-            0 => k1,
-            1 => k2,
-            2 => k3,
-            _ => k4,
-        };
-        if self.disturbed {
-            model.derivative_disturbed(x, &self.u, &self.dist, &mut self.data, out)
-        } else {
-            model.derivative(x, &self.u, &mut self.data, out)
-        }
-    }
-
-    /// One RK4 step of `self.x` (the value and the tangents together).
-    #[inline(always)]
-    fn rk4(&mut self, model: &Model, dt: f64) -> Result<(), ModelError> {
-        let h = T::constant(dt);
-        let half = T::constant(0.5 * dt);
-        self.derivative(model, 0, 0)?;
-        for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(self.k[0].iter()) {
-            *s = *x + half * *k;
-        }
-        self.derivative(model, 1, 1)?;
-        for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(self.k[1].iter()) {
-            *s = *x + half * *k;
-        }
-        self.derivative(model, 1, 2)?;
-        for ((s, x), k) in self.stage.iter_mut().zip(&self.x).zip(self.k[2].iter()) {
-            *s = *x + h * *k;
-        }
-        self.derivative(model, 1, 3)?;
-        let sixth = T::constant(dt / 6.0);
-        let [k1, k2, k3, k4] = &self.k;
-        for i in 0..self.x.len() {
-            self.x[i] += sixth * (k1[i] + k2[i].twice() + k3[i].twice() + k4[i]);
-        }
-        Ok(())
+    /// One RK4 step of `self.x` (the value and the tangents together), compiled for AVX when
+    /// the processor has it.
+    fn step(&mut self, model: &Model, dt: f64) -> Result<(), ModelError> {
+        let dist = self.disturbed.then_some(&self.dist[..]);
+        self.rk
+            .step_lanes(model, &mut self.data, &mut self.x, &self.u, dist, dt)
     }
 }
 
-impl TangentStep<Tangent<DIRECTIONS>> {
-    /// [`TangentStep::rk4`], compiled for AVX when the processor has it (the same IEEE
-    /// operations lane by lane, no fused multiply-add: the same bits).
-    fn rk4_lanes(&mut self, model: &Model, dt: f64) -> Result<(), ModelError> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor has AVX (checked just above).
-            return unsafe { self.rk4_avx(model, dt) };
-        }
-        self.rk4(model, dt)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx")]
-    fn rk4_avx(&mut self, model: &Model, dt: f64) -> Result<(), ModelError> {
-        self.rk4(model, dt)
-    }
+/// What a differentiated column of Φ seeds: a plant state or a disturbance component.
+#[derive(Clone, Copy, Debug)]
+enum Seed {
+    State(usize),
+    Disturbance(usize),
 }
 
-/// The columns of Φ = ∂F/∂z that are differentiated, in order: the plant state's from the
-/// attitude on (f depends on no position), then the estimated disturbance components.
-/// Returns the filter column and how to seed it: `Ok(state index)` or `Err(component)`.
-fn direction(layout: &FilterLayout, d: usize) -> (usize, Result<usize, usize>) {
-    let plant = layout.nx - 3;
+/// The `d`-th differentiated column of Φ = ∂F/∂z, in order: the plant state's from the
+/// attitude on (f depends on no position), then the estimated disturbance components. Returns
+/// the filter column and what it seeds.
+fn direction(layout: &FilterLayout, d: usize) -> (usize, Seed) {
+    let first = layout.layout.position().end;
+    let plant = layout.nx - first;
     if d < plant {
-        (3 + d, Ok(3 + d))
+        (first + d, Seed::State(first + d))
     } else {
         let j = d - plant;
-        (layout.nx + j, Err(layout.augmentation.disturbance[j].0))
+        (
+            layout.nx + j,
+            Seed::Disturbance(layout.augmentation.disturbance[j].0),
+        )
     }
 }
 
@@ -184,7 +119,8 @@ impl Ekf {
         inputs: &[f64],
         phi: &mut DMatrix<f64>,
     ) -> Result<(), ModelError> {
-        let count = self.layout.nx - 3 + self.layout.augmentation.disturbance.len();
+        let count = self.layout.nx - self.layout.layout.position().end
+            + self.layout.augmentation.disturbance.len();
         let step = &mut self.step;
         for first in (0..count).step_by(DIRECTIONS) {
             for (d, &v) in step.x.iter_mut().zip(z) {
@@ -199,11 +135,11 @@ impl Ekf {
             let lanes = DIRECTIONS.min(count - first);
             for k in 0..lanes {
                 match direction(&self.layout, first + k).1 {
-                    Ok(i) => step.x[i].eps[k] = 1.0,
-                    Err(c) => step.dist[c].eps[k] = 1.0,
+                    Seed::State(i) => step.x[i].eps[k] = 1.0,
+                    Seed::Disturbance(c) => step.dist[c].eps[k] = 1.0,
                 }
             }
-            step.rk4_lanes(&self.model, self.process.dt)?;
+            step.step(&self.model, self.process.dt)?;
             for k in 0..lanes {
                 let col = direction(&self.layout, first + k).0;
                 for (row, t) in step.x.iter().enumerate() {
@@ -326,6 +262,7 @@ impl Estimator for Ekf {
 mod tests {
     use super::*;
     use crate::vehicle::load_urdf;
+    use num_dual::Dual64;
     use std::path::Path;
 
     /// Φ's columns from the multi-direction pass are, to the bit, those of one `Dual64` RK4
@@ -343,7 +280,10 @@ mod tests {
         for disturbed in [false, true] {
             // Every direction the filter can ask for: the non-position states, then every
             // disturbance component.
-            let dirs: Vec<Result<usize, usize>> = (3..nx).map(Ok).chain((0..nq).map(Err)).collect();
+            let dirs: Vec<Seed> = (l.position().end..nx)
+                .map(Seed::State)
+                .chain((0..nq).map(Seed::Disturbance))
+                .collect();
             let mut lanes = TangentStep::<Tangent<DIRECTIONS>>::new(&model, disturbed);
             let mut one = TangentStep::<Dual64>::new(&model, disturbed);
             for chunk in dirs.chunks(DIRECTIONS) {
@@ -352,20 +292,20 @@ mod tests {
                 lanes.u = u.iter().map(|v| Tangent::from_re(*v)).collect();
                 for (k, d) in chunk.iter().enumerate() {
                     match *d {
-                        Ok(i) => lanes.x[i].eps[k] = 1.0,
-                        Err(c) => lanes.dist[c].eps[k] = 1.0,
+                        Seed::State(i) => lanes.x[i].eps[k] = 1.0,
+                        Seed::Disturbance(c) => lanes.dist[c].eps[k] = 1.0,
                     }
                 }
-                lanes.rk4_lanes(&model, 0.01).unwrap();
+                lanes.step(&model, 0.01).unwrap();
                 for (k, d) in chunk.iter().enumerate() {
                     one.x = z.iter().map(|v| Dual64::from_re(*v)).collect();
                     one.dist = dist.iter().map(|v| Dual64::from_re(*v)).collect();
                     one.u = u.iter().map(|v| Dual64::from_re(*v)).collect();
                     match *d {
-                        Ok(i) => one.x[i].eps = 1.0,
-                        Err(c) => one.dist[c].eps = 1.0,
+                        Seed::State(i) => one.x[i].eps = 1.0,
+                        Seed::Disturbance(c) => one.dist[c].eps = 1.0,
                     }
-                    one.rk4(&model, 0.01).unwrap();
+                    one.step(&model, 0.01).unwrap();
                     for (row, (a, b)) in lanes.x.iter().zip(&one.x).enumerate() {
                         assert_eq!(a.re.to_bits(), b.re.to_bits(), "value {row}");
                         assert_eq!(

@@ -313,6 +313,23 @@ mod tests {
     use super::*;
     use crate::vehicle::load_urdf;
 
+    /// The paper's UKF (Cholesky root, α = 1, β = 2, κ = 0) with its Q* and R*.
+    fn paper_config(model: &Model) -> EstimatorConfig {
+        let l = model.layout();
+        EstimatorConfig {
+            kind: EstimatorKind::Ukf,
+            sqrt: SqrtMethod::Cholesky,
+            alpha: 1.0,
+            beta: 2.0,
+            kappa: 0.0,
+            simplex_w0: 0.0,
+            process_noise: crate::estimate::paper_process_noise(l.nx()),
+            measurement_noise: vec![crate::sensor::pose::paper_measurement_noise(&l)],
+            dt: 0.01,
+            augmentation: Default::default(),
+        }
+    }
+
     /// The translation shortcut gives the prediction of the full propagation to rounding.
     #[test]
     fn translation_shortcut_equals_full_propagation() {
@@ -320,20 +337,7 @@ mod tests {
             .unwrap();
         let model = Model::new(&v, 9.81);
         let nx = model.layout().nx();
-        let cfg = EstimatorConfig {
-            kind: EstimatorKind::Ukf,
-            sqrt: SqrtMethod::Cholesky,
-            alpha: 1.0,
-            beta: 2.0,
-            kappa: 0.0,
-            simplex_w0: 0.0,
-            process_noise: crate::estimate::paper_process_noise(nx),
-            measurement_noise: vec![crate::sensor::pose::paper_measurement_noise(
-                &model.layout(),
-            )],
-            dt: 0.01,
-            augmentation: Default::default(),
-        };
+        let cfg = paper_config(&model);
         let x = DVector::from_vec(vec![
             0.3, -0.2, 1.5, 0.1, -0.05, 0.4, 0.2, 1.0, 0.5, -0.3, 0.2, 0.3, -0.2, 0.4, 1.0, -0.8,
         ]);
@@ -394,18 +398,7 @@ mod tests {
         let l = model.layout();
         let nx = l.nx();
         let r = crate::sensor::pose::paper_measurement_noise(&l);
-        let mut cfg = EstimatorConfig {
-            kind: EstimatorKind::Ukf,
-            sqrt: SqrtMethod::Cholesky,
-            alpha: 1.0,
-            beta: 2.0,
-            kappa: 0.0,
-            simplex_w0: 0.0,
-            process_noise: crate::estimate::paper_process_noise(nx),
-            measurement_noise: vec![r.clone()],
-            dt: 0.01,
-            augmentation: Default::default(),
-        };
+        let mut cfg = paper_config(&model);
         let x = DVector::from_fn(nx, |i, _| 0.1 * (i as f64 + 0.5).cos());
         let a = DMatrix::from_fn(nx, nx, |i, j| (((i * 7 + j * 3) % 11) as f64 - 5.0) * 1e-3);
         let p = &a * a.transpose() + DMatrix::<f64>::identity(nx, nx) * 1e-4;
