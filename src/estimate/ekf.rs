@@ -27,11 +27,11 @@ pub struct Ekf {
     step: TangentStep<Tangent<DIRECTIONS>>,
 }
 
-/// Columns of Φ differentiated per pass of the model: for the paper's n = 16 (13 columns)
-/// one pass; with disturbance states (19), two. Measured on a noisy machine: 4 per pass was
+/// Columns of Φ differentiated per pass of the model: for the paper's n = 16 (10 columns)
+/// one pass; with disturbance states (18), two. Measured on a noisy machine: 4 per pass was
 /// 27 % slower than 8; over six interleaved runs the EKF step took 1.20× the UKF step with 16
-/// per pass and 1.31× with 8.
-pub const DIRECTIONS: usize = 16;
+/// per pass and 1.31× with 8 (when 13 columns were differentiated).
+pub const DIRECTIONS: usize = 10;
 
 /// The EKF's RK4 step in a derivative-carrying scalar, with its buffers: the integrator and
 /// the model data, the state, the disturbance (component form; zero where not estimated)
@@ -75,16 +75,22 @@ enum Seed {
     Disturbance(usize),
 }
 
-/// The `d`-th differentiated column of Φ = ∂F/∂z, in order: the plant state's from the
-/// attitude on (f depends on no position), then the estimated disturbance components. Returns
-/// the filter column and what it seeds.
+/// The `d`-th differentiated column of Φ = ∂F/∂z, in order: the plant's rotational
+/// coordinates (attitude and joints), their rates, then the estimated disturbance components.
+/// Returns the filter column and what it seeds. The position and linear velocity columns are
+/// not differentiated ([`Ekf::translation_columns`]).
 fn direction(layout: &FilterLayout, d: usize) -> (usize, Seed) {
-    let first = layout.layout.position().end;
-    let plant = layout.nx - first;
-    if d < plant {
-        (first + d, Seed::State(first + d))
+    let l = &layout.layout;
+    let (coordinates, rates) = (l.rotational(), l.attitude_rate().start..l.nx());
+    let (nc, nr) = (coordinates.len(), rates.len());
+    if d < nc {
+        let i = coordinates.start + d;
+        (i, Seed::State(i))
+    } else if d < nc + nr {
+        let i = rates.start + d - nc;
+        (i, Seed::State(i))
     } else {
-        let j = d - plant;
+        let j = d - nc - nr;
         (
             layout.nx + j,
             Seed::Disturbance(layout.augmentation.disturbance[j].0),
@@ -119,7 +125,9 @@ impl Ekf {
         inputs: &[f64],
         phi: &mut DMatrix<f64>,
     ) -> Result<(), ModelError> {
-        let count = self.layout.nx - self.layout.layout.position().end
+        let l = &self.layout.layout;
+        let count = l.rotational().len()
+            + (l.attitude_rate().start..l.nx()).len()
             + self.layout.augmentation.disturbance.len();
         let step = &mut self.step;
         for first in (0..count).step_by(DIRECTIONS) {
@@ -147,7 +155,24 @@ impl Ekf {
                 }
             }
         }
+        self.translation_columns(phi);
         Ok(())
+    }
+
+    /// The columns of the linear velocity, without differentiating: f depends on neither the
+    /// position nor the linear velocity (uniform gravity, no drag in the model, a world-frame
+    /// force disturbance), so a tangent seeded in vᵢ stays 1 in vᵢ and gives ṗᵢ's tangent 1 in
+    /// every stage, and nothing else. Through the RK4 step's last line, pᵢ's tangent is
+    /// dt/6 · (1 + 2 + 2 + 1), computed as the tangent rules compute it; every other entry is
+    /// +0 (0 plus products with zero tangents) and vᵢ's is 1, as `phi` holds on entry.
+    /// The unit test `phi_is_one_dual_per_column_in_every_column` checks every column
+    /// against its own `Dual64` step, to the bit.
+    fn translation_columns(&self, phi: &mut DMatrix<f64>) {
+        let l = &self.layout.layout;
+        let sixth_dt = self.process.dt / 6.0;
+        for (p, v) in l.position().zip(l.linear_velocity()) {
+            phi[(p, v)] = sixth_dt * 6.0;
+        }
     }
 }
 
@@ -169,7 +194,8 @@ impl Estimator for Ekf {
 
     /// z⁻ = F(z, u), P⁻ = Φ P Φᵀ + Q*, Φ = ∂F/∂z exact. The columns of the position and of
     /// the sensor biases are the identity (f depends on neither), the disturbance and bias
-    /// rows too (random walks), so only the other columns of the plant rows are
+    /// rows too (random walks), and those of the linear velocity are known in closed form
+    /// ([`Ekf::translation_columns`]), so only the other columns of the plant rows are
     /// differentiated.
     fn predict(
         &mut self,
@@ -314,6 +340,78 @@ mod tests {
                             "∂x{row}/∂{d:?} (disturbed {disturbed})"
                         );
                     }
+                }
+            }
+        }
+    }
+
+    /// Every column of the EKF's Φ, differentiated or not, is to the bit the column of one
+    /// `Dual64` RK4 step seeded in that state (or disturbance component), with and without
+    /// disturbance states: the translation columns' closed form and the identity columns
+    /// included.
+    #[test]
+    fn phi_is_one_dual_per_column_in_every_column() {
+        use crate::estimate::{AugmentationConfig, EstimatorKind, SqrtMethod};
+        let v = load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf")).unwrap();
+        let model = Model::new(&v, 9.81);
+        let l = model.layout();
+        let (nx, nq) = (l.nx(), l.nq());
+        let dt = 0.01;
+        let u: Vec<f64> = (0..l.nu()).map(|i| 0.3 + 0.05 * i as f64).collect();
+        let all: Vec<(usize, f64)> = (0..nq).map(|c| (c, 0.1)).collect();
+        for disturbance in [
+            Vec::new(),
+            all.clone(),
+            vec![all[1], all[2], all[5], all[7]],
+        ] {
+            let config = EstimatorConfig {
+                kind: EstimatorKind::Ekf,
+                sqrt: SqrtMethod::Cholesky,
+                alpha: 1.0,
+                beta: 2.0,
+                kappa: 0.0,
+                simplex_w0: 0.0,
+                process_noise: vec![1e-6; nx],
+                measurement_noise: vec![vec![1e-3; 6]],
+                dt,
+                augmentation: AugmentationConfig {
+                    disturbance: disturbance.clone(),
+                    sensor_bias: Vec::new(),
+                },
+            };
+            let mut ekf = Ekf::new(&model, &config, &["pose"]);
+            let n = nx + disturbance.len();
+            let z: Vec<f64> = (0..n).map(|i| 0.1 * (i as f64 + 1.0).sin()).collect();
+            let mut components = vec![0.0; nq];
+            for (j, (c, _)) in disturbance.iter().enumerate() {
+                components[*c] = z[nx + j];
+            }
+            let mut phi = DMatrix::<f64>::identity(n, n);
+            ekf.jacobian(&z, &components, &u, &mut phi).unwrap();
+            let mut one = TangentStep::<Dual64>::new(&model, !disturbance.is_empty());
+            for col in 0..n {
+                one.x = z[..nx].iter().map(|v| Dual64::from_re(*v)).collect();
+                one.dist = components.iter().map(|v| Dual64::from_re(*v)).collect();
+                one.u = u.iter().map(|v| Dual64::from_re(*v)).collect();
+                match col.checked_sub(nx) {
+                    None => one.x[col].eps = 1.0,
+                    Some(j) => one.dist[disturbance[j].0].eps = 1.0,
+                }
+                one.step(&model, dt).unwrap();
+                for (row, b) in one.x.iter().enumerate() {
+                    assert_eq!(
+                        phi[(row, col)].to_bits(),
+                        b.eps.to_bits(),
+                        "Φ[{row}, {col}] = {} against {} ({} disturbance states)",
+                        phi[(row, col)],
+                        b.eps,
+                        disturbance.len()
+                    );
+                }
+                // The disturbance rows are random walks: the identity.
+                for row in nx..n {
+                    let expected = if row == col { 1.0 } else { 0.0 };
+                    assert_eq!(phi[(row, col)].to_bits(), f64::to_bits(expected));
                 }
             }
         }
