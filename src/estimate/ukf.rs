@@ -127,11 +127,19 @@ impl Ukf {
             // χ₀ = x, χ_{1+j} = x + γ S_j, χ_{1+n+j} = x − γ S_j.
             Some(gamma) if self.chi.ncols() == 2 * n + 1 => {
                 self.chi.column_mut(0).copy_from(&estimate.x);
-                for j in 0..n {
-                    for r in 0..n {
-                        let d = gamma * s[(r, j)];
-                        self.chi[(r, 1 + j)] = estimate.x[r] + d;
-                        self.chi[(r, 1 + n + j)] = estimate.x[r] - d;
+                // Column slices (contiguous, no index checks): the same operations per entry.
+                let x = estimate.x.as_slice();
+                let (plus, minus) = self.chi.as_mut_slice()[n..].split_at_mut(n * n);
+                for ((sj, pj), mj) in s
+                    .as_slice()
+                    .chunks_exact(n)
+                    .zip(plus.chunks_exact_mut(n))
+                    .zip(minus.chunks_exact_mut(n))
+                {
+                    for (((&sr, p), m), &xr) in sj.iter().zip(pj).zip(mj).zip(x) {
+                        let d = gamma * sr;
+                        *p = xr + d;
+                        *m = xr - d;
                     }
                 }
             }
@@ -211,15 +219,16 @@ impl Estimator for Ukf {
         }
         let x = self.mean(&self.chi);
         let mut p = DMatrix::from_diagonal(&DVector::from_column_slice(&self.q));
-        for (i, w) in self.set.wc.iter().enumerate() {
-            for (r, d) in self.column.iter_mut().enumerate() {
-                *d = self.chi[(r, i)] - x[r];
+        for (w, chi_i) in self.set.wc.iter().zip(self.chi.as_slice().chunks_exact(n)) {
+            for ((d, &c), &m) in self.column.iter_mut().zip(chi_i).zip(x.as_slice()) {
+                *d = c - m;
             }
-            // Lower triangle of Wᶜ d dᵀ, column by column.
-            for c in 0..n {
+            // Lower triangle of Wᶜ d dᵀ, column by column (column slices: the same
+            // operations per entry, without index checks).
+            for (c, p_c) in p.as_mut_slice().chunks_exact_mut(n).enumerate() {
                 let wd = *w * self.column[c];
-                for r in c..n {
-                    p[(r, c)] += self.column[r] * wd;
+                for (p_rc, &d_r) in p_c[c..].iter_mut().zip(&self.column[c..]) {
+                    *p_rc += d_r * wd;
                 }
             }
         }
@@ -278,17 +287,24 @@ impl Estimator for Ukf {
         let mut py = DMatrix::zeros(m, m);
         let mut pxy = DMatrix::zeros(n, m);
         let mut dy = vec![0.0; m];
-        for (i, w) in self.set.wc.iter().enumerate() {
-            for (a, v) in dy.iter_mut().enumerate() {
-                *v = ys[(a, i)] - y_mean[a];
+        // Column slices (contiguous, no index checks): the same operations per entry.
+        let columns = ys
+            .as_slice()
+            .chunks_exact(m)
+            .zip(self.chi.as_slice().chunks_exact(n));
+        for (w, (ys_i, chi_i)) in self.set.wc.iter().zip(columns) {
+            for ((v, &y), &ym) in dy.iter_mut().zip(ys_i).zip(y_mean.as_slice()) {
+                *v = y - ym;
             }
-            for (b, &db) in dy.iter().enumerate() {
+            let py_columns = py.as_mut_slice().chunks_exact_mut(m);
+            let pxy_columns = pxy.as_mut_slice().chunks_exact_mut(n);
+            for ((&db, py_b), pxy_b) in dy.iter().zip(py_columns).zip(pxy_columns) {
                 let wb = *w * db;
-                for (a, &da) in dy.iter().enumerate() {
-                    py[(a, b)] += da * wb;
+                for (p, &da) in py_b.iter_mut().zip(&dy) {
+                    *p += da * wb;
                 }
-                for r in 0..n {
-                    pxy[(r, b)] += (self.chi[(r, i)] - x_mean[r]) * wb;
+                for ((p, &c), &xm) in pxy_b.iter_mut().zip(chi_i).zip(x_mean.as_slice()) {
+                    *p += (c - xm) * wb;
                 }
             }
         }
