@@ -33,6 +33,7 @@
 //! ```
 
 pub mod ekf;
+pub mod moments;
 pub mod observability;
 pub mod sigma;
 pub mod srukf;

@@ -1,6 +1,7 @@
 //! The unscented Kalman filter of paper eqs. (35)–(46), with the scaled symmetric set
 //! (2n + 1 points) or the spherical simplex (n + 2 points), and a Cholesky or SVD square root.
 
+use super::moments::{add_lower_moment, CrossMoments};
 use super::sigma::{matrix_sqrt, SigmaSet};
 use super::{
     available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Augmentation,
@@ -219,19 +220,14 @@ impl Estimator for Ukf {
         }
         let x = self.mean(&self.chi);
         let mut p = DMatrix::from_diagonal(&DVector::from_column_slice(&self.q));
-        for (w, chi_i) in self.set.wc.iter().zip(self.chi.as_slice().chunks_exact(n)) {
-            for ((d, &c), &m) in self.column.iter_mut().zip(chi_i).zip(x.as_slice()) {
-                *d = c - m;
-            }
-            // Lower triangle of Wᶜ d dᵀ, column by column (column slices: the same
-            // operations per entry, without index checks).
-            for (c, p_c) in p.as_mut_slice().chunks_exact_mut(n).enumerate() {
-                let wd = *w * self.column[c];
-                for (p_rc, &d_r) in p_c[c..].iter_mut().zip(&self.column[c..]) {
-                    *p_rc += d_r * wd;
-                }
-            }
-        }
+        // Lower triangle of Σ Wᶜ d dᵀ.
+        add_lower_moment(
+            p.as_mut_slice(),
+            self.chi.as_slice(),
+            x.as_slice(),
+            &self.set.wc,
+            &mut self.column,
+        );
         for r in 0..n {
             for c in r + 1..n {
                 p[(r, c)] = p[(c, r)];
@@ -287,27 +283,14 @@ impl Estimator for Ukf {
         let mut py = DMatrix::zeros(m, m);
         let mut pxy = DMatrix::zeros(n, m);
         let mut dy = vec![0.0; m];
-        // Column slices (contiguous, no index checks): the same operations per entry.
-        let columns = ys
-            .as_slice()
-            .chunks_exact(m)
-            .zip(self.chi.as_slice().chunks_exact(n));
-        for (w, (ys_i, chi_i)) in self.set.wc.iter().zip(columns) {
-            for ((v, &y), &ym) in dy.iter_mut().zip(ys_i).zip(y_mean.as_slice()) {
-                *v = y - ym;
-            }
-            let py_columns = py.as_mut_slice().chunks_exact_mut(m);
-            let pxy_columns = pxy.as_mut_slice().chunks_exact_mut(n);
-            for ((&db, py_b), pxy_b) in dy.iter().zip(py_columns).zip(pxy_columns) {
-                let wb = *w * db;
-                for (p, &da) in py_b.iter_mut().zip(&dy) {
-                    *p += da * wb;
-                }
-                for ((p, &c), &xm) in pxy_b.iter_mut().zip(chi_i).zip(x_mean.as_slice()) {
-                    *p += (c - xm) * wb;
-                }
-            }
+        CrossMoments {
+            ys: ys.as_slice(),
+            y_mean: y_mean.as_slice(),
+            points: self.chi.as_slice(),
+            x_mean: x_mean.as_slice(),
+            wc: &self.set.wc,
         }
+        .add_to(py.as_mut_slice(), pxy.as_mut_slice(), &mut dy);
         let r_star = &self.r[measurement.index];
         for (c, &r) in rows.iter().enumerate() {
             py[(c, c)] += r_star[r];

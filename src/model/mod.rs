@@ -364,7 +364,7 @@ impl Model {
         let nq = l.nq();
         let (position, attitude, rotational) = (l.position(), l.attitude(), l.rotational());
         let first_joint = l.joints().start;
-        d.mass_matrix.fill(T::zero());
+        d.mass_matrix.as_mut_slice().fill(T::zero());
         for i in position.clone() {
             d.mass_matrix[(i, i)] = c(self.total_mass);
         }
