@@ -179,6 +179,54 @@ fn help_explains_the_options_and_exits_0() {
     }
 }
 
+/// `muav-validate --out DIR sweep …` once wrote into the subcommand's default directory,
+/// ignoring DIR: an option of the main command beside a subcommand is refused, naming it.
+#[test]
+fn a_main_command_option_before_a_subcommand_exits_2_naming_it() {
+    let dir = common::tempdir().unwrap();
+    let target = dir.path().join("results");
+    let cases: [(&str, Vec<String>); 3] = [
+        (
+            "--out",
+            vec![
+                "--out".into(),
+                target.display().to_string(),
+                "sweep".into(),
+                "--quiet".into(),
+                "--experiment".into(),
+                root("tests/data/ci_campaign.toml"),
+            ],
+        ),
+        (
+            "--json",
+            vec![
+                "--json".into(),
+                "run".into(),
+                "--experiment".into(),
+                root("experiments/paper_case.toml"),
+            ],
+        ),
+        (
+            "--record-rate",
+            vec![
+                "--record-rate".into(),
+                "50".into(),
+                "linearize".into(),
+                "--experiment".into(),
+                root("experiments/paper_case.toml"),
+            ],
+        ),
+    ];
+    for (flag, args) in cases {
+        let out = bin().args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{flag}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(flag) && err.contains("main command"), "{err}");
+        assert!(out.stdout.is_empty(), "{flag}: nothing ran");
+    }
+    assert!(!target.exists(), "nothing written");
+}
+
 #[test]
 fn unwritable_output_directory_exits_with_code_2() {
     let dir = common::tempdir().unwrap();

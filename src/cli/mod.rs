@@ -28,9 +28,9 @@ struct Cli {
     /// Vehicle URDF file, the single source of the vehicle's physics (required without a subcommand).
     #[arg(long, value_name = "PATH")]
     urdf: Option<PathBuf>,
-    /// Directory the recordings are written to (created if missing).
-    #[arg(long, value_name = "DIR", default_value = "recordings")]
-    out: PathBuf,
+    /// Directory the recordings are written to (created if missing; default: recordings).
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
     /// Print the report as one JSON document on stdout instead of text.
     #[arg(long)]
     json: bool,
@@ -40,11 +40,28 @@ struct Cli {
     /// Also write one CSV per experiment into this directory.
     #[arg(long, value_name = "DIR")]
     csv: Option<PathBuf>,
-    /// Recording rate (Hz) of the experiment recordings.
-    #[arg(long, value_name = "HZ", default_value_t = 100.0)]
-    record_rate: f64,
+    /// Recording rate (Hz) of the experiment recordings (default: 100).
+    #[arg(long, value_name = "HZ")]
+    record_rate: Option<f64>,
     #[command(subcommand)]
     command: Option<Command>,
+}
+
+impl Cli {
+    /// The first option of the main command given beside a subcommand (which has options of
+    /// its own: a `--out` or `--json` before `sweep` would otherwise be silently ignored).
+    fn main_command_option(&self) -> Option<&'static str> {
+        [
+            (self.urdf.is_some(), "--urdf"),
+            (self.out.is_some(), "--out"),
+            (self.json, "--json"),
+            (!self.experiment.is_empty(), "--experiment"),
+            (self.csv.is_some(), "--csv"),
+            (self.record_rate.is_some(), "--record-rate"),
+        ]
+        .into_iter()
+        .find_map(|(given, flag)| given.then_some(flag))
+    }
 }
 
 mod agree;
@@ -260,6 +277,16 @@ where
             });
         }
     };
+    if cli.command.is_some() {
+        if let Some(flag) = cli.main_command_option() {
+            eprintln!(
+                "error: {flag} is an option of the main command (no subcommand) and would be \
+                 ignored here; give the subcommand's own options after its name (see \
+                 `muav-validate <COMMAND> --help`)"
+            );
+            return ExitCode::from(EXIT_BAD_INPUT);
+        }
+    }
     let result = match cli.command {
         Some(Command::Inspect { urdf, json }) => inspect(&urdf, json),
         Some(Command::Agree {
@@ -326,11 +353,11 @@ where
         None => match cli.urdf {
             Some(urdf) => validate_cmd::validate(&validate_cmd::Options {
                 urdf,
-                out: cli.out,
+                out: cli.out.unwrap_or_else(|| PathBuf::from("recordings")),
                 json: cli.json,
                 experiments: cli.experiment,
                 csv: cli.csv,
-                record_rate: cli.record_rate,
+                record_rate: cli.record_rate.unwrap_or(100.0),
             }),
             None => Err(Failure::BadInput(
                 "--urdf PATH is required (or give a subcommand; see --help)".into(),
