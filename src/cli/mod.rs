@@ -277,17 +277,14 @@ where
             });
         }
     };
-    if cli.command.is_some() {
-        if let Some(flag) = cli.main_command_option() {
-            eprintln!(
-                "error: {flag} is an option of the main command (no subcommand) and would be \
-                 ignored here; give the subcommand's own options after its name (see \
-                 `muav-validate <COMMAND> --help`)"
-            );
-            return ExitCode::from(EXIT_BAD_INPUT);
-        }
-    }
+    let misplaced = cli.command.as_ref().and(cli.main_command_option());
     let result = match cli.command {
+        Some(_) if misplaced.is_some() => Err(Failure::BadInput(format!(
+            "{} is an option of the main command (no subcommand) and would be ignored here; \
+             give the subcommand's own options after its name (see `muav-validate <COMMAND> \
+             --help`)",
+            misplaced.unwrap_or_default()
+        ))),
         Some(Command::Inspect { urdf, json }) => inspect(&urdf, json),
         Some(Command::Agree {
             urdf,

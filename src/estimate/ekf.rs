@@ -291,17 +291,25 @@ mod tests {
     use num_dual::Dual64;
     use std::path::Path;
 
+    /// The paper vehicle's model and inputs away from the hover trim.
+    fn paper_model_and_inputs() -> (Model, Vec<f64>) {
+        let v = load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf")).unwrap();
+        let model = Model::new(&v, 9.81);
+        let u = (0..model.layout().nu())
+            .map(|i| 0.3 + 0.05 * i as f64)
+            .collect();
+        (model, u)
+    }
+
     /// Φ's columns from the multi-direction pass are, to the bit, those of one `Dual64` RK4
     /// step per column (the EKF's earlier algorithm), with and without a disturbance, at a
     /// state away from every symmetry (each column's rounding differs).
     #[test]
     fn tangent_passes_give_the_columns_of_one_dual_per_column() {
-        let v = load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf")).unwrap();
-        let model = Model::new(&v, 9.81);
+        let (model, u) = paper_model_and_inputs();
         let l = model.layout();
         let (nx, nq) = (l.nx(), l.nq());
         let z: Vec<f64> = (0..nx).map(|i| 0.1 * (i as f64 + 1.0).sin()).collect();
-        let u: Vec<f64> = (0..l.nu()).map(|i| 0.3 + 0.05 * i as f64).collect();
         let dist: Vec<f64> = (0..nq).map(|i| 0.02 * (i as f64 - 2.5)).collect();
         for disturbed in [false, true] {
             // Every direction the filter can ask for: the non-position states, then every
@@ -352,12 +360,10 @@ mod tests {
     #[test]
     fn phi_is_one_dual_per_column_in_every_column() {
         use crate::estimate::{AugmentationConfig, EstimatorKind, SqrtMethod};
-        let v = load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf")).unwrap();
-        let model = Model::new(&v, 9.81);
+        let (model, u) = paper_model_and_inputs();
         let l = model.layout();
         let (nx, nq) = (l.nx(), l.nq());
         let dt = 0.01;
-        let u: Vec<f64> = (0..l.nu()).map(|i| 0.3 + 0.05 * i as f64).collect();
         let all: Vec<(usize, f64)> = (0..nq).map(|c| (c, 0.1)).collect();
         for disturbance in [
             Vec::new(),
