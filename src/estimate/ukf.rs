@@ -8,7 +8,7 @@ use super::{
     Estimate, EstimateError, Estimator, EstimatorConfig, EstimatorKind, FilterLayout, Measurement,
     ProcessModel, SqrtMethod, UpdateInfo,
 };
-use crate::model::Model;
+use crate::model::{cholesky_factor_in_place, Model};
 use nalgebra::{DMatrix, DVector};
 
 pub struct Ukf {
@@ -35,6 +35,10 @@ pub struct Ukf {
     order: Vec<usize>,
     is_passive: Vec<bool>,
     passive_count: usize,
+    /// Scratch of `passive_last_root`: the permuted P, factored in place (n × n).
+    permuted: DMatrix<f64>,
+    /// The passive-last root S, rows in state order (n × n).
+    root: DMatrix<f64>,
 }
 
 impl Ukf {
@@ -88,21 +92,37 @@ impl Ukf {
             passive_count: passive.len(),
             order,
             is_passive,
+            permuted: DMatrix::zeros(n, n),
+            root: DMatrix::zeros(n, n),
         })
     }
 
     /// Lower Cholesky factor of P with the passive states ordered last, rows put back in
-    /// state order: S Sᵀ = P and its last columns are non-zero only in the passive rows.
-    fn passive_last_root(&self, p: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    /// state order, into `self.root`: S Sᵀ = P and its last columns are non-zero only in the
+    /// passive rows. The permuted P's lower triangle is gathered into scratch and factored in
+    /// place with nalgebra's operations per entry, so S is `pp.cholesky().l()` of the permuted
+    /// P (rows scattered back) to the bit, without allocating. Err: the failing state.
+    fn passive_last_root(&mut self, p: &DMatrix<f64>) -> Result<(), usize> {
         let n = p.nrows();
-        let perm = &self.order;
-        let pp = DMatrix::from_fn(n, n, |r, c| p[(perm[r], perm[c])]);
-        let l = pp.cholesky()?.l();
-        let mut s = DMatrix::zeros(n, n);
-        for (r, &orig) in perm.iter().enumerate() {
-            s.row_mut(orig).copy_from(&l.row(r));
+        let order = &self.order;
+        let (ps, work) = (p.as_slice(), self.permuted.as_mut_slice());
+        // Row i of the permuted P, lower part: P(order[i], order[k]) for k ≤ i, kept at
+        // i n + k as `cholesky_factor_in_place` reads it.
+        for (i, &oi) in order.iter().enumerate() {
+            for (w, &ok) in work[i * n..=i * n + i].iter_mut().zip(order) {
+                *w = ps[ok * n + oi];
+            }
         }
-        Some(s)
+        cholesky_factor_in_place(&mut self.permuted).map_err(|i| order[i])?;
+        let (l, s) = (self.permuted.as_slice(), self.root.as_mut_slice());
+        s.fill(0.0);
+        for (i, &oi) in order.iter().enumerate() {
+            // L(i, c) (at i n + c) goes to S(order[i], c).
+            for (c, &v) in l[i * n..=i * n + i].iter().enumerate() {
+                s[c * n + oi] = v;
+            }
+        }
+        Ok(())
     }
 
     /// Sigma points of (x, P) into `self.chi` (eqs. 35 and 39).
@@ -112,16 +132,14 @@ impl Ukf {
         what: &'static str,
         time: f64,
     ) -> Result<(), EstimateError> {
+        let not_pd = |pivot| EstimateError::NotPositiveDefinite { time, what, pivot };
+        let other_root;
         let s = if self.translation_shortcut {
-            self.passive_last_root(&estimate.p)
-                .ok_or(EstimateError::NotPositiveDefinite {
-                    time,
-                    what,
-                    pivot: 0,
-                })?
+            self.passive_last_root(&estimate.p).map_err(not_pd)?;
+            &self.root
         } else {
-            matrix_sqrt(&estimate.p, self.sqrt)
-                .map_err(|pivot| EstimateError::NotPositiveDefinite { time, what, pivot })?
+            other_root = matrix_sqrt(&estimate.p, self.sqrt).map_err(not_pd)?;
+            &other_root
         };
         let n = estimate.x.len();
         match self.set.symmetric_gamma {
@@ -145,7 +163,7 @@ impl Ukf {
                 }
             }
             _ => {
-                self.chi.gemm(1.0, &s, &self.set.points, 0.0);
+                self.chi.gemm(1.0, s, &self.set.points, 0.0);
                 for mut c in self.chi.column_iter_mut() {
                     c += &estimate.x;
                 }
@@ -359,6 +377,43 @@ mod tests {
         let eu = full.predict(Estimate { x, p }, &u, 0.0).unwrap();
         assert!((&ef.x - &eu.x).amax() < 1e-13, "{}", (&ef.x - &eu.x).amax());
         assert!((&ef.p - &eu.p).amax() < 1e-15 + 1e-12 * eu.p.amax());
+    }
+
+    /// The in-place passive-last root is nalgebra's Cholesky factor of the permuted P with
+    /// its rows put back, to the bit (the paper's filter and one with disturbance and bias
+    /// states, where the passive states are not the last ones), and an indefinite P fails.
+    #[test]
+    fn passive_last_root_is_nalgebras_factor_of_the_permuted_p_to_the_bit() {
+        let v = load_urdf(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("urdf/muav.urdf"))
+            .unwrap();
+        let model = Model::new(&v, 9.81);
+        let mut augmented = paper_config(&model);
+        augmented.augmentation = crate::estimate::AugmentationConfig {
+            disturbance: (0..model.layout().nq()).map(|c| (c, 1e-3)).collect(),
+            sensor_bias: vec![(1, vec![1e-4; 3])],
+        };
+        for cfg in [paper_config(&model), augmented] {
+            let mut ukf = Ukf::new(&model, &cfg, &["pose", "bias"]).unwrap();
+            let n = ukf.layout.n;
+            let a = DMatrix::from_fn(n, n, |i, j| (((i * 7 + j * 3) % 11) as f64 - 5.0) * 1e-3);
+            let p = &a * a.transpose() + DMatrix::<f64>::identity(n, n) * 1e-4;
+            let order = ukf.order.clone();
+            let l = DMatrix::from_fn(n, n, |r, c| p[(order[r], order[c])])
+                .cholesky()
+                .unwrap()
+                .l();
+            let mut expected = DMatrix::zeros(n, n);
+            for (r, &orig) in order.iter().enumerate() {
+                expected.row_mut(orig).copy_from(&l.row(r));
+            }
+            ukf.passive_last_root(&p).unwrap();
+            let bits = |m: &DMatrix<f64>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&ukf.root), bits(&expected), "n = {n}");
+            assert_ne!(order, (0..n).collect::<Vec<_>>(), "the passive states move");
+            let mut indefinite = p.clone();
+            indefinite[(order[3], order[3])] = -1.0;
+            assert_eq!(ukf.passive_last_root(&indefinite), Err(order[3]));
+        }
     }
 
     /// The pose sensor without its selection: the filter must update it through the sigma

@@ -928,6 +928,18 @@ impl<T: Real> ModelData<T> {
 /// Returns the failing pivot index if A is not positive definite.
 #[inline(always)]
 pub fn cholesky_solve_in_place<T: Real>(a: &mut DMatrix<T>, b: &mut [T]) -> Result<(), usize> {
+    cholesky_factor_in_place(a)?;
+    cholesky_solve_factored(a, b);
+    Ok(())
+}
+
+/// Factors symmetric positive definite A = L Lᵀ in place. It reads buffer entries i n + k for
+/// k ≤ i (column i's upper part: for a symmetric A, row i's lower part A(i, k)) and writes
+/// L(i, k) there; the rest of the buffer is neither read nor written. Every entry gets nalgebra's `Cholesky::new` operations in its
+/// order (A(i, j) − Σₖ L(i, k) L(j, k) over k ascending, then ÷ L(j, j) or √), so L is its
+/// factor to the bit. Returns the first non-positive (or NaN) pivot, as nalgebra's None.
+#[inline(always)]
+pub fn cholesky_factor_in_place<T: Real>(a: &mut DMatrix<T>) -> Result<(), usize> {
     let n = a.nrows();
     // The matrix is symmetric, so its column-major buffer read row by row is the same
     // matrix: L(i, k) is kept at s[i n + k]. Row by row (Cholesky–Banachiewicz), every inner
@@ -953,7 +965,6 @@ pub fn cholesky_solve_in_place<T: Real>(a: &mut DMatrix<T>, b: &mut [T]) -> Resu
         }
         row_i[i] = diag.square_root();
     }
-    cholesky_solve_factored(a, b);
     Ok(())
 }
 
