@@ -257,11 +257,11 @@ impl Recording {
         );
     }
 
-    /// Logs a static text document (e.g. a report) at `entity`.
-    pub fn log_text_document(&self, entity: &str, text: &str) {
+    /// Logs a static Markdown document (e.g. a report with its tables) at `entity`.
+    pub fn log_markdown_document(&self, entity: &str, markdown: &str) {
         let _ = self.stream.log_static(
             entity.to_string(),
-            &rerun::TextDocument::new(text.to_string()),
+            &rerun::TextDocument::from_markdown(markdown.to_string()),
         );
     }
 

@@ -9,7 +9,7 @@
 //!   with the study names (`campaign/<config>/labels`); `curves/<config>/<study>/{rate,
 //!   ci_low,ci_high}` the success rate per bin with its 95 % band; `initial/<config>` the
 //!   initial positions in 3D;
-//! - `report`: the campaign report as a text document.
+//! - `report`: the campaign report as a Markdown document (its tables).
 //!
 //! Outcome colours: converged green, diverged red, saturated orange, failed grey. The default
 //! layout shows the factor scatters in a grid (or, for offset campaigns, the offset views in
@@ -18,7 +18,7 @@
 //! Plot planes: 2D views draw y downwards, so every plot here maps its values through
 //! [`Frame`], which puts larger values higher up.
 
-use super::report::{report_text, CampaignReport};
+use super::report::{report_markdown, CampaignReport};
 use super::trial::{Outcome, TrialResult};
 use crate::rrd::{Blueprint, Layout, RecordError, Recording, View, ViewKind};
 use std::path::{Path, PathBuf};
@@ -298,7 +298,10 @@ fn record_factor(
         &decade_labels,
         TEXT_COLOR,
     );
-    let height = frames.len() as f64 * (ROW_HEIGHT + ROW_GAP) + ROW_GAP + 2.0 * LABEL_MARGIN;
+    // The viewer draws a label downwards from its point, about 20 pixels for one line: the
+    // x axis's title (1.5 margins below the last row) needs two more margins below it, or a
+    // grid cell of about 380 pixels (a scale of 0.27 pixels per unit) clips it.
+    let height = frames.len() as f64 * (ROW_HEIGHT + ROW_GAP) + ROW_GAP + 3.5 * LABEL_MARGIN;
     View::new(
         ViewKind::Spatial2D,
         format!(
@@ -426,16 +429,17 @@ pub fn record_campaign(
         offset_views.push(scatter.into());
         offset_views.push(curves.into());
     }
-    rec.log_text_document("report", &report_text(report));
+    rec.log_markdown_document("report", &report_markdown(report));
     let report_view: Layout = View::new(ViewKind::TextDocument, "report", "/report").into();
     let initial: Layout = View::new(ViewKind::Spatial3D, "initial positions", "/initial").into();
     let root = match (factor_views.is_empty(), offsets) {
-        // A mismatch (or effects) campaign from one hover: the factor scatters and the report.
+        // A mismatch (or effects) campaign from one hover: the factor scatters and the report
+        // (wide enough for its tables beside the long configuration names).
         (false, false) => {
             let columns = if factor_views.len() > 4 { 3 } else { 2 };
             Layout::Horizontal(
                 vec![Layout::Grid(columns, factor_views), report_view],
-                vec![0.78, 0.22],
+                vec![0.7, 0.3],
             )
         }
         // Offsets and factors both vary: the factor scatters above the offset views.

@@ -357,11 +357,62 @@ pub fn curves_csv(report: &CampaignReport) -> String {
     s
 }
 
-/// The text table of the report.
-pub fn report_text(report: &CampaignReport) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
+/// One table of the report: its column headers, which columns are numbers (right-aligned)
+/// and its rows.
+struct Table {
+    header: &'static [&'static str],
+    numeric: &'static [bool],
+    rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    /// Plain text, every column as wide as its widest cell, indented by two spaces.
+    fn text(&self, s: &mut String) {
+        let widths: Vec<usize> = (0..self.header.len())
+            .map(|c| {
+                self.rows
+                    .iter()
+                    .map(|r| r[c].chars().count())
+                    .chain([self.header[c].chars().count()])
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let line = |s: &mut String, cells: &[&str]| {
+            let mut out = String::new();
+            for (c, cell) in cells.iter().enumerate() {
+                let w = widths[c];
+                let _ = if self.numeric[c] {
+                    write!(out, "  {cell:>w$}")
+                } else {
+                    write!(out, "  {cell:<w$}")
+                };
+            }
+            let _ = writeln!(s, "{}", out.trim_end());
+        };
+        line(s, self.header);
+        for row in &self.rows {
+            line(s, &row.iter().map(String::as_str).collect::<Vec<_>>());
+        }
+    }
+
+    /// A Markdown table (numbers right-aligned).
+    fn markdown(&self, s: &mut String) {
+        let _ = writeln!(s, "| {} |", self.header.join(" | "));
+        let rule: Vec<&str> = self
+            .numeric
+            .iter()
+            .map(|n| if *n { "---:" } else { ":---" })
+            .collect();
+        let _ = writeln!(s, "|{}|", rule.join("|"));
+        for row in &self.rows {
+            let _ = writeln!(s, "| {} |", row.join(" | "));
+        }
+    }
+}
+
+fn report_title(report: &CampaignReport) -> String {
+    format!(
         "campaign {}: {} trials ({} samples per study, {:?} sampling, seed {}), fingerprint {}",
         report.experiment,
         report.trials,
@@ -369,68 +420,210 @@ pub fn report_text(report: &CampaignReport) -> String {
         report.sampling,
         report.seed,
         report.fingerprint
-    );
-    let _ = writeln!(
-        s,
-        "  {:<18} {:>7} {:>9} {:>8} {:>9} {:>7}",
-        "configuration", "trials", "converged", "diverged", "saturated", "failed"
-    );
-    for o in &report.outcomes {
-        let _ = writeln!(
-            s,
-            "  {:<18} {:>7} {:>9} {:>8} {:>9} {:>7}",
-            o.configuration, o.trials, o.converged, o.diverged, o.saturated, o.failed
-        );
-    }
-    let _ = writeln!(
-        s,
-        "  region of attraction: largest offset with ≥ 95 % convergence in every bin up to it \
-         (pooled rate and 95 % Wilson interval)"
-    );
-    let _ = writeln!(
-        s,
-        "  {:<18} {:<10} {:>14} {:>8} {:>17}   per-bin rate",
-        "configuration", "study", "largest", "of range", "pooled"
-    );
-    for c in &report.curves {
-        let largest = match (c.largest_offset_95, c.largest_offset_95_deg) {
-            (_, Some(d)) if c.unit == "rad/s" => format!("{d:.1} deg/s"),
-            (_, Some(d)) => format!("{d:.1} deg"),
-            (Some(v), None) => format!("{v:.3} {}", c.unit),
-            (None, _) if c.range == 0.0 => "-".into(),
-            (None, _) => "none".into(),
-        };
-        let pooled = if c.pooled_trials > 0 {
-            format!(
-                "{}/{} [{:.2},{:.2}]",
-                c.pooled_converged, c.pooled_trials, c.pooled_ci_low, c.pooled_ci_high
-            )
-        } else {
-            "-".into()
-        };
-        let rates: Vec<String> = c
-            .bins
+    )
+}
+
+const ROA_TITLE: &str = "region of attraction: largest offset with ≥ 95 % convergence in every \
+                         bin up to it (pooled rate and 95 % Wilson interval)";
+
+fn outcome_table(report: &CampaignReport) -> Table {
+    Table {
+        header: &[
+            "configuration",
+            "trials",
+            "converged",
+            "diverged",
+            "saturated",
+            "failed",
+        ],
+        numeric: &[false, true, true, true, true, true],
+        rows: report
+            .outcomes
             .iter()
-            .map(|b| {
-                if b.trials == 0 {
-                    "-".into()
-                } else {
-                    format!("{:.2}", b.rate)
-                }
+            .map(|o| {
+                let mut row = vec![o.configuration.clone()];
+                row.extend(
+                    [o.trials, o.converged, o.diverged, o.saturated, o.failed]
+                        .iter()
+                        .map(usize::to_string),
+                );
+                row
             })
-            .collect();
-        let _ = writeln!(
-            s,
-            "  {:<18} {:<10} {:>14} {:>8} {:>17}   {}",
-            c.configuration,
-            c.study,
-            largest,
-            c.largest_offset_95
-                .map(|v| format!("{:.0} %", 100.0 * v / c.range))
-                .unwrap_or_else(|| "-".into()),
-            pooled,
-            rates.join(" ")
+            .collect(),
+    }
+}
+
+fn curve_table(report: &CampaignReport) -> Table {
+    let rows = report
+        .curves
+        .iter()
+        .map(|c| {
+            let largest = match (c.largest_offset_95, c.largest_offset_95_deg) {
+                (_, Some(d)) if c.unit == "rad/s" => format!("{d:.1} deg/s"),
+                (_, Some(d)) => format!("{d:.1} deg"),
+                (Some(v), None) => format!("{v:.3} {}", c.unit),
+                (None, _) if c.range == 0.0 => "-".into(),
+                (None, _) => "none".into(),
+            };
+            let pooled = if c.pooled_trials > 0 {
+                format!(
+                    "{}/{} [{:.2},{:.2}]",
+                    c.pooled_converged, c.pooled_trials, c.pooled_ci_low, c.pooled_ci_high
+                )
+            } else {
+                "-".into()
+            };
+            let rates: Vec<String> = c
+                .bins
+                .iter()
+                .map(|b| {
+                    if b.trials == 0 {
+                        "-".into()
+                    } else {
+                        format!("{:.2}", b.rate)
+                    }
+                })
+                .collect();
+            vec![
+                c.configuration.clone(),
+                c.study.clone(),
+                largest,
+                c.largest_offset_95
+                    .map(|v| format!("{:.0} %", 100.0 * v / c.range))
+                    .unwrap_or_else(|| "-".into()),
+                pooled,
+                rates.join(" "),
+            ]
+        })
+        .collect();
+    Table {
+        header: &[
+            "configuration",
+            "study",
+            "largest",
+            "of range",
+            "pooled",
+            "per-bin rate",
+        ],
+        numeric: &[false, false, true, true, true, false],
+        rows,
+    }
+}
+
+/// The text tables of the report (the terminal's).
+pub fn report_text(report: &CampaignReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "{}", report_title(report));
+    outcome_table(report).text(&mut s);
+    let _ = writeln!(s, "  {ROA_TITLE}");
+    curve_table(report).text(&mut s);
+    s
+}
+
+/// The report as Markdown (the recording's text view renders its tables at any width).
+pub fn report_markdown(report: &CampaignReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "**{}**\n", report_title(report));
+    outcome_table(report).markdown(&mut s);
+    let _ = writeln!(s, "\n**{ROA_TITLE}**\n");
+    curve_table(report).markdown(&mut s);
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::campaign::roa::Bin;
+
+    fn report() -> CampaignReport {
+        let counts = |configuration: &str, converged| OutcomeCounts {
+            configuration: configuration.into(),
+            trials: 40,
+            converged,
+            diverged: 40 - converged,
+            ..Default::default()
+        };
+        let bin = Bin {
+            lo: 0.0,
+            hi: 1.0,
+            trials: 4,
+            converged: 4,
+            rate: 1.0,
+            ci_low: 0.51,
+            ci_high: 1.0,
+        };
+        let curve = |configuration: &str| Curve {
+            configuration: configuration.into(),
+            study: "phi".into(),
+            unit: "rad".into(),
+            range: 0.2,
+            bins: vec![
+                bin.clone(),
+                Bin {
+                    trials: 0,
+                    ..bin.clone()
+                },
+            ],
+            largest_offset_95: Some(0.1),
+            largest_offset_95_deg: Some(5.7),
+            pooled_converged: 4,
+            pooled_trials: 4,
+            pooled_ci_low: 0.51,
+            pooled_ci_high: 1.0,
+        };
+        let long = "lqr_i / ukf+disturbance+offset_free";
+        CampaignReport {
+            experiment: "paper_case".into(),
+            fingerprint: "0123".into(),
+            trials: 80,
+            samples_per_study: 40,
+            sampling: super::super::sampling::Sampling::Sobol,
+            seed: 7,
+            configurations: vec!["lqr / truth".into(), long.into()],
+            studies: vec!["phi".into()],
+            outcomes: vec![counts("lqr / truth", 40), counts(long, 38)],
+            curves: vec![curve("lqr / truth"), curve(long)],
+        }
+    }
+
+    /// The terminal's tables stay aligned whatever the length of a configuration's name:
+    /// every line of a table ends at the same column (numbers right-aligned).
+    #[test]
+    fn the_text_tables_align_beside_a_long_configuration_name() {
+        let text = report_text(&report());
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), 1 + 3 + 1 + 3, "{text}");
+        let width = |l: &str| l.chars().count();
+        assert!(
+            lines[1..4].iter().all(|l| width(l) == width(lines[1])),
+            "{text}"
+        );
+        assert!(lines[3].starts_with("  lqr_i / ukf+disturbance+offset_free  "));
+        assert!(
+            lines[3].ends_with("  40         38         2          0       0"),
+            "{text}"
+        );
+        assert!(
+            lines[7].contains("5.7 deg") && lines[7].ends_with("1.00 -"),
+            "{text}"
         );
     }
-    s
+
+    /// The recording's Markdown: one table row per configuration, every row as many cells
+    /// as its header, with the same figures as the text.
+    #[test]
+    fn the_markdown_tables_have_a_row_per_configuration_and_every_cell() {
+        let md = report_markdown(&report());
+        let rows: Vec<&str> = md.lines().filter(|l| l.starts_with('|')).collect();
+        assert_eq!(rows.len(), 2 * (2 + 2), "{md}");
+        for r in &rows {
+            assert_eq!(r.matches('|').count(), 7, "{r}");
+        }
+        assert_eq!(
+            rows[3],
+            "| lqr_i / ukf+disturbance+offset_free | 40 | 38 | 2 | 0 | 0 |"
+        );
+        assert!(rows[1].starts_with("|:---|---:|"));
+        assert!(md.contains("| lqr / truth | phi | 5.7 deg | 50 % | 4/4 [0.51,1.00] | 1.00 - |"));
+    }
 }
