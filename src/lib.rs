@@ -17,6 +17,7 @@ pub mod error;
 pub mod estimate;
 pub mod experiment;
 pub mod export;
+pub mod hover;
 pub mod integrate;
 pub mod margins;
 pub mod metrics;

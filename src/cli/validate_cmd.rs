@@ -4,16 +4,12 @@
 
 use super::{load, print_json, Failure};
 use crate::agreement::{check_agreement, LadderConfig, Verdict};
-use crate::control::trim::{static_trim, InputLimits};
 use crate::experiment::{generated, load_experiment_for, Experiment, ExperimentError};
+use crate::hover::{hover_check, record_hover, HoverError};
 use crate::model::Model;
-use crate::plant::{EnginePlant, PlantConfig};
-use crate::rrd::Recording;
 use crate::run::run_experiment;
-use crate::sim::fly_constant_inputs;
 use crate::summary::VehicleSummary;
-use crate::vehicle::world_poses;
-use crate::vehicle::{Vehicle, ROTORS, STANDARD_GRAVITY};
+use crate::vehicle::{Vehicle, STANDARD_GRAVITY};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -116,17 +112,6 @@ fn flown_vehicle(exp: &Experiment) -> String {
     }
 }
 
-/// Result of the short open-loop hover at the static trim.
-#[derive(Debug, Serialize)]
-struct HoverCheck {
-    duration: f64,
-    max_position_error: f64,
-    max_angle_error: f64,
-    tolerance: f64,
-    passed: bool,
-    recording: String,
-}
-
 fn experiment_files(opts: &Options) -> Result<Vec<PathBuf>, Failure> {
     if !opts.experiments.is_empty() {
         return Ok(opts.experiments.clone());
@@ -192,7 +177,12 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
     if let Some(b) = &bar {
         b.set_message("engine hover");
     }
-    let hover = hover_check(&vehicle, &opts.out.join("hover.rrd"))?;
+    let hover = hover_check(&vehicle, &vehicle).map_err(|e| match e {
+        HoverError::Flight(_) => Failure::Validation(e.to_string()),
+        _ => Failure::BadInput(e.to_string()),
+    })?;
+    let recording = record_hover(&opts.out.join("hover.rrd"), &vehicle, &hover)
+        .map_err(|e| Failure::BadInput(e.to_string()))?;
     checks.push(CheckLine {
         name: "engine hover".into(),
         passed: hover.passed,
@@ -202,7 +192,7 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
             hover.max_position_error,
             hover.max_angle_error,
             hover.tolerance,
-            hover.recording
+            recording.display()
         ),
     });
     if let Some(b) = &bar {
@@ -422,61 +412,4 @@ fn claims_table(rows: &[crate::claims::ClaimRow]) -> String {
         let _ = writeln!(s);
     }
     s
-}
-
-fn hover_check(vehicle: &Vehicle, path: &Path) -> Result<HoverCheck, Failure> {
-    let duration = 5.0;
-    let model = Model::new(vehicle, STANDARD_GRAVITY);
-    let zeros = vec![0.0; vehicle.n_joints()];
-    let limits = InputLimits::from_vehicle(vehicle);
-    let trim = static_trim(&model, &limits, [0.0, 0.0, 1.0], 0.0, &zeros)
-        .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
-    let mut plant = EnginePlant::new(vehicle, PlantConfig::default())
-        .map_err(|e| Failure::BadInput(format!("{}: {e}", vehicle.source.display())))?;
-    plant
-        .set_state(&trim.state)
-        .map_err(|e| Failure::BadInput(e.to_string()))?;
-    // Sample at 50 Hz (engine at 1 kHz).
-    let trace = fly_constant_inputs(&mut plant, &trim.inputs, duration, 20)
-        .map_err(|e| Failure::Validation(e.to_string()))?;
-    let l = model.layout();
-    let mut max_position_error = 0.0f64;
-    let mut max_angle_error = 0.0f64;
-    for x in &trace.state {
-        for i in l.coordinates() {
-            let e = (x[i] - trim.state[i]).abs();
-            if l.position().contains(&i) {
-                max_position_error = max_position_error.max(e);
-            } else {
-                max_angle_error = max_angle_error.max(e);
-            }
-        }
-    }
-    let recording =
-        Recording::create(path, "muav-validate").map_err(|e| Failure::BadInput(e.to_string()))?;
-    recording.log_vehicle_shapes("world/engine", vehicle, None);
-    for (t, x) in trace.time.iter().zip(&trace.state) {
-        recording.set_time(*t);
-        recording.log_vehicle_poses("world/engine", vehicle, &world_poses(vehicle, x));
-        for i in l.position() {
-            recording.log_scalar(&format!("plots/position/{}", l.channel_name(i)), x[i]);
-        }
-        for (name, thrust) in limits.names.iter().zip(&trace.inputs[0]).take(ROTORS) {
-            recording.log_scalar(&format!("plots/thrust/{name}"), *thrust);
-        }
-    }
-    let written = recording
-        .finish()
-        .map_err(|e| Failure::BadInput(e.to_string()))?;
-    // The engine holds an exact equilibrium to rounding (~1e-10 over 10 s in the fidelity
-    // tests); 1e-6 m / rad flags any real imbalance between the trim and the engine.
-    let tolerance = 1e-6;
-    Ok(HoverCheck {
-        duration,
-        max_position_error,
-        max_angle_error,
-        tolerance,
-        passed: max_position_error < tolerance && max_angle_error < tolerance,
-        recording: written.display().to_string(),
-    })
 }
