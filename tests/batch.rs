@@ -6,7 +6,7 @@
 mod common;
 
 use muav_validate::estimate::{AugmentationConfig, EstimateError, ProcessModel};
-use muav_validate::model::Model;
+use muav_validate::model::{Model, PlantedDefects};
 use muav_validate::sensor::imu::{Imu, ImuSpec};
 use muav_validate::sensor::{MeasurementContext, Sensor};
 use nalgebra::DMatrix;
@@ -100,11 +100,23 @@ fn a_failing_sigma_point_fails_the_batch_as_it_fails_alone() {
     }
 }
 
+/// The IMU's readings of a batch are each state's reading alone, to the bit; also with the
+/// model's planted printed-rotation defect, where a batch's readings cannot take R_b from the
+/// model's kinematics (its R_b is not the reading's).
 #[test]
 fn the_imus_batched_measurement_model_is_bit_identical_to_one_by_one() {
-    let m = model();
+    let printed = PlantedDefects {
+        printed_rotation: true,
+        ..Default::default()
+    };
+    for m in [model(), model().with_defects(printed)] {
+        imu_batch_matches_alone(&m);
+    }
+}
+
+fn imu_batch_matches_alone(m: &Model) {
     let (nx, nq) = (m.layout().nx(), m.layout().nq());
-    let mut imu = Imu::new(ImuSpec::default_at(200.0, 1), &m);
+    let mut imu = Imu::new(ImuSpec::default_at(200.0, 1), m);
     let mut x = states(nx, 7);
     x[(m.layout().pitch(), 2)] = f64::NAN;
     let disturbance: Vec<Vec<f64>> = (0..7)
@@ -129,7 +141,12 @@ fn the_imus_batched_measurement_model_is_bit_identical_to_one_by_one() {
         imu.predict(xs[i], &contexts[i], &mut alone);
         // NaN != NaN: compare the bits.
         let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&batched[i]), bits(&alone), "state {i}");
+        assert_eq!(
+            bits(&batched[i]),
+            bits(&alone),
+            "state {i}, {:?}",
+            m.defects()
+        );
     }
     assert!(batched[2][3..].iter().all(|v| v.is_nan()), "the NaN state");
     assert!(batched[1].iter().chain(&batched[3]).all(|v| v.is_finite()));

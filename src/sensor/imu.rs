@@ -20,7 +20,7 @@ use crate::batch::{Batch, LANES};
 use crate::model::{Model, ModelData};
 use crate::rotation::{euler_rate_matrix, rotation_zyx};
 use crate::state::StateLayout;
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 /// An IMU's physical parameters (SI).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -89,8 +89,20 @@ pub struct Imu {
     /// disturbance and ξ̈ (see [`Sensor::predict_many`]).
     lanes: (ModelData<Batch<LANES>>, [Vec<Batch<LANES>>; 4]),
     /// [`Sensor::predict_many`]'s scratch: the states evaluated, and each state's base
-    /// acceleration (None where its batch failed).
-    scratch: (Vec<usize>, Vec<Option<[f64; 3]>>),
+    /// motion (None where its batch failed).
+    scratch: (Vec<usize>, Vec<Option<BaseMotion>>),
+    /// Whether the model's kinematics give R_b as [`rotation_zyx`] does (not with the planted
+    /// printed-rotation defect), so that a batch's readings take R_b and ω from them.
+    reuse_kinematics: bool,
+}
+
+/// What a reading needs at a state: the base origin's acceleration (world), R_b and the
+/// world-frame angular velocity ω = T(Φ) Φ̇.
+#[derive(Clone, Copy, Debug)]
+struct BaseMotion {
+    acceleration: [f64; 3],
+    rotation: Matrix3<f64>,
+    omega: Vector3<f64>,
 }
 
 impl Imu {
@@ -129,6 +141,7 @@ impl Imu {
                 .map(|n| vec![Batch::splat(0.0); n]),
             ),
             scratch: (Vec::new(), Vec::new()),
+            reuse_kinematics: !model.defects().printed_rotation,
         }
     }
 
@@ -181,20 +194,24 @@ fn pack(out: &mut [Batch<LANES>], sources: [&[f64]; LANES]) {
     }
 }
 
-/// Body rates R_bᵀ T(Φ) Φ̇ and specific force R_bᵀ (a + g e_z) into `y` (6 values).
-fn kinematic_reading(
-    x: &[f64],
-    l: &StateLayout,
-    acceleration: [f64; 3],
-    gravity: f64,
-    y: &mut [f64],
-) {
+/// The base motion at state `x` with the base origin's `acceleration`: R_b and ω = T(Φ) Φ̇
+/// from its Euler angles and their rates.
+fn base_motion(x: &[f64], l: &StateLayout, acceleration: [f64; 3]) -> BaseMotion {
     let (phi, theta, psi) = (x[l.roll()], x[l.pitch()], x[l.yaw()]);
-    let r = rotation_zyx(phi, theta, psi);
     let rates = Vector3::from_column_slice(&x[l.attitude_rate()]);
-    let omega_b = r.transpose() * (euler_rate_matrix(theta, psi) * rates);
-    let a = Vector3::new(acceleration[0], acceleration[1], acceleration[2] + gravity);
-    let f_b = r.transpose() * a;
+    BaseMotion {
+        acceleration,
+        rotation: rotation_zyx(phi, theta, psi),
+        omega: euler_rate_matrix(theta, psi) * rates,
+    }
+}
+
+/// Body rates R_bᵀ ω and specific force R_bᵀ (a + g e_z) into `y` (6 values).
+fn reading(motion: &BaseMotion, gravity: f64, y: &mut [f64]) {
+    let rt = motion.rotation.transpose();
+    let omega_b = rt * motion.omega;
+    let a = motion.acceleration;
+    let f_b = rt * Vector3::new(a[0], a[1], a[2] + gravity);
     y[..3].copy_from_slice(omega_b.as_slice());
     y[3..6].copy_from_slice(f_b.as_slice());
 }
@@ -216,7 +233,7 @@ impl Sensor for Imu {
         let layout = StateLayout::from_nq(truth.state.len() / 2);
         let known = truth.base_acceleration.is_some();
         let a = truth.base_acceleration.unwrap_or([0.0; 3]);
-        kinematic_reading(truth.state, &layout, a, truth.gravity, y);
+        reading(&base_motion(truth.state, &layout, a), truth.gravity, y);
         for (v, b) in y.iter_mut().zip(&self.bias) {
             *v += b;
         }
@@ -249,7 +266,7 @@ impl Sensor for Imu {
         } else {
             [f64::NAN; 3]
         };
-        kinematic_reading(x, &layout, a, self.model.gravity(), y);
+        reading(&base_motion(x, &layout, a), self.model.gravity(), y);
         for (v, b) in y.iter_mut().zip(context.bias) {
             *v += b;
         }
@@ -290,16 +307,26 @@ impl Sensor for Imu {
             // the failing states).
             if accelerations_lanes(&self.model, x, u, dist, data, acc).is_ok() {
                 for (l, &i) in chunk.iter().enumerate() {
-                    acc_of[i] = Some(std::array::from_fn(|k| {
-                        acc[layout.position().start + k].0[l]
-                    }));
+                    let acceleration =
+                        std::array::from_fn(|k| acc[layout.position().start + k].0[l]);
+                    // R_b and ω of the kinematics just evaluated: the same sin/cos and
+                    // products of the same numbers as `base_motion`'s (lane by lane IEEE).
+                    acc_of[i] = Some(if self.reuse_kinematics {
+                        BaseMotion {
+                            acceleration,
+                            rotation: data.rot[0].map(|v| v.0[l]),
+                            omega: data.omega[0].map(|v| v.0[l]),
+                        }
+                    } else {
+                        base_motion(xs[i], &layout, acceleration)
+                    });
                 }
             }
         }
         for i in 0..xs.len() {
             match acc_of[if like_first(i) { 0 } else { i }] {
-                Some(a) => {
-                    kinematic_reading(xs[i], &layout, a, self.model.gravity(), ys[i]);
+                Some(motion) => {
+                    reading(&motion, self.model.gravity(), ys[i]);
                     for (v, b) in ys[i].iter_mut().zip(contexts[i].bias) {
                         *v += b;
                     }
