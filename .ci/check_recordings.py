@@ -55,6 +55,11 @@ VIEWS = {
         ("events", "/events"),
     ],
     "windy_hover.rrd": [("wind [m/s]", "/plots/wind"), ("rotor thrust [N]", "/plots/thrust")],
+    "hover.rrd": [
+        ("world", "/world"),
+        ("position [m]", "/plots/position"),
+        ("rotor thrust [N]", "/plots/thrust"),
+    ],
     "ci_campaign.campaign.rrd": [
         ("report", "/report"),
         ("initial positions", "/initial"),
@@ -93,7 +98,7 @@ def main(directory: str) -> int:
                 failures.append(f"{name}: entity {p} missing")
             elif p not in with_data:
                 failures.append(f"{name}: entity {p} has no component data")
-        if name != "hover.rrd" and not rx.RrdReader(path).blueprints():
+        if not rx.RrdReader(path).blueprints():
             failures.append(f"{name}: no default blueprint")
         if name in VIEWS:
             views = blueprint_views(rx.RrdReader(path))

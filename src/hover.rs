@@ -6,7 +6,7 @@
 use crate::control::trim::{static_trim, InputLimits, TrimError};
 use crate::model::Model;
 use crate::plant::{EnginePlant, PlantConfig, PlantError};
-use crate::rrd::{RecordError, Recording};
+use crate::rrd::{Blueprint, Layout, RecordError, Recording, View, ViewKind};
 use crate::sim::{fly_constant_inputs, OpenLoopTrace};
 use crate::vehicle::{world_poses, Vehicle, ROTORS, STANDARD_GRAVITY};
 use std::path::{Path, PathBuf};
@@ -97,7 +97,7 @@ pub fn hover_check(
 }
 
 /// Writes the hover's recording (the vehicle's poses, its position and rotor thrusts over
-/// time) to `path`, complete or not at all.
+/// time, with a default layout of the three) to `path`, complete or not at all.
 pub fn record_hover(
     path: &Path,
     vehicle: &Vehicle,
@@ -117,6 +117,29 @@ pub fn record_hover(
         for (name, thrust) in limits.names.iter().zip(u).take(ROTORS) {
             recording.log_scalar(&format!("plots/thrust/{name}"), *thrust);
         }
+    }
+    // The default layout: the vehicle beside its position and the rotors' thrusts.
+    let plots = Layout::Vertical(
+        vec![
+            View::new(ViewKind::TimeSeries, "position [m]", "/plots/position").into(),
+            View::new(ViewKind::TimeSeries, "rotor thrust [N]", "/plots/thrust").into(),
+        ],
+        vec![0.5, 0.5],
+    );
+    let blueprint = Blueprint {
+        root: Layout::Horizontal(
+            vec![
+                View::new(ViewKind::Spatial3D, "world", "/world").into(),
+                plots,
+            ],
+            vec![0.45, 0.55],
+        ),
+        timeline: Some("sim_time".into()),
+        collapse_side_panels: true,
+    };
+    if let Err(e) = recording.send_blueprint(&blueprint) {
+        recording.abandon();
+        return Err(e);
     }
     recording.finish()
 }
