@@ -377,6 +377,9 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
 }
 
 /// The claims table: one column per configuration, "yes"/"NO" after each measured value.
+/// The claims as a text table: one column per configuration, each row's cell under its own
+/// configuration's column ("-" where a claim has no cell for it, as the integral-action claim,
+/// measured with true-state feedback only).
 fn claims_table(rows: &[crate::claims::ClaimRow]) -> String {
     use std::fmt::Write;
     let mut s = String::new();
@@ -385,31 +388,85 @@ fn claims_table(rows: &[crate::claims::ClaimRow]) -> String {
         s,
         "findings, not checks: they do not change the exit code):"
     );
-    let columns: Vec<String> = rows
-        .iter()
-        .flat_map(|r| r.cells.iter().map(|c| c.configuration.clone()))
-        .fold(Vec::new(), |mut v, c| {
-            if !v.contains(&c) {
-                v.push(c);
-            }
-            v
-        });
-    let _ = write!(s, "  {:<36} {:<30}", "claim", "paper");
-    for c in &columns {
-        let _ = write!(s, " {c:<36}");
-    }
-    let _ = writeln!(s);
-    for r in rows {
-        let _ = write!(s, "  {:<36} {:<30}", r.claim, r.paper);
-        for cell in &r.cells {
-            let text = format!(
-                "{} {}",
-                cell.measured,
-                if cell.holds { "yes" } else { "NO" }
-            );
-            let _ = write!(s, " {text:<36}");
+    let mut columns: Vec<&str> = Vec::new();
+    for c in rows.iter().flat_map(|r| &r.cells) {
+        if !columns.contains(&c.configuration.as_str()) {
+            columns.push(&c.configuration);
         }
-        let _ = writeln!(s);
+    }
+    let mut line = format!("  {:<36} {:<30}", "claim", "paper");
+    for c in &columns {
+        let _ = write!(line, " {c:<36}");
+    }
+    let _ = writeln!(s, "{}", line.trim_end());
+    for r in rows {
+        let mut line = format!("  {:<36} {:<30}", r.claim, r.paper);
+        for c in &columns {
+            let text = r
+                .cells
+                .iter()
+                .find(|cell| cell.configuration == *c)
+                .map_or_else(
+                    || "-".to_string(),
+                    |cell| {
+                        format!(
+                            "{} {}",
+                            cell.measured,
+                            if cell.holds { "yes" } else { "NO" }
+                        )
+                    },
+                );
+            let _ = write!(line, " {text:<36}");
+        }
+        let _ = writeln!(s, "{}", line.trim_end());
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::claims_table;
+    use crate::claims::{Cell, ClaimRow};
+
+    fn cell(configuration: &str, measured: &str, holds: bool) -> Cell {
+        Cell {
+            configuration: configuration.into(),
+            measured: measured.into(),
+            holds,
+        }
+    }
+
+    /// A row with cells for some configurations only puts each cell under its own column
+    /// (the integral-action claim is measured with true-state feedback alone).
+    #[test]
+    fn a_claims_cell_sits_under_its_own_configuration() {
+        let rows = [
+            ClaimRow {
+                claim: "attitude control".into(),
+                paper: "better than 2°".into(),
+                cells: vec![
+                    cell("paper's UKF", "max ≤ 2.8°", false),
+                    cell("truth", "max ≤ 0.8°", true),
+                ],
+            },
+            ClaimRow {
+                claim: "integral action".into(),
+                paper: "removes the error".into(),
+                cells: vec![cell("truth", "final 3.5e-6 m", true)],
+            },
+        ];
+        let text = claims_table(&rows);
+        let lines: Vec<&str> = text.lines().skip(3).collect();
+        // In characters: "°" and "≤" are two and three bytes.
+        let column = |line: &str, what: &str| line[..line.find(what).expect(what)].chars().count();
+        let truth = column(lines[0], "truth");
+        assert_eq!(column(lines[1], "max ≤ 0.8° yes"), truth, "{text}");
+        assert_eq!(column(lines[2], "final 3.5e-6 m yes"), truth, "{text}");
+        assert_eq!(
+            column(lines[2], "-"),
+            column(lines[0], "paper's UKF"),
+            "{text}"
+        );
+        assert!(lines.iter().all(|l| !l.ends_with(' ')));
+    }
 }
