@@ -376,10 +376,9 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
     }
 }
 
-/// The claims table: one column per configuration, "yes"/"NO" after each measured value.
 /// The claims as a text table: one column per configuration, each row's cell under its own
-/// configuration's column ("-" where a claim has no cell for it, as the integral-action claim,
-/// measured with true-state feedback only).
+/// configuration's column with "yes"/"NO" after the measured value ("-" where a claim has no
+/// cell for it, as the integral-action claim, measured with true-state feedback only).
 fn claims_table(rows: &[crate::claims::ClaimRow]) -> String {
     use std::fmt::Write;
     let mut s = String::new();

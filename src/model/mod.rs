@@ -935,9 +935,9 @@ pub fn cholesky_solve_in_place<T: Real>(a: &mut DMatrix<T>, b: &mut [T]) -> Resu
 
 /// Factors symmetric positive definite A = L Lᵀ in place. It reads buffer entries i n + k for
 /// k ≤ i (column i's upper part: for a symmetric A, row i's lower part A(i, k)) and writes
-/// L(i, k) there; the rest of the buffer is neither read nor written. Every entry gets nalgebra's `Cholesky::new` operations in its
-/// order (A(i, j) − Σₖ L(i, k) L(j, k) over k ascending, then ÷ L(j, j) or √), so L is its
-/// factor to the bit. Returns the first non-positive (or NaN) pivot, as nalgebra's None.
+/// L(i, k) there; the rest of the buffer is neither read nor written. Every entry gets
+/// nalgebra's `Cholesky::new` operations in its order (A(i, j) − Σₖ L(i, k) L(j, k) over k
+/// ascending, then ÷ L(j, j) or √), so L is its factor to the bit. Returns the first non-positive (or NaN) pivot, as nalgebra's None.
 #[inline(always)]
 pub fn cholesky_factor_in_place<T: Real>(a: &mut DMatrix<T>) -> Result<(), usize> {
     let n = a.nrows();
