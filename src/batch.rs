@@ -4,7 +4,7 @@
 //! dependency chains instead of one long one.
 //!
 //! Every operation is the f64 operation lane by lane (IEEE arithmetic, `f64::sqrt`, and the
-//! same `sin_cos` as the scalar path), so each lane's result is bit-identical to evaluating
+//! scalar path's sin and cos, [`crate::trig`], on all lanes at once), so each lane's result is bit-identical to evaluating
 //! that lane alone; `tests` below and the filters' tests check it.
 
 use crate::scalar::Real;
@@ -98,19 +98,16 @@ impl<const L: usize> Real for Batch<L> {
     }
     #[inline(always)]
     fn sine(self) -> Self {
-        self.map(f64::sin)
+        self.sine_cosine().0
     }
     #[inline(always)]
     fn cosine(self) -> Self {
-        self.map(f64::cos)
+        self.sine_cosine().1
     }
     #[inline(always)]
     fn sine_cosine(self) -> (Self, Self) {
-        let both: [(f64, f64); L] = self.0.map(f64::sin_cos);
-        (
-            Self(std::array::from_fn(|i| both[i].0)),
-            Self(std::array::from_fn(|i| both[i].1)),
-        )
+        let (s, c) = crate::trig::sin_cos_lanes(self.0);
+        (Self(s), Self(c))
     }
     #[inline(always)]
     fn square_root(self) -> Self {
@@ -129,8 +126,8 @@ impl<const L: usize> Real for Batch<L> {
 mod tests {
     use super::*;
 
-    /// Lane by lane, every operation is the f64 one to the bit (the scalar path's sin_cos is
-    /// nalgebra's, which is `f64::sin_cos`).
+    /// Lane by lane, every operation is the f64 one to the bit (sin and cos: the f64
+    /// scalar's, [`crate::trig::sin_cos`]).
     #[test]
     fn each_lane_is_the_f64_operation_to_the_bit() {
         let a = Batch([0.3, -1.7, 2.5e-8, 1e300]);
@@ -142,8 +139,9 @@ mod tests {
             assert_eq!((a / b).0[i], x / y);
             assert_eq!((-a).0[i], -x);
             let (s, c) = a.sine_cosine();
-            let (ss, cc) = nalgebra::ComplexField::sin_cos(*x);
+            let (ss, cc) = crate::scalar::sin_cos(*x);
             assert_eq!((s.0[i], c.0[i]), (ss, cc));
+            assert_eq!((a.sine().0[i], a.cosine().0[i]), (ss, cc));
             assert_eq!(b.map(f64::abs).square_root().0[i], y.abs().sqrt());
         }
         assert!(b.map(f64::abs).is_positive_number());

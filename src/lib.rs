@@ -35,4 +35,5 @@ pub mod sim;
 pub mod state;
 pub mod summary;
 pub mod tangent;
+pub mod trig;
 pub mod vehicle;

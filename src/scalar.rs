@@ -10,7 +10,7 @@ impl<T> Scalar for T where T: RealField + DualNum<Primitive = f64> + Copy {}
 
 /// What the analytic model's evaluation needs of its scalar: field arithmetic, sin/cos and a
 /// square root, constants from `f64`, and a positivity test for its factorizations. Every
-/// [`Scalar`] is one (the same operations: results are unchanged); so is a
+/// [`Scalar`] is one (the same operations, but `f64`'s sin and cos, see below); so is a
 /// [`crate::batch::Batch`] of f64 lanes, which evaluates several states in one pass.
 pub trait Real:
     nalgebra::Scalar
@@ -36,6 +36,9 @@ pub trait Real:
     fn is_positive_number(self) -> bool;
 }
 
+/// `f64` takes its sin and cos from [`crate::trig`], the kernel a [`crate::batch::Batch`]'s
+/// lanes share (so a lane is the f64 evaluation to the bit); the dual numbers keep
+/// num-dual's rules (libm's values, within 2 ULP of the kernel's).
 impl<T: Scalar> Real for T {
     #[inline(always)]
     fn constant(x: f64) -> Self {
@@ -43,15 +46,27 @@ impl<T: Scalar> Real for T {
     }
     #[inline(always)]
     fn sine(self) -> Self {
-        ComplexField::sin(self)
+        match as_f64(&self) {
+            Some(x) => T::from(crate::trig::sin_cos(x).0),
+            None => ComplexField::sin(self),
+        }
     }
     #[inline(always)]
     fn cosine(self) -> Self {
-        ComplexField::cos(self)
+        match as_f64(&self) {
+            Some(x) => T::from(crate::trig::sin_cos(x).1),
+            None => ComplexField::cos(self),
+        }
     }
     #[inline(always)]
     fn sine_cosine(self) -> (Self, Self) {
-        ComplexField::sin_cos(self)
+        match as_f64(&self) {
+            Some(x) => {
+                let (s, c) = crate::trig::sin_cos(x);
+                (T::from(s), T::from(c))
+            }
+            None => ComplexField::sin_cos(self),
+        }
     }
     #[inline(always)]
     fn square_root(self) -> Self {
@@ -65,6 +80,13 @@ impl<T: Scalar> Real for T {
     fn is_positive_number(self) -> bool {
         !(self.re().is_nan() || self.re() <= 0.0)
     }
+}
+
+/// `x` itself when the scalar is `f64` (resolved at compile time: every other instance is
+/// `None` with no test left in it).
+#[inline(always)]
+fn as_f64<T: Scalar>(x: &T) -> Option<f64> {
+    (x as &dyn std::any::Any).downcast_ref::<f64>().copied()
 }
 
 /// `f64` constant as a scalar.

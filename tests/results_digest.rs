@@ -104,7 +104,7 @@ fn outcome_values(out: &RunOutcome) -> serde_json::Value {
 }
 
 /// Where `now` differs from `stored` beyond round-off: numbers by more than 1e-12 of their
-/// magnitude plus 1e-14, anything else at all. The magnitude of a number inside an array is the
+/// magnitude plus 1e-14 (a clearance: 5e-8, its query's precision), anything else at all. The magnitude of a number inside an array is the
 /// array's largest (a state's component that happens to be near zero moves by the rounding
 /// of the state, which is relative to the state's size, not to the component's).
 fn beyond_round_off(
@@ -123,11 +123,20 @@ fn beyond_round_off(
     // difference. A final error of 1e-3 rad moves by 2e-15 when the angles it is the
     // difference of move by 9 ulps, which is round-off, not a result; 1e-14 is the floor.
     const ABSOLUTE: f64 = 1e-14;
+    // A clearance is parry's GJK distance, which stops iterating once its bounds agree to
+    // √(10 ε) = 4.7e-8 of the distance (`gjk::closest_points`): poses that move by round-off
+    // can move it by anything below that, so it is compared to its own precision.
+    const GJK_RELATIVE: f64 = 5e-8;
     match (stored, now) {
         (Value::Number(a), Value::Number(b)) => {
             let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
             let size = scale.max(a.abs()).max(b.abs());
-            if (a - b).abs() > RELATIVE * size + ABSOLUTE {
+            let relative = if path.ends_with("clearance") {
+                GJK_RELATIVE
+            } else {
+                RELATIVE
+            };
+            if (a - b).abs() > relative * size + ABSOLUTE {
                 out.push(format!("{path}: {a:e} -> {b:e}"));
             }
         }
@@ -207,9 +216,9 @@ fn shipped_experiments_and_the_ci_campaign_give_the_stored_results() {
 }
 
 /// The round-off comparison can fail: a number moved by 1e-11 of its magnitude, a small
-/// one by 1e-13, a changed flag and a missing key are reported; 1e-13 of a number's size, a
-/// near-zero state component moved by 1e-13 of its state's size and a small error moved by
-/// 5e-15 are not.
+/// one by 1e-13, a changed flag, a missing key and a clearance moved by 1e-7 are reported;
+/// 1e-13 of a number's size, a near-zero state component moved by 1e-13 of its state's
+/// size, a small error moved by 5e-15 and a clearance moved by 1e-9 are not.
 #[test]
 fn the_round_off_comparison_flags_what_moved_more() {
     use serde_json::json;
@@ -243,4 +252,18 @@ fn the_round_off_comparison_flags_what_moved_more() {
     };
     assert_eq!(moved(json!({"e": 1e-3 + 5e-15})), 0);
     assert_eq!(moved(json!({"e": 1e-3 + 1e-13})), 1);
+    // A clearance within its GJK precision passes, beyond it not; the same move elsewhere
+    // is reported.
+    let clearance = json!({"min_arm_clearance": 0.02, "max_error": 0.02});
+    let moved = |now: serde_json::Value| {
+        let mut out = Vec::new();
+        beyond_round_off("", &clearance, &now, 0.0, &mut out);
+        out
+    };
+    let near = moved(json!({"min_arm_clearance": 0.02 * (1.0 + 1e-9), "max_error": 0.02}));
+    assert!(near.is_empty(), "{near:?}");
+    let far = moved(json!({"min_arm_clearance": 0.02 * (1.0 + 1e-7), "max_error": 0.02}));
+    assert_eq!(far.len(), 1);
+    let elsewhere = moved(json!({"min_arm_clearance": 0.02, "max_error": 0.02 * (1.0 + 1e-9)}));
+    assert_eq!(elsewhere.len(), 1);
 }
