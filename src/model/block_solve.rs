@@ -23,19 +23,23 @@ pub(super) fn solve_fixed<T: Real, const NR: usize>(
 ) -> Result<(), usize> {
     const R0: usize = 3;
     debug_assert_eq!(bm.nrows(), R0 + NR);
+    // B's entry (r, c) at r + n c of its column-major buffer, cut once to its n² entries.
+    let n = R0 + NR;
+    let buffer = &bm.as_slice()[..n * n];
+    let entry = |r: usize, c: usize| buffer[r + n * c];
     let zero = T::zero();
     // A (3 × NR) and the upper triangle of D, copied out once.
     let mut a = [[zero; NR]; R0];
     for (k, row) in a.iter_mut().enumerate() {
         for (i, v) in row.iter_mut().enumerate() {
-            *v = bm[(k, R0 + i)];
+            *v = entry(k, R0 + i);
         }
     }
     // L(i, k) at l[i][k]; first the Schur complement's lower triangle.
     let mut l = [[zero; NR]; NR];
     for i in 0..NR {
         for j in i..NR {
-            let mut s = bm[(R0 + i, R0 + j)];
+            let mut s = entry(R0 + i, R0 + j);
             for row in &a {
                 s -= row[i] * row[j] * inv_m;
             }

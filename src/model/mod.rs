@@ -89,6 +89,11 @@ pub struct PlantedDefects {
     pub printed_potential_sign: bool,
 }
 
+/// The body count the model's evaluation is compiled for with its sizes known (the base and
+/// two arm links, the paper's vehicle); any other count runs the same code with them read
+/// at run time.
+const SIZED_BODIES: usize = 3;
+
 /// The immutable analytic model.
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -257,10 +262,59 @@ impl Model {
     /// CoM: d = R_k c_k, a_c = a_o + α × d + ω × (ω × d), J_v,c = J_v,o + J_ω × d.
     #[inline(always)]
     pub fn kinematics<T: Real>(&self, xi: &[T], xi_dot: &[T], d: &mut ModelData<T>) {
-        let l = self.layout;
+        match self.bodies.len() {
+            SIZED_BODIES => self.kinematics_sized::<T, SIZED_BODIES>(xi, xi_dot, d),
+            _ => self.kinematics_sized::<T, 0>(xi, xi_dot, d),
+        }
+    }
+
+    /// [`Self::kinematics`] for `NB` bodies known at compile time (0: any number): the same
+    /// operations in the same order, over slices cut once to their lengths, so that with `NB`
+    /// known the loops unroll and their indices are checked at compile time.
+    #[inline(always)]
+    fn kinematics_sized<T: Real, const NB: usize>(
+        &self,
+        xi: &[T],
+        xi_dot: &[T],
+        d: &mut ModelData<T>,
+    ) {
+        let (nb, l) = self.sized::<NB>();
         let nq = l.nq();
         let (roll, pitch, yaw) = (l.roll(), l.pitch(), l.yaw());
         let (position, rotational) = (l.position(), l.rotational());
+        let (xi, xi_dot) = (&xi[..nq], &xi_dot[..nq]);
+        let (bodies, joints) = (&self.bodies[..nb], &self.joints[..nb - 1]);
+        let ModelData {
+            rot: out_rot,
+            origin: out_origin,
+            com: out_com,
+            inertia: out_inertia,
+            omega: out_omega,
+            v_com: out_v_com,
+            alpha_bias: out_alpha,
+            a_com_bias: out_a_com,
+            jv,
+            jw,
+            jv_origin,
+            jv_origin_next,
+            ..
+        } = d;
+        let (out_rot, out_origin, out_com, out_inertia) = (
+            &mut out_rot[..nb],
+            &mut out_origin[..nb],
+            &mut out_com[..nb],
+            &mut out_inertia[..nb],
+        );
+        let (out_omega, out_v_com, out_alpha, out_a_com) = (
+            &mut out_omega[..nb],
+            &mut out_v_com[..nb],
+            &mut out_alpha[..nb],
+            &mut out_a_com[..nb],
+        );
+        let (jv, jw) = (&mut jv[..nb * nq], &mut jw[..nb * nq]);
+        // The recursion's two origin-Jacobian buffers, swapped per joint (their position rows
+        // hold the constant e_i, the rest is written before it is read).
+        let (mut jvo, mut jvo_next) = (&mut jv_origin[..nq], &mut jv_origin_next[..nq]);
         let (phi, theta, psi) = (xi[roll], xi[pitch], xi[yaw]);
         let (dphi, dtheta, dpsi) = (xi_dot[roll], xi_dot[pitch], xi_dot[yaw]);
         let (sc_phi, sc_theta, sc_psi) = (sin_cos(phi), sin_cos(theta), sin_cos(psi));
@@ -285,16 +339,16 @@ impl Model {
         // [`Self::data`] and never written here, so only the attitude columns and those of
         // joints 0 .. k are computed.
         for i in rotational.clone() {
-            d.jv_origin[i] = zero3;
+            jvo[i] = zero3;
         }
-        d.jw[roll] = a1;
-        d.jw[pitch] = a2;
-        d.jw[yaw] = a3;
+        jw[roll] = a1;
+        jw[pitch] = a2;
+        jw[yaw] = a3;
 
-        for k in 0..self.bodies.len() {
+        for k in 0..nb {
             if k > 0 {
                 // Body k hangs from joint k − 1.
-                let j = &self.joints[k - 1];
+                let j = &joints[k - 1];
                 let joint = l.joint(k - 1);
                 let qj = xi[joint];
                 let dqj = xi_dot[joint];
@@ -315,20 +369,20 @@ impl Model {
                 // Jacobian columns: origin moves with the parent; the child's ω gains z.
                 let (prev, next) = (k - 1, k);
                 for i in rotational.start..joint {
-                    let jw_prev = d.jw[prev * nq + i];
-                    d.jv_origin_next[i] = d.jv_origin[i] + cross(&jw_prev, &r);
-                    d.jw[next * nq + i] = jw_prev;
+                    let jw_prev = jw[prev * nq + i];
+                    jvo_next[i] = jvo[i] + cross(&jw_prev, &r);
+                    jw[next * nq + i] = jw_prev;
                 }
-                d.jv_origin_next[joint] = zero3;
-                d.jw[next * nq + joint] = z;
-                std::mem::swap(&mut d.jv_origin, &mut d.jv_origin_next);
+                jvo_next[joint] = zero3;
+                jw[next * nq + joint] = z;
+                std::mem::swap(&mut jvo, &mut jvo_next);
             }
-            let body = &self.bodies[k];
+            let body = &bodies[k];
             let dcom = mat_vec(&rot, &lift(&body.com));
-            d.rot[k] = rot;
-            d.origin[k] = origin;
-            d.com[k] = origin + dcom;
-            d.inertia[k] = if k == 0 {
+            out_rot[k] = rot;
+            out_origin[k] = origin;
+            out_com[k] = origin + dcom;
+            out_inertia[k] = if k == 0 {
                 congruence3(&rot, &body.inertia)
             } else if self.defects.no_link_rotational_inertia {
                 Matrix3::zeros()
@@ -338,15 +392,25 @@ impl Model {
             } else {
                 congruence3(&rot, &body.inertia)
             };
-            d.omega[k] = omega;
-            d.v_com[k] = v_origin + cross(&omega, &dcom);
-            d.alpha_bias[k] = alpha;
-            d.a_com_bias[k] =
-                a_origin + cross(&alpha, &dcom) + cross(&omega, &cross(&omega, &dcom));
+            out_omega[k] = omega;
+            out_v_com[k] = v_origin + cross(&omega, &dcom);
+            out_alpha[k] = alpha;
+            out_a_com[k] = a_origin + cross(&alpha, &dcom) + cross(&omega, &cross(&omega, &dcom));
             // Body k moves with the attitude and joints 0 .. k (up to, excluding, joint k).
             for i in rotational.start..l.joint(k) {
-                d.jv[k * nq + i] = d.jv_origin[i] + cross(&d.jw[k * nq + i], &dcom);
+                jv[k * nq + i] = jvo[i] + cross(&jw[k * nq + i], &dcom);
             }
+        }
+    }
+
+    /// The number of bodies and the layout, as constants when `NB` is not 0.
+    #[inline(always)]
+    fn sized<const NB: usize>(&self) -> (usize, StateLayout) {
+        if NB == 0 {
+            (self.bodies.len(), self.layout)
+        } else {
+            debug_assert_eq!(self.bodies.len(), NB);
+            (NB, StateLayout::new(NB - 1))
         }
     }
 
@@ -360,22 +424,46 @@ impl Model {
     /// Only the joint columns need per-body sums.
     #[inline(always)]
     fn assemble_mass_matrix<T: Real>(&self, d: &mut ModelData<T>) {
-        let l = self.layout;
+        match self.bodies.len() {
+            SIZED_BODIES => self.assemble_mass_matrix_sized::<T, SIZED_BODIES>(d),
+            _ => self.assemble_mass_matrix_sized::<T, 0>(d),
+        }
+    }
+
+    /// [`Self::assemble_mass_matrix`] for `NB` bodies known at compile time (0: any), as
+    /// [`Self::kinematics_sized`]; B's entry (i, j) is its column-major buffer's i + nq j.
+    #[inline(always)]
+    fn assemble_mass_matrix_sized<T: Real, const NB: usize>(&self, d: &mut ModelData<T>) {
+        let (nb, l) = self.sized::<NB>();
         let nq = l.nq();
         let (position, attitude, rotational) = (l.position(), l.attitude(), l.rotational());
         let first_joint = l.joints().start;
-        d.mass_matrix.as_mut_slice().fill(T::zero());
+        let bodies = &self.bodies[..nb];
+        let ModelData {
+            com,
+            inertia,
+            origin,
+            jv,
+            jw,
+            mass_matrix,
+            ..
+        } = d;
+        let (com, inertia) = (&com[..nb], &inertia[..nb]);
+        let (jv, jw) = (&jv[..nb * nq], &jw[..nb * nq]);
+        let bm = &mut mass_matrix.as_mut_slice()[..nq * nq];
+        let at = |i: usize, j: usize| i + nq * j;
+        bm.fill(T::zero());
         for i in position.clone() {
-            d.mass_matrix[(i, i)] = c(self.total_mass);
+            bm[at(i, i)] = c(self.total_mass);
         }
-        let o = d.origin[0];
+        let o = origin[0];
         let mut composite = Matrix3::<T>::zeros();
         let mut first_moment = Vector3::<T>::zeros();
-        for (k, body) in self.bodies.iter().enumerate() {
+        for (k, body) in bodies.iter().enumerate() {
             let m: T = c(body.mass);
-            let rho = d.com[k] - o;
+            let rho = com[k] - o;
             let rr = rho.dot(&rho);
-            let ik = &d.inertia[k];
+            let ik = &inertia[k];
             // Written out: nalgebra's outer product and temporaries cost more than the sums.
             for a in 0..3 {
                 for b in 0..3 {
@@ -387,37 +475,37 @@ impl Model {
             // Joint columns of body k: the joints before k (up to, excluding, joint k).
             let active = l.joint(k);
             for j in first_joint..active {
-                let v = d.jv[k * nq + j] * m;
+                let v = jv[k * nq + j] * m;
                 for (axis, i) in position.clone().enumerate() {
-                    d.mass_matrix[(i, j)] += v[axis];
+                    bm[at(i, j)] += v[axis];
                 }
             }
             for i in rotational.start..active {
                 if i.max(first_joint) >= active {
                     continue;
                 }
-                let jvi = d.jv[k * nq + i] * m;
-                let ijwi = mat_vec(&d.inertia[k], &d.jw[k * nq + i]);
+                let jvi = jv[k * nq + i] * m;
+                let ijwi = mat_vec(ik, &jw[k * nq + i]);
                 for j in i.max(first_joint)..active {
-                    let v = jvi.dot(&d.jv[k * nq + j]) + ijwi.dot(&d.jw[k * nq + j]);
-                    d.mass_matrix[(i, j)] += v;
+                    let v = jvi.dot(&jv[k * nq + j]) + ijwi.dot(&jw[k * nq + j]);
+                    bm[at(i, j)] += v;
                 }
             }
         }
         for i in attitude.clone() {
-            let ai = d.jw[i];
+            let ai = jw[i];
             let col = cross(&ai, &first_moment);
             for (axis, r) in position.clone().enumerate() {
-                d.mass_matrix[(r, i)] = col[axis];
+                bm[at(r, i)] = col[axis];
             }
             let jai = mat_vec(&composite, &ai);
             for j in i..attitude.end {
-                d.mass_matrix[(i, j)] = jai.dot(&d.jw[j]);
+                bm[at(i, j)] = jai.dot(&jw[j]);
             }
         }
         for i in 0..nq {
             for j in 0..i {
-                d.mass_matrix[(i, j)] = d.mass_matrix[(j, i)];
+                bm[at(i, j)] = bm[at(j, i)];
             }
         }
     }
@@ -439,14 +527,36 @@ impl Model {
         with_gravity: bool,
         out: &mut [T],
     ) {
-        let l = self.layout;
+        match self.bodies.len() {
+            SIZED_BODIES => {
+                self.bias_and_gravity_sized::<T, SIZED_BODIES>(d, with_velocity, with_gravity, out)
+            }
+            _ => self.bias_and_gravity_sized::<T, 0>(d, with_velocity, with_gravity, out),
+        }
+    }
+
+    /// [`Self::bias_and_gravity`] for `NB` bodies known at compile time (0: any).
+    #[inline(always)]
+    fn bias_and_gravity_sized<T: Real, const NB: usize>(
+        &self,
+        d: &ModelData<T>,
+        with_velocity: bool,
+        with_gravity: bool,
+        out: &mut [T],
+    ) {
+        let (nb, l) = self.sized::<NB>();
         let nq = l.nq();
         let (position, first_rotational) = (l.position(), l.rotational().start);
+        let out = &mut out[..nq];
+        let bodies = &self.bodies[..nb];
+        let (inertia, omega) = (&d.inertia[..nb], &d.omega[..nb]);
+        let (alpha_bias, a_com_bias) = (&d.alpha_bias[..nb], &d.a_com_bias[..nb]);
+        let (jv, jw) = (&d.jv[..nb * nq], &d.jw[..nb * nq]);
         out.iter_mut().for_each(|o| *o = T::zero());
-        for (k, body) in self.bodies.iter().enumerate() {
+        for (k, body) in bodies.iter().enumerate() {
             let m: T = c(body.mass);
             let force = if with_velocity {
-                d.a_com_bias[k] * m
+                a_com_bias[k] * m
             } else {
                 Vector3::zeros()
             } + if with_gravity {
@@ -455,8 +565,8 @@ impl Model {
                 Vector3::zeros()
             };
             let torque = if with_velocity {
-                let iw = mat_vec(&d.inertia[k], &d.omega[k]);
-                mat_vec(&d.inertia[k], &d.alpha_bias[k]) + cross(&d.omega[k], &iw)
+                let iw = mat_vec(&inertia[k], &omega[k]);
+                mat_vec(&inertia[k], &alpha_bias[k]) + cross(&omega[k], &iw)
             } else {
                 Vector3::zeros()
             };
@@ -465,13 +575,8 @@ impl Model {
                 *o += *f;
             }
             // The attitude and joints 0 .. k (up to, excluding, joint k).
-            for (i, o) in out
-                .iter_mut()
-                .enumerate()
-                .take(l.joint(k))
-                .skip(first_rotational)
-            {
-                *o += d.jv[k * nq + i].dot(&force) + d.jw[k * nq + i].dot(&torque);
+            for i in first_rotational..l.joint(k) {
+                out[i] += jv[k * nq + i].dot(&force) + jw[k * nq + i].dot(&torque);
             }
         }
     }
@@ -509,7 +614,7 @@ impl Model {
     /// u_i = J_v,o,iᵀ F + J_ω,iᵀ τ (since (J_ω × a)·f = J_ω·(a × f)).
     #[inline(always)]
     fn add_generalized_input<T: Real>(&self, d: &ModelData<T>, inputs: &[T], out: &mut [T]) {
-        let rot = d.rot[0];
+        let rot = &d.rot[0];
         let mut force = Vector3::zeros();
         let mut moment = Vector3::zeros();
         for (r, &thrust) in self.rotors.iter().zip(inputs) {
@@ -517,8 +622,8 @@ impl Model {
             moment += cross(&lift(&r.position), &f) + lift::<T>(&r.torque_per_thrust) * thrust;
             force += f;
         }
-        let force = mat_vec(&rot, &force);
-        let moment = mat_vec(&rot, &moment);
+        let force = mat_vec(rot, &force);
+        let moment = mat_vec(rot, &moment);
         let l = self.layout;
         let position = l.position();
         for (i, o) in out.iter_mut().enumerate().take(l.base().end) {
@@ -854,7 +959,7 @@ impl Model {
         let l = self.layout;
         let position = l.position();
         out.fill(0.0);
-        let rot = d.rot[0];
+        let rot = &d.rot[0];
         for (col, r) in self.rotors.iter().enumerate() {
             let arm = rot * r.position;
             let force = rot * r.axis;
@@ -1037,6 +1142,70 @@ mod tests {
 
     /// The fixed-size block solve (up to four joints) gives the generic loop's result to the
     /// bit, and fails at the same pivot of an indefinite B.
+    /// The evaluation compiled for three bodies (the paper's vehicle) gives the bits of the same
+    /// code with the sizes read at run time: kinematics, Jacobians, B and C ξ̇ + g at seeded
+    /// states, and with each planted defect that changes the kinematics or the inertia.
+    #[test]
+    fn sized_evaluation_is_bit_identical_to_the_run_time_sized_one() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let vehicle = crate::vehicle::load_urdf(&root.join("urdf/muav.urdf")).unwrap();
+        let defects = [
+            PlantedDefects::default(),
+            PlantedDefects {
+                printed_rotation: true,
+                ..PlantedDefects::default()
+            },
+            PlantedDefects {
+                inertia_without_transpose: true,
+                ..PlantedDefects::default()
+            },
+        ];
+        for planted in defects {
+            let model = Model::new(&vehicle, 9.81).with_defects(planted);
+            assert_eq!(model.bodies.len(), SIZED_BODIES);
+            let nq = model.layout().nq();
+            let (mut sized, mut run_time) = (model.data::<f64>(), model.data::<f64>());
+            let mut state = 0x853c_49e6_748f_ea9bu64;
+            let mut uniform = move || {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            };
+            for case in 0..50 {
+                let xi: Vec<f64> = (0..nq).map(|_| 1.5 * uniform()).collect();
+                let rate: Vec<f64> = (0..nq).map(|_| 3.0 * uniform()).collect();
+                model.kinematics_sized::<f64, SIZED_BODIES>(&xi, &rate, &mut sized);
+                model.kinematics_sized::<f64, 0>(&xi, &rate, &mut run_time);
+                model.assemble_mass_matrix_sized::<f64, SIZED_BODIES>(&mut sized);
+                model.assemble_mass_matrix_sized::<f64, 0>(&mut run_time);
+                let (mut b_sized, mut b_run_time) = (vec![0.0; nq], vec![0.0; nq]);
+                model.bias_and_gravity_sized::<f64, SIZED_BODIES>(&sized, true, true, &mut b_sized);
+                model.bias_and_gravity_sized::<f64, 0>(&run_time, true, true, &mut b_run_time);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                let fields = |d: &ModelData<f64>| {
+                    let mut all: Vec<f64> = Vec::new();
+                    for k in 0..d.rot.len() {
+                        all.extend(d.rot[k].iter());
+                        all.extend(d.inertia[k].iter());
+                        for v in [d.origin[k], d.com[k], d.omega[k], d.v_com[k]] {
+                            all.extend(v.iter());
+                        }
+                        all.extend(d.alpha_bias[k].iter().chain(d.a_com_bias[k].iter()));
+                    }
+                    for v in d.jv.iter().chain(&d.jw) {
+                        all.extend(v.iter());
+                    }
+                    all.extend(d.mass_matrix.iter());
+                    bits(&all)
+                };
+                let what = format!("{planted:?}, case {case}");
+                assert_eq!(fields(&sized), fields(&run_time), "{what}");
+                assert_eq!(bits(&b_sized), bits(&b_run_time), "{what}");
+            }
+        }
+    }
+
     #[test]
     fn fixed_size_mass_matrix_solve_is_bit_identical_to_the_generic_one() {
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
