@@ -43,8 +43,8 @@ fn add_lower_moment_with(p: &mut [f64], points: &[f64], mean: &[f64], wc: &[f64]
 
 /// Adds P_y = Σ Wᶜᵢ eᵢ eᵢᵀ (m × m) and P_xy = Σ Wᶜᵢ dᵢ eᵢᵀ (n × m) to `py` and `pxy`, with
 /// eᵢ = ŷᵢ − ȳ and dᵢ = χᵢ − x̄: entry (a, b) of P_y gains eᵢ[a] · (Wᶜᵢ eᵢ[b]) and entry
-/// (r, b) of P_xy gains (χᵢ[r] − x̄[r]) · (Wᶜᵢ eᵢ[b]), point after point. `e` is scratch of
-/// length m.
+/// (r, b) of P_xy gains (χᵢ[r] − x̄[r]) · (Wᶜᵢ eᵢ[b]), point after point. The scratch holds
+/// eᵢ and dᵢ, m + n values.
 pub struct CrossMoments<'a> {
     /// Predicted measurements, one column (m) per point.
     pub ys: &'a [f64],
@@ -56,28 +56,33 @@ pub struct CrossMoments<'a> {
 }
 
 impl CrossMoments<'_> {
-    pub fn add_to(&self, py: &mut [f64], pxy: &mut [f64], e: &mut [f64]) {
+    pub fn add_to(&self, py: &mut [f64], pxy: &mut [f64], scratch: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx") {
             // SAFETY: the processor has AVX (checked just above).
-            return unsafe { self.add_to_avx(py, pxy, e) };
+            return unsafe { self.add_to_avx(py, pxy, scratch) };
         }
-        self.add_to_with(py, pxy, e)
+        self.add_to_with(py, pxy, scratch)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    fn add_to_avx(&self, py: &mut [f64], pxy: &mut [f64], e: &mut [f64]) {
-        self.add_to_with(py, pxy, e)
+    fn add_to_avx(&self, py: &mut [f64], pxy: &mut [f64], scratch: &mut [f64]) {
+        self.add_to_with(py, pxy, scratch)
     }
 
     #[inline(always)]
-    fn add_to_with(&self, py: &mut [f64], pxy: &mut [f64], e: &mut [f64]) {
+    fn add_to_with(&self, py: &mut [f64], pxy: &mut [f64], scratch: &mut [f64]) {
         let (m, n) = (self.y_mean.len(), self.x_mean.len());
+        let (e, d) = scratch[..m + n].split_at_mut(m);
         let columns = self.ys.chunks_exact(m).zip(self.points.chunks_exact(n));
         for (w, (ys_i, chi_i)) in self.wc.iter().zip(columns) {
             for ((v, &y), &ym) in e.iter_mut().zip(ys_i).zip(self.y_mean) {
                 *v = y - ym;
+            }
+            // dᵢ once per point, not once per measurement row (the same differences).
+            for ((v, &c), &xm) in d.iter_mut().zip(chi_i).zip(self.x_mean) {
+                *v = c - xm;
             }
             let py_columns = py.chunks_exact_mut(m);
             let pxy_columns = pxy.chunks_exact_mut(n);
@@ -86,8 +91,8 @@ impl CrossMoments<'_> {
                 for (p, &ea) in py_b.iter_mut().zip(e.iter()) {
                     *p += ea * wb;
                 }
-                for ((p, &c), &xm) in pxy_b.iter_mut().zip(chi_i).zip(self.x_mean) {
-                    *p += (c - xm) * wb;
+                for (p, &dr) in pxy_b.iter_mut().zip(d.iter()) {
+                    *p += dr * wb;
                 }
             }
         }
@@ -135,7 +140,7 @@ mod tests {
                 x_mean: &x_mean,
                 wc: &wc,
             };
-            moments.add_to(&mut py, &mut pxy, &mut vec![0.0; m]);
+            moments.add_to(&mut py, &mut pxy, &mut vec![0.0; m + n]);
             let (mut py_ref, mut pxy_ref) = (vec![0.0; m * m], vec![0.0; n * m]);
             for (i, w) in wc.iter().enumerate() {
                 let e: Vec<f64> = (0..m).map(|a| ys[i * m + a] - y_mean[a]).collect();

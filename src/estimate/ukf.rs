@@ -300,7 +300,7 @@ impl Estimator for Ukf {
         // P_y = Σ Wᶜ (ŷᵢ − ȳ)(ŷᵢ − ȳ)ᵀ, P_xy = Σ Wᶜ (χᵢ − x̄)(ŷᵢ − ȳ)ᵀ (no temporaries).
         let mut py = DMatrix::zeros(m, m);
         let mut pxy = DMatrix::zeros(n, m);
-        let mut dy = vec![0.0; m];
+        let mut scratch = vec![0.0; m + n];
         CrossMoments {
             ys: ys.as_slice(),
             y_mean: y_mean.as_slice(),
@@ -308,7 +308,7 @@ impl Estimator for Ukf {
             x_mean: x_mean.as_slice(),
             wc: &self.set.wc,
         }
-        .add_to(py.as_mut_slice(), pxy.as_mut_slice(), &mut dy);
+        .add_to(py.as_mut_slice(), pxy.as_mut_slice(), &mut scratch);
         let r_star = &self.r[measurement.index];
         for (c, &r) in rows.iter().enumerate() {
             py[(c, c)] += r_star[r];
