@@ -56,13 +56,16 @@ pub fn kalman_gain(
 }
 
 /// L Lᵀ x = b in place, in nalgebra's order (see the module's note).
+// Indexed loops: they read as the sweeps' formulas and keep nalgebra's operation order.
+#[allow(clippy::needless_range_loop)]
 fn solve(factor: &[f64], m: usize, b: &mut [f64]) {
     let l = |i: usize, k: usize| factor[i * m + k];
     for i in 0..m {
         let coeff = b[i] / l(i, i);
         b[i] = coeff;
         for j in i + 1..m {
-            b[j] = -coeff * l(j, i) + b[j];
+            // nalgebra's axpy, (−b_i) L_ji + b_j (addition commutes in IEEE arithmetic).
+            b[j] += -coeff * l(j, i);
         }
     }
     for i in (0..m).rev() {
