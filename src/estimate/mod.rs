@@ -33,14 +33,11 @@
 //! ```
 
 pub mod ekf;
-mod gain;
 pub mod moments;
 pub mod observability;
 pub mod sigma;
 pub mod srukf;
 pub mod ukf;
-
-pub use gain::kalman_gain;
 
 use crate::batch::Batch;
 use crate::integrate::Rk4;
@@ -716,6 +713,23 @@ pub fn linear_update(
         return Err(EstimateError::NonFinite { time });
     }
     Ok(UpdateInfo { nis, channels: m })
+}
+
+/// K = P_xy P_y⁻¹ (eq. 44) and the NIS νᵀ P_y⁻¹ ν, by one Cholesky factorization of P_y.
+pub fn kalman_gain(
+    py: DMatrix<f64>,
+    pxy: &DMatrix<f64>,
+    nu: &DVector<f64>,
+    time: f64,
+) -> Result<(DMatrix<f64>, f64), EstimateError> {
+    let chol = py.cholesky().ok_or(EstimateError::NotPositiveDefinite {
+        time,
+        what: "innovation covariance P_y",
+        pivot: 0,
+    })?;
+    let nis = nu.dot(&chol.solve(nu));
+    let k = chol.solve(&pxy.transpose()).transpose();
+    Ok((k, nis))
 }
 
 /// Joseph form P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ for the selection H of `rows`
