@@ -4,8 +4,9 @@
 //! dependency chains instead of one long one.
 //!
 //! Every operation is the f64 operation lane by lane (IEEE arithmetic, `f64::sqrt`, and the
-//! scalar path's sin and cos, [`crate::trig`], on all lanes at once), so each lane's result is bit-identical to evaluating
-//! that lane alone; `tests` below and the filters' tests check it.
+//! scalar path's sin and cos, [`crate::trig`], on all lanes at once), so each lane's result
+//! is bit-identical to evaluating that lane alone; `tests` below and the filters' tests
+//! check it.
 
 use crate::scalar::Real;
 use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
