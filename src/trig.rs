@@ -216,9 +216,7 @@ mod tests {
     /// mixed in one batch.
     #[test]
     fn each_lane_is_the_scalar_sin_cos_to_the_bit() {
-        let mut state = 0x2545_f491_4f6c_dd1d;
-        for _ in 0..10_000 {
-            let x: [f64; 4] = std::array::from_fn(|_| uniform(&mut state) * 20.0);
+        let same_as_scalar = |x: [f64; 4]| {
             let (s, c) = sin_cos_lanes(x);
             for i in 0..4 {
                 let (ss, cc) = sin_cos(x[i]);
@@ -227,15 +225,11 @@ mod tests {
                     (ss.to_bits(), cc.to_bits())
                 );
             }
+        };
+        let mut state = 0x2545_f491_4f6c_dd1d;
+        for _ in 0..10_000 {
+            same_as_scalar(std::array::from_fn(|_| uniform(&mut state) * 20.0));
         }
-        let x = [0.3, f64::NAN, 2.0e6, -1.0];
-        let (s, c) = sin_cos_lanes(x);
-        for i in 0..4 {
-            let (ss, cc) = sin_cos(x[i]);
-            assert_eq!(
-                (s[i].to_bits(), c[i].to_bits()),
-                (ss.to_bits(), cc.to_bits())
-            );
-        }
+        same_as_scalar([0.3, f64::NAN, 2.0e6, -1.0]);
     }
 }
