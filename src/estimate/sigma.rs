@@ -15,6 +15,109 @@ pub struct SigmaSet {
     pub symmetric_gamma: Option<f64>,
 }
 
+/// The symmetric set's offset points from x and the columns of S (column-major, n × n):
+/// column j of `plus` is x + γ S_j and of `minus` x − γ S_j, entry by entry as d = γ S(r, j),
+/// x(r) + d and x(r) − d. Compiled for AVX when the processor has it (the same operations per
+/// entry, IEEE lane by lane, so the same bits either way).
+pub fn symmetric_points(x: &[f64], s: &[f64], gamma: f64, plus: &mut [f64], minus: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor has AVX (checked just above).
+        return unsafe { symmetric_points_avx(x, s, gamma, plus, minus) };
+    }
+    symmetric_points_with(x, s, gamma, plus, minus)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn symmetric_points_avx(x: &[f64], s: &[f64], gamma: f64, plus: &mut [f64], minus: &mut [f64]) {
+    symmetric_points_with(x, s, gamma, plus, minus)
+}
+
+#[inline(always)]
+fn symmetric_points_with(x: &[f64], s: &[f64], gamma: f64, plus: &mut [f64], minus: &mut [f64]) {
+    let n = x.len();
+    let columns = s.chunks_exact(n).zip(plus.chunks_exact_mut(n));
+    for ((sj, pj), mj) in columns.zip(minus.chunks_exact_mut(n)) {
+        // Equal lengths, so the loop below has no bounds checks and vectorizes.
+        let (sj, pj, mj) = (&sj[..n], &mut pj[..n], &mut mj[..n]);
+        for r in 0..n {
+            let d = gamma * sj[r];
+            pj[r] = x[r] + d;
+            mj[r] = x[r] - d;
+        }
+    }
+}
+
+/// Lower Cholesky factor of the n × n column-major matrix `a` in place: on entry its lower
+/// triangle (i ≥ k at k n + i) holds A's, on return L's; the strict upper triangle is neither
+/// read nor written. Column by column (left-looking), each entry with nalgebra's
+/// `Cholesky::new` operations in its order, A(i, j) − Σₖ L(i, k) L(j, k) over k ascending, then
+/// ÷ L(j, j), or √ on the diagonal: so L is nalgebra's factor to the bit. A column's entries
+/// are independent sums, so they run in vector lanes (AVX when the processor has it). Err: the
+/// first non-positive (or NaN) pivot, where nalgebra returns None.
+pub fn cholesky_lower_in_place(a: &mut [f64], n: usize) -> Result<(), usize> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor has AVX (checked just above).
+        return unsafe { cholesky_lower_avx(a, n) };
+    }
+    cholesky_lower_with(a, n)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn cholesky_lower_avx(a: &mut [f64], n: usize) -> Result<(), usize> {
+    cholesky_lower_with(a, n)
+}
+
+#[inline(always)]
+fn cholesky_lower_with(a: &mut [f64], n: usize) -> Result<(), usize> {
+    /// Entries of a column summed together, one vector register.
+    const ROWS: usize = 4;
+    let a = &mut a[..n * n];
+    for j in 0..n {
+        let (done, rest) = a.split_at_mut(j * n);
+        let (head, below) = rest[..n].split_at_mut(j + 1);
+        let mut diag = head[j];
+        for l_k in done.chunks_exact(n) {
+            let v = l_k[j];
+            diag -= v * v;
+        }
+        if diag.is_nan() || diag <= 0.0 {
+            return Err(j);
+        }
+        let ljj = diag.sqrt();
+        head[j] = ljj;
+        // Four rows at a time, each sum held in a register over k.
+        let mut blocks = below.chunks_exact_mut(ROWS);
+        let mut i0 = j + 1;
+        for block in &mut blocks {
+            let mut acc: [f64; ROWS] = (&*block).try_into().expect("a block of ROWS");
+            for l_k in done.chunks_exact(n) {
+                let ljk = l_k[j];
+                let lik: [f64; ROWS] = l_k[i0..i0 + ROWS].try_into().expect("ROWS rows");
+                // Index loops over the fixed size unroll into vector operations.
+                for t in 0..ROWS {
+                    acc[t] -= lik[t] * ljk;
+                }
+            }
+            for t in 0..ROWS {
+                block[t] = acc[t] / ljj;
+            }
+            i0 += ROWS;
+        }
+        for (t, v) in blocks.into_remainder().iter_mut().enumerate() {
+            let mut acc = *v;
+            for l_k in done.chunks_exact(n) {
+                acc -= l_k[i0 + t] * l_k[j];
+            }
+            *v = acc / ljj;
+        }
+    }
+    Ok(())
+}
+
 impl SigmaSet {
     /// Scaled symmetric set (paper eq. 35): 2n + 1 points x, x ± √(n+λ) S_i, λ = α²(n+κ) − n,
     /// W₀ᵐ = λ/(n+λ), W₀ᶜ = W₀ᵐ + 1 − α² + β, Wᵢ = 1/(2(n+λ)).
@@ -174,6 +277,65 @@ mod tests {
             cov += &d * d.transpose() * *w;
         }
         (mean, cov)
+    }
+
+    /// The column-wise factor is nalgebra's Cholesky factor to the bit (sizes with and without
+    /// a remainder past the vector width), leaves the strict upper triangle alone, and reports
+    /// the first failing pivot.
+    #[test]
+    fn cholesky_lower_in_place_is_nalgebras_factor_to_the_bit() {
+        for n in [28, 16, 7, 1] {
+            let b = DMatrix::from_fn(n, n, |i, j| (((i * 7 + j * 3) % 11) as f64 - 5.0) * 1e-3);
+            let p = &b * b.transpose() + DMatrix::<f64>::identity(n, n) * 1e-4;
+            let expected = p.clone().cholesky().unwrap().l();
+            let mut a = p.clone();
+            for j in 1..n {
+                for i in 0..j {
+                    a[(i, j)] = 7.0; // not read, not written
+                }
+            }
+            cholesky_lower_in_place(a.as_mut_slice(), n).unwrap();
+            for j in 0..n {
+                for i in 0..n {
+                    let want = if i >= j { expected[(i, j)] } else { 7.0 };
+                    assert_eq!(a[(i, j)].to_bits(), want.to_bits(), "n = {n}, ({i}, {j})");
+                }
+            }
+            if n > 3 {
+                let mut indefinite = p.clone();
+                indefinite[(3, 3)] = -1.0;
+                assert_eq!(
+                    cholesky_lower_in_place(indefinite.as_mut_slice(), n),
+                    Err(3)
+                );
+                indefinite[(3, 3)] = f64::NAN;
+                assert_eq!(
+                    cholesky_lower_in_place(indefinite.as_mut_slice(), n),
+                    Err(3)
+                );
+            }
+        }
+    }
+
+    /// The offset points are x ± γ S_j entry by entry, to the bit (sizes with and without a
+    /// remainder past the vector width), and the symmetric set's points γ e_i agree with them.
+    #[test]
+    fn symmetric_points_are_the_plain_loop_to_the_bit() {
+        for n in [16, 7, 28, 1] {
+            let value = |i: usize| ((i as f64) * 0.917).sin() * (1.0 + (i % 3) as f64);
+            let x: Vec<f64> = (0..n).map(value).collect();
+            let s: Vec<f64> = (0..n * n).map(|i| value(i + 500) * 1e-2).collect();
+            let gamma = (n as f64 + 0.5).sqrt();
+            let (mut plus, mut minus) = (vec![0.0; n * n], vec![0.0; n * n]);
+            symmetric_points(&x, &s, gamma, &mut plus, &mut minus);
+            for j in 0..n {
+                for r in 0..n {
+                    let d = gamma * s[j * n + r];
+                    assert_eq!((x[r] + d).to_bits(), plus[j * n + r].to_bits(), "n = {n}");
+                    assert_eq!((x[r] - d).to_bits(), minus[j * n + r].to_bits(), "n = {n}");
+                }
+            }
+        }
     }
 
     /// Both sets reproduce zero mean and identity covariance (the β term of the scaled set

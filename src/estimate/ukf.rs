@@ -2,13 +2,13 @@
 //! (2n + 1 points) or the spherical simplex (n + 2 points), and a Cholesky or SVD square root.
 
 use super::moments::{add_lower_moment, CrossMoments};
-use super::sigma::{matrix_sqrt, SigmaSet};
+use super::sigma::{cholesky_lower_in_place, matrix_sqrt, symmetric_points, SigmaSet};
 use super::{
     available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Augmentation,
     Estimate, EstimateError, Estimator, EstimatorConfig, EstimatorKind, FilterLayout, Measurement,
     ProcessModel, SqrtMethod, UpdateInfo,
 };
-use crate::model::{cholesky_factor_in_place, Model};
+use crate::model::Model;
 use nalgebra::{DMatrix, DVector};
 
 pub struct Ukf {
@@ -99,27 +99,27 @@ impl Ukf {
 
     /// Lower Cholesky factor of P with the passive states ordered last, rows put back in
     /// state order, into `self.root`: S Sᵀ = P and its last columns are non-zero only in the
-    /// passive rows. The permuted P's lower triangle is gathered into scratch and factored in
-    /// place with nalgebra's operations per entry, so S is `pp.cholesky().l()` of the permuted
-    /// P (rows scattered back) to the bit, without allocating. Err: the failing state.
+    /// passive rows. The permuted P's lower triangle is gathered into scratch (whose strict
+    /// upper triangle stays zero) and factored in place with nalgebra's operations per entry,
+    /// so S is `pp.cholesky().l()` of the permuted P (rows scattered back) to the bit, without
+    /// allocating. Err: the failing state.
     fn passive_last_root(&mut self, p: &DMatrix<f64>) -> Result<(), usize> {
         let n = p.nrows();
         let order = &self.order;
         let (ps, work) = (p.as_slice(), self.permuted.as_mut_slice());
-        // Row i of the permuted P, lower part: P(order[i], order[k]) for k ≤ i, kept at
-        // i n + k as `cholesky_factor_in_place` reads it.
-        for (i, &oi) in order.iter().enumerate() {
-            for (w, &ok) in work[i * n..=i * n + i].iter_mut().zip(order) {
-                *w = ps[ok * n + oi];
+        // Column k of the permuted P, lower part: P(order[i], order[k]) for i ≥ k, at k n + i.
+        for (k, &ok) in order.iter().enumerate() {
+            let column = &ps[ok * n..(ok + 1) * n];
+            for (w, &oi) in work[k * n + k..(k + 1) * n].iter_mut().zip(&order[k..]) {
+                *w = column[oi];
             }
         }
-        cholesky_factor_in_place(&mut self.permuted).map_err(|i| order[i])?;
+        cholesky_lower_in_place(work, n).map_err(|i| order[i])?;
         let (l, s) = (self.permuted.as_slice(), self.root.as_mut_slice());
-        s.fill(0.0);
-        for (i, &oi) in order.iter().enumerate() {
-            // L(i, c) (at i n + c) goes to S(order[i], c).
-            for (c, &v) in l[i * n..=i * n + i].iter().enumerate() {
-                s[c * n + oi] = v;
+        // Column c of S is column c of L (zeros above its diagonal) with row i at order[i].
+        for (l_c, s_c) in l.chunks_exact(n).zip(s.chunks_exact_mut(n)) {
+            for (&v, &oi) in l_c.iter().zip(order) {
+                s_c[oi] = v;
             }
         }
         Ok(())
@@ -146,21 +146,8 @@ impl Ukf {
             // χ₀ = x, χ_{1+j} = x + γ S_j, χ_{1+n+j} = x − γ S_j.
             Some(gamma) if self.chi.ncols() == 2 * n + 1 => {
                 self.chi.column_mut(0).copy_from(&estimate.x);
-                // Column slices (contiguous, no index checks): the same operations per entry.
-                let x = estimate.x.as_slice();
                 let (plus, minus) = self.chi.as_mut_slice()[n..].split_at_mut(n * n);
-                for ((sj, pj), mj) in s
-                    .as_slice()
-                    .chunks_exact(n)
-                    .zip(plus.chunks_exact_mut(n))
-                    .zip(minus.chunks_exact_mut(n))
-                {
-                    for (((&sr, p), m), &xr) in sj.iter().zip(pj).zip(mj).zip(x) {
-                        let d = gamma * sr;
-                        *p = xr + d;
-                        *m = xr - d;
-                    }
-                }
+                symmetric_points(estimate.x.as_slice(), s.as_slice(), gamma, plus, minus);
             }
             _ => {
                 self.chi.gemm(1.0, s, &self.set.points, 0.0);
