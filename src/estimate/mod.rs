@@ -33,6 +33,7 @@
 //! ```
 
 pub mod ekf;
+pub mod gain;
 pub mod moments;
 pub mod observability;
 pub mod sigma;
@@ -508,6 +509,7 @@ pub struct ProcessModel {
 }
 
 pub use crate::batch::LANES;
+pub use gain::kalman_gain;
 
 /// Scratch of the batched propagation: model data, integrator, state, inputs and
 /// disturbance, each in [`LANES`] lanes.
@@ -715,23 +717,6 @@ pub fn linear_update(
     Ok(UpdateInfo { nis, channels: m })
 }
 
-/// K = P_xy P_y⁻¹ (eq. 44) and the NIS νᵀ P_y⁻¹ ν, by one Cholesky factorization of P_y.
-pub fn kalman_gain(
-    py: DMatrix<f64>,
-    pxy: &DMatrix<f64>,
-    nu: &DVector<f64>,
-    time: f64,
-) -> Result<(DMatrix<f64>, f64), EstimateError> {
-    let chol = py.cholesky().ok_or(EstimateError::NotPositiveDefinite {
-        time,
-        what: "innovation covariance P_y",
-        pivot: 0,
-    })?;
-    let nis = nu.dot(&chol.solve(nu));
-    let k = chol.solve(&pxy.transpose()).transpose();
-    Ok((k, nis))
-}
-
 /// Joseph form P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ for the selection H of `rows`
 /// ((measurement row, state index) pairs), symmetrized.
 pub fn joseph_covariance(
@@ -754,10 +739,19 @@ pub fn joseph_covariance(
     symmetrize(&ikh * p * ikh.transpose() + &kr * k.transpose())
 }
 
-/// (P + Pᵀ)/2.
-pub fn symmetrize(p: DMatrix<f64>) -> DMatrix<f64> {
-    let t = p.transpose();
-    (p + t) * 0.5
+/// (P + Pᵀ)/2, in place: entries (r, c) and (c, r) both become (P(r, c) + P(c, r)) · 0.5
+/// (IEEE addition commutes, so this is the sum of P and its transpose, halved, to the bit).
+pub fn symmetrize(mut p: DMatrix<f64>) -> DMatrix<f64> {
+    let n = p.nrows();
+    let s = p.as_mut_slice();
+    for c in 0..n {
+        for r in c..n {
+            let v = (s[c * n + r] + s[r * n + c]) * 0.5;
+            s[c * n + r] = v;
+            s[r * n + c] = v;
+        }
+    }
+    p
 }
 
 /// Builds the configured filter for the run's sensors.
