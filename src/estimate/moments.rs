@@ -7,35 +7,173 @@
 //! Matrices are column-major slices (nalgebra's `DMatrix` storage); a set of points is one
 //! column per point.
 
-/// Adds the lower triangle of Σ Wᶜᵢ dᵢ dᵢᵀ, dᵢ = χᵢ − x̄, to the n × n matrix `p`: entry
-/// (r, c), r ≥ c, gains dᵢ[r] · (Wᶜᵢ dᵢ[c]) point after point; the strictly upper triangle
-/// is left as it is. `d` is scratch of length n.
-pub fn add_lower_moment(p: &mut [f64], points: &[f64], mean: &[f64], wc: &[f64], d: &mut [f64]) {
+/// The weighted mean Σ Wᵢ χᵢ of the points (columns of n = `mean.len()`) into `mean`, as
+/// nalgebra's `axpy(Wᵢ, χᵢ, 1)` from zero point after point: mean(r) = Wᵢ χᵢ(r) + mean(r).
+pub fn weighted_mean(points: &[f64], w: &[f64], mean: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx") {
         // SAFETY: the processor has AVX (checked just above).
-        return unsafe { add_lower_moment_avx(p, points, mean, wc, d) };
+        return unsafe { weighted_mean_avx(points, w, mean) };
     }
-    add_lower_moment_with(p, points, mean, wc, d)
+    weighted_mean_with(points, w, mean)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
-fn add_lower_moment_avx(p: &mut [f64], points: &[f64], mean: &[f64], wc: &[f64], d: &mut [f64]) {
-    add_lower_moment_with(p, points, mean, wc, d)
+fn weighted_mean_avx(points: &[f64], w: &[f64], mean: &mut [f64]) {
+    weighted_mean_with(points, w, mean)
 }
 
 #[inline(always)]
-fn add_lower_moment_with(p: &mut [f64], points: &[f64], mean: &[f64], wc: &[f64], d: &mut [f64]) {
+fn weighted_mean_with(points: &[f64], w: &[f64], mean: &mut [f64]) {
     let n = mean.len();
-    for (w, chi) in wc.iter().zip(points.chunks_exact(n)) {
-        for ((d, &c), &m) in d.iter_mut().zip(chi).zip(mean) {
-            *d = c - m;
+    mean.fill(0.0);
+    for (&wi, chi) in w.iter().zip(points.chunks_exact(n)) {
+        for (m, &x) in mean.iter_mut().zip(chi) {
+            *m += wi * x;
         }
-        for (c, p_c) in p.chunks_exact_mut(n).enumerate() {
-            let wd = *w * d[c];
-            for (p_rc, &d_r) in p_c[c..].iter_mut().zip(&d[c..]) {
-                *p_rc += d_r * wd;
+    }
+}
+
+/// Adds the lower triangle of Σ Wᶜᵢ dᵢ dᵢᵀ, dᵢ = χᵢ − x̄, to the n × n matrix `p`: entry
+/// (r, c), r ≥ c, gains dᵢ[r] · (Wᶜᵢ dᵢ[c]) point after point; the strictly upper triangle
+/// is left as it is. `scratch` holds every point's Wᶜᵢ dᵢ, n k values for k points.
+pub fn add_lower_moment(
+    p: &mut [f64],
+    points: &[f64],
+    mean: &[f64],
+    wc: &[f64],
+    scratch: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the processor has AVX (checked just above).
+        return unsafe { add_lower_moment_avx(p, points, mean, wc, scratch) };
+    }
+    add_lower_moment_with(p, points, mean, wc, scratch)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+fn add_lower_moment_avx(
+    p: &mut [f64],
+    points: &[f64],
+    mean: &[f64],
+    wc: &[f64],
+    scratch: &mut [f64],
+) {
+    add_lower_moment_with(p, points, mean, wc, scratch)
+}
+
+#[inline(always)]
+fn add_lower_moment_with(
+    p: &mut [f64],
+    points: &[f64],
+    mean: &[f64],
+    wc: &[f64],
+    scratch: &mut [f64],
+) {
+    let n = mean.len();
+    let wd = &mut scratch[..n * wc.len()];
+    for ((w, chi), wd_i) in wc
+        .iter()
+        .zip(points.chunks_exact(n))
+        .zip(wd.chunks_exact_mut(n))
+    {
+        for ((v, &x), &m) in wd_i.iter_mut().zip(chi).zip(mean) {
+            *v = *w * (x - m);
+        }
+    }
+    let moment = Moment {
+        points,
+        mean,
+        weighted: wd,
+    };
+    // A block of rows × columns at a time, its sums held across all the points.
+    let mut c = 0;
+    while c < n {
+        c += match n - c {
+            1 => moment.lower_columns::<1>(p, c),
+            2 => moment.lower_columns::<2>(p, c),
+            3 => moment.lower_columns::<3>(p, c),
+            _ => moment.lower_columns::<4>(p, c),
+        };
+    }
+}
+
+/// Rows of a moment kept in registers at once (one AVX register of f64).
+const ROWS: usize = 4;
+
+/// Σᵢ (χᵢ − x̄) vᵢᵀ for the points χᵢ (columns of n) and weighted vectors vᵢ (columns of
+/// `weighted`, m each), a block of columns at a time.
+struct Moment<'a> {
+    points: &'a [f64],
+    mean: &'a [f64],
+    weighted: &'a [f64],
+}
+
+impl Moment<'_> {
+    /// Columns c₀ … c₀ + B − 1 of the lower triangle of the n × n moment (vᵢ = Wᶜᵢ dᵢ);
+    /// returns B.
+    #[inline(always)]
+    fn lower_columns<const B: usize>(&self, p: &mut [f64], c0: usize) -> usize {
+        let n = self.mean.len();
+        self.columns::<B>(p, c0, c0, n, |r, c| r >= c);
+        B
+    }
+
+    /// Adds rows `from`.. of columns c₀ … c₀ + B − 1 of Σᵢ dᵢ vᵢᵀ to the column-major `out`
+    /// (`rows` rows), entry (r, c) gaining dᵢ[r] · vᵢ[c] point after point, where `keep(r, c)`.
+    #[inline(always)]
+    fn columns<const B: usize>(
+        &self,
+        out: &mut [f64],
+        c0: usize,
+        from: usize,
+        rows: usize,
+        keep: impl Fn(usize, usize) -> bool,
+    ) {
+        let n = self.mean.len();
+        let m = self.weighted.len() / (self.points.len() / n);
+        let full = from + (n - from) / ROWS * ROWS;
+        let points = self.points.chunks_exact(n);
+        let weights = self.weighted.chunks_exact(m);
+        for r0 in (from..full).step_by(ROWS) {
+            let mut acc = [[0.0; ROWS]; B];
+            for (j, a) in acc.iter_mut().enumerate() {
+                a.copy_from_slice(&out[(c0 + j) * rows + r0..][..ROWS]);
+            }
+            let xm: [f64; ROWS] = self.mean[r0..r0 + ROWS].try_into().unwrap();
+            for (chi_i, v_i) in points.clone().zip(weights.clone()) {
+                let chi: [f64; ROWS] = chi_i[r0..r0 + ROWS].try_into().unwrap();
+                let d: [f64; ROWS] = std::array::from_fn(|l| chi[l] - xm[l]);
+                let vs: [f64; B] = v_i[c0..c0 + B].try_into().unwrap();
+                // Index loops over the fixed sizes: they unroll into vector operations
+                // (zipping arrays by value did not).
+                for j in 0..B {
+                    for l in 0..ROWS {
+                        acc[j][l] += d[l] * vs[j];
+                    }
+                }
+            }
+            for (j, a) in acc.iter().enumerate() {
+                for (l, &v) in a.iter().enumerate() {
+                    if keep(r0 + l, c0 + j) {
+                        out[(c0 + j) * rows + r0 + l] = v;
+                    }
+                }
+            }
+        }
+        for r in full..n {
+            for j in 0..B {
+                if !keep(r, c0 + j) {
+                    continue;
+                }
+                let mut acc = out[(c0 + j) * rows + r];
+                for (chi_i, v_i) in points.clone().zip(weights.clone()) {
+                    acc += (chi_i[r] - self.mean[r]) * v_i[c0 + j];
+                }
+                out[(c0 + j) * rows + r] = acc;
             }
         }
     }
@@ -44,7 +182,7 @@ fn add_lower_moment_with(p: &mut [f64], points: &[f64], mean: &[f64], wc: &[f64]
 /// Adds P_y = Σ Wᶜᵢ eᵢ eᵢᵀ (m × m) and P_xy = Σ Wᶜᵢ dᵢ eᵢᵀ (n × m) to `py` and `pxy`, with
 /// eᵢ = ŷᵢ − ȳ and dᵢ = χᵢ − x̄: entry (a, b) of P_y gains eᵢ[a] · (Wᶜᵢ eᵢ[b]) and entry
 /// (r, b) of P_xy gains (χᵢ[r] − x̄[r]) · (Wᶜᵢ eᵢ[b]), point after point. The scratch holds
-/// eᵢ and dᵢ, m + n values.
+/// every point's eᵢ and Wᶜᵢ eᵢ, 2 m k values for k points.
 pub struct CrossMoments<'a> {
     /// Predicted measurements, one column (m) per point.
     pub ys: &'a [f64],
@@ -56,6 +194,11 @@ pub struct CrossMoments<'a> {
 }
 
 impl CrossMoments<'_> {
+    /// The scratch [`Self::add_to`] needs.
+    pub fn scratch_len(&self) -> usize {
+        2 * self.ys.len()
+    }
+
     pub fn add_to(&self, py: &mut [f64], pxy: &mut [f64], scratch: &mut [f64]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx") {
@@ -73,29 +216,45 @@ impl CrossMoments<'_> {
 
     #[inline(always)]
     fn add_to_with(&self, py: &mut [f64], pxy: &mut [f64], scratch: &mut [f64]) {
-        let (m, n) = (self.y_mean.len(), self.x_mean.len());
-        let (e, d) = scratch[..m + n].split_at_mut(m);
-        let columns = self.ys.chunks_exact(m).zip(self.points.chunks_exact(n));
-        for (w, (ys_i, chi_i)) in self.wc.iter().zip(columns) {
-            for ((v, &y), &ym) in e.iter_mut().zip(ys_i).zip(self.y_mean) {
+        let m = self.y_mean.len();
+        let (e, we) = scratch[..self.scratch_len()].split_at_mut(self.ys.len());
+        // eᵢ and Wᶜᵢ eᵢ of every point, once.
+        let columns = self.ys.chunks_exact(m).zip(e.chunks_exact_mut(m));
+        for ((w, (ys_i, e_i)), we_i) in self.wc.iter().zip(columns).zip(we.chunks_exact_mut(m)) {
+            for (((v, wv), &y), &ym) in e_i.iter_mut().zip(we_i).zip(ys_i).zip(self.y_mean) {
                 *v = y - ym;
+                *wv = *w * *v;
             }
-            // dᵢ once per point, not once per measurement row (the same differences).
-            for ((v, &c), &xm) in d.iter_mut().zip(chi_i).zip(self.x_mean) {
-                *v = c - xm;
-            }
-            let py_columns = py.chunks_exact_mut(m);
-            let pxy_columns = pxy.chunks_exact_mut(n);
-            for ((&eb, py_b), pxy_b) in e.iter().zip(py_columns).zip(pxy_columns) {
-                let wb = *w * eb;
-                for (p, &ea) in py_b.iter_mut().zip(e.iter()) {
+        }
+        for (e_i, we_i) in e.chunks_exact(m).zip(we.chunks_exact(m)) {
+            for (&wb, py_b) in we_i.iter().zip(py.chunks_exact_mut(m)) {
+                for (p, &ea) in py_b.iter_mut().zip(e_i) {
                     *p += ea * wb;
-                }
-                for (p, &dr) in pxy_b.iter_mut().zip(d.iter()) {
-                    *p += dr * wb;
                 }
             }
         }
+        // P_xy a block of rows × columns at a time, its sums held across all the points.
+        let mut b = 0;
+        while b < m {
+            b += match m - b {
+                1 => self.pxy_columns::<1>(pxy, we, b),
+                2 => self.pxy_columns::<2>(pxy, we, b),
+                3 => self.pxy_columns::<3>(pxy, we, b),
+                _ => self.pxy_columns::<4>(pxy, we, b),
+            };
+        }
+    }
+
+    /// Columns b₀ … b₀ + B − 1 of P_xy (`we`: every point's Wᶜᵢ eᵢ); returns B.
+    #[inline(always)]
+    fn pxy_columns<const B: usize>(&self, pxy: &mut [f64], we: &[f64], b0: usize) -> usize {
+        let moment = Moment {
+            points: self.points,
+            mean: self.x_mean,
+            weighted: we,
+        };
+        moment.columns::<B>(pxy, b0, 0, self.x_mean.len(), |_, _| true);
+        B
     }
 }
 
@@ -103,11 +262,17 @@ impl CrossMoments<'_> {
 mod tests {
     use super::*;
 
-    /// Both sums against the textbook (row, column) loops, to the bit, at sizes with and
+    /// The mean against nalgebra's axpy and both sums against the textbook (row, column) loops, to the bit, at sizes with and
     /// without a remainder past the vector width.
     #[test]
     fn the_moments_are_the_plain_loops_to_the_bit() {
-        for (n, m, k) in [(16, 6, 33), (7, 3, 15), (28, 6, 57)] {
+        for (n, m, k) in [
+            (16, 6, 33),
+            (7, 3, 15),
+            (28, 6, 57),
+            (30, 5, 61),
+            (9, 1, 19),
+        ] {
             let value = |i: usize| ((i as f64) * 0.731).sin() * (1.0 + (i % 5) as f64);
             let points: Vec<f64> = (0..n * k).map(value).collect();
             let ys: Vec<f64> = (0..m * k).map(|i| value(i + 1000)).collect();
@@ -117,8 +282,21 @@ mod tests {
                 .map(|i| 0.5 / k as f64 + 0.01 * value(i + 4000))
                 .collect();
 
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let mut mean = vec![7.0; n];
+            weighted_mean(&points, &wc, &mut mean);
+            let mut mean_ref = nalgebra::DVector::zeros(n);
+            for (i, w) in wc.iter().enumerate() {
+                mean_ref.axpy(
+                    *w,
+                    &nalgebra::DVector::from_column_slice(&points[i * n..][..n]),
+                    1.0,
+                );
+            }
+            assert_eq!(bits(&mean), bits(mean_ref.as_slice()), "mean, n = {n}");
+
             let mut p = vec![0.25; n * n];
-            add_lower_moment(&mut p, &points, &x_mean, &wc, &mut vec![0.0; n]);
+            add_lower_moment(&mut p, &points, &x_mean, &wc, &mut vec![0.0; n * k]);
             let mut p_ref = vec![0.25; n * n];
             for (i, w) in wc.iter().enumerate() {
                 let d: Vec<f64> = (0..n).map(|r| points[i * n + r] - x_mean[r]).collect();
@@ -129,7 +307,6 @@ mod tests {
                     }
                 }
             }
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&p), bits(&p_ref), "lower moment, n = {n}");
 
             let (mut py, mut pxy) = (vec![0.0; m * m], vec![0.0; n * m]);
@@ -140,7 +317,7 @@ mod tests {
                 x_mean: &x_mean,
                 wc: &wc,
             };
-            moments.add_to(&mut py, &mut pxy, &mut vec![0.0; m + n]);
+            moments.add_to(&mut py, &mut pxy, &mut vec![0.0; moments.scratch_len()]);
             let (mut py_ref, mut pxy_ref) = (vec![0.0; m * m], vec![0.0; n * m]);
             for (i, w) in wc.iter().enumerate() {
                 let e: Vec<f64> = (0..m).map(|a| ys[i * m + a] - y_mean[a]).collect();

@@ -1,7 +1,7 @@
 //! The unscented Kalman filter of paper eqs. (35)–(46), with the scaled symmetric set
 //! (2n + 1 points) or the spherical simplex (n + 2 points), and a Cholesky or SVD square root.
 
-use super::moments::{add_lower_moment, CrossMoments};
+use super::moments::{add_lower_moment, weighted_mean, CrossMoments};
 use super::sigma::{cholesky_lower_in_place, matrix_sqrt, symmetric_points, SigmaSet};
 use super::{
     available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Augmentation,
@@ -24,7 +24,8 @@ pub struct Ukf {
     name: &'static str,
     /// Propagated sigma points (columns), reused between steps.
     chi: DMatrix<f64>,
-    column: Vec<f64>,
+    /// Scratch of the predicted covariance's sums: every point's Wᶜ (χ − x̄).
+    weighted: Vec<f64>,
     /// Scaled symmetric set with a Cholesky root: factor with the passive states (position,
     /// sensor biases) last so that their sigma points are pure offsets, propagated for free
     /// (see `predict`).
@@ -85,7 +86,7 @@ impl Ukf {
             layout,
             name,
             chi: DMatrix::zeros(n, points),
-            column: vec![0.0; n],
+            weighted: vec![0.0; n * points],
             translation_shortcut: config.kind == EstimatorKind::Ukf
                 && config.sqrt == SqrtMethod::Cholesky,
             skip_translations: true,
@@ -162,9 +163,7 @@ impl Ukf {
     /// Weighted mean of the columns of `m`.
     fn mean(&self, m: &DMatrix<f64>) -> DVector<f64> {
         let mut mean = DVector::zeros(m.nrows());
-        for (i, w) in self.set.wm.iter().enumerate() {
-            mean.axpy(*w, &m.column(i), 1.0);
-        }
+        weighted_mean(m.as_slice(), &self.set.wm, mean.as_mut_slice());
         mean
     }
 }
@@ -231,7 +230,7 @@ impl Estimator for Ukf {
             self.chi.as_slice(),
             x.as_slice(),
             &self.set.wc,
-            &mut self.column,
+            &mut self.weighted,
         );
         for r in 0..n {
             for c in r + 1..n {
@@ -280,22 +279,26 @@ impl Estimator for Ukf {
             measurement.inputs,
             &mut full,
         );
-        let ys = DMatrix::from_fn(m, npts, |a, i| full[(rows[a], i)]);
+        let ys = if m == y.len() {
+            full
+        } else {
+            DMatrix::from_fn(m, npts, |a, i| full[(rows[a], i)])
+        };
         let y_mean = self.mean(&ys);
         let x_mean = self.mean(&self.chi);
         let n = x_mean.len();
         // P_y = Σ Wᶜ (ŷᵢ − ȳ)(ŷᵢ − ȳ)ᵀ, P_xy = Σ Wᶜ (χᵢ − x̄)(ŷᵢ − ȳ)ᵀ (no temporaries).
         let mut py = DMatrix::zeros(m, m);
         let mut pxy = DMatrix::zeros(n, m);
-        let mut scratch = vec![0.0; m + n];
-        CrossMoments {
+        let moments = CrossMoments {
             ys: ys.as_slice(),
             y_mean: y_mean.as_slice(),
             points: self.chi.as_slice(),
             x_mean: x_mean.as_slice(),
             wc: &self.set.wc,
-        }
-        .add_to(py.as_mut_slice(), pxy.as_mut_slice(), &mut scratch);
+        };
+        let mut scratch = vec![0.0; moments.scratch_len()];
+        moments.add_to(py.as_mut_slice(), pxy.as_mut_slice(), &mut scratch);
         let r_star = &self.r[measurement.index];
         for (c, &r) in rows.iter().enumerate() {
             py[(c, c)] += r_star[r];

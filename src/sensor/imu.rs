@@ -88,9 +88,9 @@ pub struct Imu {
     /// The measurement model's scratch in [`LANES`] lanes: model data, state, inputs,
     /// disturbance and ξ̈ (see [`Sensor::predict_many`]).
     lanes: (ModelData<Batch<LANES>>, [Vec<Batch<LANES>>; 4]),
-    /// [`Sensor::predict_many`]'s scratch: the states evaluated, and each state's base
-    /// motion (None where its batch failed).
-    scratch: (Vec<usize>, Vec<Option<BaseMotion>>),
+    /// [`Sensor::predict_many`]'s scratch: whether each state has the first's motion, the
+    /// states evaluated, and each state's base motion (None where its batch failed).
+    scratch: (Vec<bool>, Vec<usize>, Vec<Option<BaseMotion>>),
     /// Whether the model's kinematics give R_b as [`rotation_zyx`] does (not with the planted
     /// printed-rotation defect), so that a batch's readings take R_b and ω from them.
     reuse_kinematics: bool,
@@ -140,7 +140,7 @@ impl Imu {
                 ]
                 .map(|n| vec![Batch::splat(0.0); n]),
             ),
-            scratch: (Vec::new(), Vec::new()),
+            scratch: (Vec::new(), Vec::new(), Vec::new()),
             reuse_kinematics: !model.defects().printed_rotation,
         }
     }
@@ -292,9 +292,11 @@ impl Sensor for Imu {
                 && bits(contexts[i].inputs, contexts[0].inputs)
                 && bits(contexts[i].disturbance, contexts[0].disturbance)
         };
-        let (mut order, mut acc_of) = std::mem::take(&mut self.scratch);
+        let (mut like, mut order, mut acc_of) = std::mem::take(&mut self.scratch);
+        like.clear();
+        like.extend((0..xs.len()).map(like_first));
         order.clear();
-        order.extend((0..xs.len()).filter(|&i| !like_first(i)));
+        order.extend((0..xs.len()).filter(|&i| !like[i]));
         acc_of.clear();
         acc_of.resize(xs.len(), None);
         for chunk in order.chunks(LANES) {
@@ -324,7 +326,7 @@ impl Sensor for Imu {
             }
         }
         for i in 0..xs.len() {
-            match acc_of[if like_first(i) { 0 } else { i }] {
+            match acc_of[if like[i] { 0 } else { i }] {
                 Some(motion) => {
                     reading(&motion, self.model.gravity(), ys[i]);
                     for (v, b) in ys[i].iter_mut().zip(contexts[i].bias) {
@@ -334,7 +336,7 @@ impl Sensor for Imu {
                 None => self.predict(xs[i], &contexts[i], ys[i]),
             }
         }
-        self.scratch = (order, acc_of);
+        self.scratch = (like, order, acc_of);
     }
     fn bias_states(&self) -> usize {
         6
