@@ -90,14 +90,10 @@ fn add_lower_moment_with(
         weighted: wd,
     };
     // A block of rows × columns at a time, its sums held across all the points.
+    // Square blocks of four columns: the rows of a block start at its first column.
     let mut c = 0;
     while c < n {
-        c += match n - c {
-            1 => moment.lower_columns::<1>(p, c),
-            2 => moment.lower_columns::<2>(p, c),
-            3 => moment.lower_columns::<3>(p, c),
-            _ => moment.lower_columns::<4>(p, c),
-        };
+        c += moment.block(p, c, c, n, (n - c).min(4), |r, c| r >= c);
     }
 }
 
@@ -113,17 +109,30 @@ struct Moment<'a> {
 }
 
 impl Moment<'_> {
-    /// Columns c₀ … c₀ + B − 1 of the lower triangle of the n × n moment (vᵢ = Wᶜᵢ dᵢ);
-    /// returns B.
+    /// [`Self::columns`] for a block of `width` columns (at most six; returns how many).
     #[inline(always)]
-    fn lower_columns<const B: usize>(&self, p: &mut [f64], c0: usize) -> usize {
-        let n = self.mean.len();
-        self.columns::<B>(p, c0, c0, n, |r, c| r >= c);
-        B
+    fn block(
+        &self,
+        out: &mut [f64],
+        c0: usize,
+        from: usize,
+        rows: usize,
+        width: usize,
+        keep: impl Fn(usize, usize) -> bool,
+    ) -> usize {
+        match width {
+            1 => self.columns::<1>(out, c0, from, rows, keep),
+            2 => self.columns::<2>(out, c0, from, rows, keep),
+            3 => self.columns::<3>(out, c0, from, rows, keep),
+            4 => self.columns::<4>(out, c0, from, rows, keep),
+            5 => self.columns::<5>(out, c0, from, rows, keep),
+            _ => self.columns::<6>(out, c0, from, rows, keep),
+        }
     }
 
     /// Adds rows `from`.. of columns c₀ … c₀ + B − 1 of Σᵢ dᵢ vᵢᵀ to the column-major `out`
-    /// (`rows` rows), entry (r, c) gaining dᵢ[r] · vᵢ[c] point after point, where `keep(r, c)`.
+    /// (`rows` rows), entry (r, c) gaining dᵢ[r] · vᵢ[c] point after point, where `keep(r, c)`;
+    /// returns B.
     #[inline(always)]
     fn columns<const B: usize>(
         &self,
@@ -132,7 +141,7 @@ impl Moment<'_> {
         from: usize,
         rows: usize,
         keep: impl Fn(usize, usize) -> bool,
-    ) {
+    ) -> usize {
         let n = self.mean.len();
         let m = self.weighted.len() / (self.points.len() / n);
         let full = from + (n - from) / ROWS * ROWS;
@@ -176,13 +185,14 @@ impl Moment<'_> {
                 out[(c0 + j) * rows + r] = acc;
             }
         }
+        B
     }
 }
 
 /// Adds P_y = Σ Wᶜᵢ eᵢ eᵢᵀ (m × m) and P_xy = Σ Wᶜᵢ dᵢ eᵢᵀ (n × m) to `py` and `pxy`, with
 /// eᵢ = ŷᵢ − ȳ and dᵢ = χᵢ − x̄: entry (a, b) of P_y gains eᵢ[a] · (Wᶜᵢ eᵢ[b]) and entry
 /// (r, b) of P_xy gains (χᵢ[r] − x̄[r]) · (Wᶜᵢ eᵢ[b]), point after point. The scratch holds
-/// every point's eᵢ and Wᶜᵢ eᵢ, 2 m k values for k points.
+/// every point's Wᶜᵢ eᵢ, m k values for k points.
 pub struct CrossMoments<'a> {
     /// Predicted measurements, one column (m) per point.
     pub ys: &'a [f64],
@@ -196,7 +206,7 @@ pub struct CrossMoments<'a> {
 impl CrossMoments<'_> {
     /// The scratch [`Self::add_to`] needs.
     pub fn scratch_len(&self) -> usize {
-        2 * self.ys.len()
+        self.ys.len()
     }
 
     pub fn add_to(&self, py: &mut [f64], pxy: &mut [f64], scratch: &mut [f64]) {
@@ -217,44 +227,31 @@ impl CrossMoments<'_> {
     #[inline(always)]
     fn add_to_with(&self, py: &mut [f64], pxy: &mut [f64], scratch: &mut [f64]) {
         let m = self.y_mean.len();
-        let (e, we) = scratch[..self.scratch_len()].split_at_mut(self.ys.len());
-        // eᵢ and Wᶜᵢ eᵢ of every point, once.
-        let columns = self.ys.chunks_exact(m).zip(e.chunks_exact_mut(m));
-        for ((w, (ys_i, e_i)), we_i) in self.wc.iter().zip(columns).zip(we.chunks_exact_mut(m)) {
-            for (((v, wv), &y), &ym) in e_i.iter_mut().zip(we_i).zip(ys_i).zip(self.y_mean) {
-                *v = y - ym;
-                *wv = *w * *v;
+        let we = &mut scratch[..self.scratch_len()];
+        // Wᶜᵢ eᵢ of every point, once.
+        let columns = self.ys.chunks_exact(m).zip(we.chunks_exact_mut(m));
+        for (w, (ys_i, we_i)) in self.wc.iter().zip(columns) {
+            for ((v, &y), &ym) in we_i.iter_mut().zip(ys_i).zip(self.y_mean) {
+                *v = *w * (y - ym);
             }
         }
-        for (e_i, we_i) in e.chunks_exact(m).zip(we.chunks_exact(m)) {
-            for (&wb, py_b) in we_i.iter().zip(py.chunks_exact_mut(m)) {
-                for (p, &ea) in py_b.iter_mut().zip(e_i) {
-                    *p += ea * wb;
-                }
-            }
-        }
-        // P_xy a block of rows × columns at a time, its sums held across all the points.
-        let mut b = 0;
-        while b < m {
-            b += match m - b {
-                1 => self.pxy_columns::<1>(pxy, we, b),
-                2 => self.pxy_columns::<2>(pxy, we, b),
-                3 => self.pxy_columns::<3>(pxy, we, b),
-                _ => self.pxy_columns::<4>(pxy, we, b),
-            };
-        }
-    }
-
-    /// Columns b₀ … b₀ + B − 1 of P_xy (`we`: every point's Wᶜᵢ eᵢ); returns B.
-    #[inline(always)]
-    fn pxy_columns<const B: usize>(&self, pxy: &mut [f64], we: &[f64], b0: usize) -> usize {
-        let moment = Moment {
+        let we = &*we;
+        let outputs = Moment {
+            points: self.ys,
+            mean: self.y_mean,
+            weighted: we,
+        };
+        let states = Moment {
             points: self.points,
             mean: self.x_mean,
             weighted: we,
         };
-        moment.columns::<B>(pxy, b0, 0, self.x_mean.len(), |_, _| true);
-        B
+        // Blocks of up to six columns: the IMU's six channels in one pass over the points.
+        let mut b = 0;
+        while b < m {
+            outputs.block(py, b, 0, m, m - b, |_, _| true);
+            b += states.block(pxy, b, 0, self.x_mean.len(), m - b, |_, _| true);
+        }
     }
 }
 
