@@ -35,5 +35,7 @@ pub mod sim;
 pub mod state;
 pub mod summary;
 pub mod tangent;
+#[cfg(test)]
+mod test_rng;
 pub mod trig;
 pub mod vehicle;

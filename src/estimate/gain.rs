@@ -162,13 +162,7 @@ mod tests {
     /// pivot.
     #[test]
     fn the_gain_is_nalgebras_cholesky_solve_to_the_bit() {
-        let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut uniform = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut uniform = crate::test_rng::xorshift_uniform(0x2545_f491_4f6c_dd1du64);
         for m in 1..20 {
             let n = 3 + 2 * m;
             let a = DMatrix::from_fn(m, m, |_, _| uniform());

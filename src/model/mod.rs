@@ -1165,13 +1165,7 @@ mod tests {
             assert_eq!(model.bodies.len(), SIZED_BODIES);
             let nq = model.layout().nq();
             let (mut sized, mut run_time) = (model.data::<f64>(), model.data::<f64>());
-            let mut state = 0x853c_49e6_748f_ea9bu64;
-            let mut uniform = move || {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-            };
+            let mut uniform = crate::test_rng::xorshift_uniform(0x853c_49e6_748f_ea9bu64);
             for case in 0..50 {
                 let xi: Vec<f64> = (0..nq).map(|_| 1.5 * uniform()).collect();
                 let rate: Vec<f64> = (0..nq).map(|_| 3.0 * uniform()).collect();
