@@ -124,6 +124,14 @@ fn timed(mut cmd: Command) -> Duration {
     start.elapsed()
 }
 
+/// The shorter of two uninterrupted runs (the first writes the reference outputs): the kill
+/// moments are fractions of it, and a reference slowed by a passing load would put most of
+/// them after the runs that follow have finished.
+fn fastest_of_two(reference: &Path, cmd: impl Fn(&Path) -> Command) -> Duration {
+    let again = common::tempdir().unwrap();
+    timed(cmd(reference)).min(timed(cmd(again.path())))
+}
+
 #[test]
 fn a_killed_main_command_leaves_only_complete_files() {
     let main = |out: &Path| {
@@ -143,7 +151,7 @@ fn a_killed_main_command_leaves_only_complete_files() {
         c
     };
     let reference = common::tempdir().unwrap();
-    let full = timed(main(reference.path()));
+    let full = fastest_of_two(reference.path(), main);
     let mut moments = Moments(11);
     let (mut killed, mut files) = (0, 0);
     for _ in 0..KILLS {
@@ -177,7 +185,7 @@ fn a_killed_sweep_leaves_only_complete_files_and_resumes_to_identical_results() 
         c
     };
     let reference = common::tempdir().unwrap();
-    let full = timed(sweep(reference.path(), false));
+    let full = fastest_of_two(reference.path(), |out| sweep(out, false));
     let outputs = ["ci_campaign.campaign.json", "ci_campaign.trials.csv"];
     let mut moments = Moments(7);
     let (mut killed, mut files) = (0, 0);
