@@ -1,7 +1,7 @@
-//! CSV export of a run: one row per recorded sample with time, true state, estimate,
-//! reference, inputs and measurements, named with units in the header; and the atomic file
-//! writing every result file goes through (a temporary file beside the destination, renamed
-//! when complete).
+//! CSV export of a run: one row per recorded sample with time, true state, estimate (with
+//! the filter's extra states: disturbance, sensor biases), reference, inputs and
+//! measurements, named with units in the header; and the atomic file writing every result
+//! file goes through (a temporary file beside the destination, renamed when complete).
 
 use crate::control::trim::InputLimits;
 use crate::experiment::Experiment;
@@ -32,7 +32,7 @@ pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io
             )
         };
         header.extend((0..layout.nx()).map(|i| col("true", i)));
-        if est.is_some() {
+        if let Some(e) = est {
             header.extend((0..layout.nx()).map(|i| col("estimate", i)));
             header.extend((0..layout.nx()).map(|i| {
                 format!(
@@ -41,6 +41,15 @@ pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io
                     layout.channel_unit(i)
                 )
             }));
+            // The filter's extra states (disturbance, sensor biases) and their σ.
+            for prefix in ["estimate", "sigma"] {
+                header.extend(
+                    e.augmented_names
+                        .iter()
+                        .zip(&e.augmented_units)
+                        .map(|(n, u)| format!("{prefix}_{n} [{u}]")),
+                );
+            }
         }
         header.extend((0..layout.nx()).map(|i| col("reference", i)));
         header.extend(limits.names.iter().enumerate().map(|(j, n)| {
@@ -69,6 +78,12 @@ pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io
                 row.extend(e.estimate[k].iter().map(|v| format!("{v:e}")));
                 row.extend(
                     e.variance[k]
+                        .iter()
+                        .map(|v| format!("{:e}", v.max(0.0).sqrt())),
+                );
+                row.extend(e.augmented[k].iter().map(|v| format!("{v:e}")));
+                row.extend(
+                    e.augmented_variance[k]
                         .iter()
                         .map(|v| format!("{:e}", v.max(0.0).sqrt())),
                 );

@@ -92,6 +92,37 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
         2002,
         "header and 2001 samples at 100 Hz"
     );
+    // The filter's extra states, with their units: the IMU's biases, and the payload's
+    // weight read back from the export (its mean from 10 s within 10 %, as
+    // tests/disturbance.rs checks on the run itself).
+    let imu = std::fs::read_to_string(csv.join("paper_case_imu.csv")).unwrap();
+    let header = imu.lines().next().unwrap();
+    for col in ["estimate_imu_bias_0 [rad/s]", "sigma_imu_bias_5 [m/s^2]"] {
+        assert!(header.contains(col), "CSV header lacks {col}");
+    }
+    let payload = std::fs::read_to_string(csv.join("unmodelled_payload.csv")).unwrap();
+    let mut lines = payload.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("CSV header lacks {name}"))
+    };
+    let (t, fz) = (col("time [s]"), col("estimate_force_z [N]"));
+    col("sigma_joint_2 [N m]");
+    let late: Vec<f64> = lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|r| r[t].parse::<f64>().unwrap() >= 10.0)
+        .map(|r| r[fz].parse().unwrap())
+        .collect();
+    let mean = late.iter().sum::<f64>() / late.len() as f64;
+    let weight = 0.5 * 9.81;
+    assert!(
+        (mean + weight).abs() < 0.1 * weight,
+        "estimated force_z {mean} N against the payload's {} N",
+        -weight
+    );
 }
 
 /// A failing experiment makes the main command exit 1 and name the failed criterion.

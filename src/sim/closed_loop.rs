@@ -283,6 +283,26 @@ fn disturbance_components(estimate: &Estimate, nx: usize, selected: &[usize], ou
     }
 }
 
+/// The unit of each extra state of `aug`: N for a disturbance force (the first three
+/// components), N m for a base or joint torque, and for a sensor's bias its channel's unit
+/// (bias k offsets channel k: [`Sensor::bias_random_walk`]).
+fn augmented_units(
+    layout: &StateLayout,
+    aug: &crate::estimate::Augmentation,
+    sensors: &[Box<dyn Sensor>],
+) -> Vec<&'static str> {
+    let force = layout.position();
+    let disturbance = aug
+        .disturbance
+        .iter()
+        .map(|c| if force.contains(c) { "N" } else { "N m" });
+    let biases = aug.sensor_bias.iter().flat_map(|&(s, n)| {
+        let channels = sensors.get(s).map_or(&[][..], |s| s.channels());
+        (0..n).map(move |k| channels.get(k).map_or("", |c| c.unit))
+    });
+    disturbance.chain(biases).collect()
+}
+
 /// The estimator's running state inside the loop.
 struct Filter {
     estimator: Box<dyn Estimator>,
@@ -368,6 +388,7 @@ pub fn fly_observed<P: LoopPlant + ?Sized>(
             .collect(),
         ..Default::default()
     };
+    let sensors = &flight.sensors;
     let mut filter = flight.estimator.take().map(|setup| {
         let EstimatorSetup { estimator, initial } = setup;
         let aug = estimator.augmentation();
@@ -376,6 +397,7 @@ pub fn fly_observed<P: LoopPlant + ?Sized>(
                 estimator: estimator.name().to_string(),
                 min_eigenvalue: f64::INFINITY,
                 augmented_names: aug.names.clone(),
+                augmented_units: augmented_units(&layout, &aug, sensors),
                 ..Default::default()
             },
             disturbance: aug.disturbance.clone(),

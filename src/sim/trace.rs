@@ -71,8 +71,10 @@ pub struct EstimationTrace {
     /// variances; empty rows when it has none.
     pub augmented: Vec<Vec<f64>>,
     pub augmented_variance: Vec<Vec<f64>>,
-    /// Names of the extra states.
+    /// Names of the extra states, and their units (a disturbance force's N, a torque's N m,
+    /// a sensor bias its channel's unit).
     pub augmented_names: Vec<String>,
+    pub augmented_units: Vec<&'static str>,
     /// NIS summed over the updates of each sample, and the channels used (its dof).
     pub nis: Vec<(f64, usize)>,
     /// NEES (x̂ − x)ᵀ P⁻¹ (x̂ − x) of the plant-state part at each sample (empty when the run
