@@ -93,3 +93,53 @@ fn the_noise_floor_with_the_imu_is_predicted() {
     e.criteria.from_time = 40.0;
     compare(&e, 4, 40.0);
 }
+
+/// The unmodelled payload's joint loop flies at its noise floor. The floor is the LQG
+/// prediction with the payload put into the model as well, the best the loop could do if the
+/// model knew it; the measurement is the joints' noise-driven control RMS on the payload
+/// plant the model does not know (six seeds, from 5 s), within 25 % of it. The paper case's
+/// joint weights on the same plant (joints 400, joint rates 1, joint integrals 100, with the
+/// joint rates' process noise at 1e-2) fly q2 at 1.5 times their floor, the arm's unmodelled
+/// inertia taking the rest: on them the check fails (four seeds).
+#[test]
+fn the_unmodelled_payload_joint_loop_flies_at_its_noise_floor() {
+    let tuned = experiment("unmodelled_payload.toml");
+    let layout = StateLayout::new(tuned.model_vehicle.n_joints());
+    let ratios = |e: &Experiment, seeds: u64| -> Vec<f64> {
+        let mut known = e.clone();
+        known.model_vehicle = known.plant_vehicle.clone();
+        let floor = muav_validate::prediction::noise_floor(&known).unwrap();
+        let (ctl, _) = measured(e, seeds, 5.0);
+        layout
+            .joints()
+            .map(|i| {
+                let c = &floor.channels[i];
+                println!(
+                    "{}: {} floor {:.3}° measured {:.3}°",
+                    e.name,
+                    c.channel,
+                    c.control_rms.to_degrees(),
+                    ctl[i].to_degrees()
+                );
+                ctl[i] / c.control_rms
+            })
+            .collect()
+    };
+    let mut gentle = tuned.clone();
+    let w = &mut gentle.controller.weights;
+    let ny = w.integral.len();
+    for i in layout.joints() {
+        w.state[i] = 400.0;
+        w.state[layout.rate_of(i)] = 1.0;
+        gentle.estimator.as_mut().unwrap().config.process_noise[layout.rate_of(i)] = 1e-2;
+    }
+    w.integral[ny - layout.joints().len()..].fill(100.0);
+    let at_floor = ratios(&tuned, 6);
+    assert!(
+        at_floor.iter().all(|r| (0.75..=1.25).contains(r)),
+        "measured / floor per joint: {at_floor:?}"
+    );
+    let above = ratios(&gentle, 4);
+    let q2 = *above.last().unwrap();
+    assert!(q2 > 1.25, "measured / floor per joint: {above:?}");
+}
