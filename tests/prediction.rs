@@ -15,6 +15,12 @@ use muav_validate::metrics::tracking_error;
 use muav_validate::run::run_experiment;
 use muav_validate::state::StateLayout;
 
+/// Measured over predicted RMS that counts as agreement: the 25 %. The comparisons
+/// below average 60-150 s of flight per configuration, some hundreds of the loop's sub-second
+/// correlation times, which leaves a sampling error of a few percent on an RMS: a defect that
+/// moves a channel's RMS by a quarter shows (the old payload tuning, 1.5×, fails).
+const AGREES: std::ops::RangeInclusive<f64> = 0.75..=1.25;
+
 /// The same run without sensor noise and IMU bias drift.
 fn noise_free(e: &Experiment) -> Experiment {
     let mut q = e.clone();
@@ -68,7 +74,7 @@ fn compare(exp: &Experiment, seeds: u64, from: f64) {
             exp.name, c.channel, c.control_rms, ctl[i], c.estimation_rms, est[i]
         );
         for (what, r) in [("control", rc), ("estimation", re)] {
-            if !(0.75..=1.25).contains(&r) {
+            if !AGREES.contains(&r) {
                 misses.push(format!("{} {what} {r:.3}", c.channel));
             }
         }
@@ -136,10 +142,10 @@ fn the_unmodelled_payload_joint_loop_flies_at_its_noise_floor() {
     w.integral[ny - layout.joints().len()..].fill(100.0);
     let at_floor = ratios(&tuned, 6);
     assert!(
-        at_floor.iter().all(|r| (0.75..=1.25).contains(r)),
+        at_floor.iter().all(|r| AGREES.contains(r)),
         "measured / floor per joint: {at_floor:?}"
     );
     let above = ratios(&gentle, 4);
     let q2 = *above.last().unwrap();
-    assert!(q2 > 1.25, "measured / floor per joint: {above:?}");
+    assert!(q2 > *AGREES.end(), "measured / floor per joint: {above:?}");
 }
