@@ -154,55 +154,72 @@ fn imu_batch_matches_alone(m: &Model) {
 
 /// States that differ from the first only in the IMU's biases (the sigma points along the
 /// bias states) reuse the first's accelerations: still each one's reading to the bit, also
-/// when the first state fails (NaN readings for all of them), and a state that differs in its
-/// disturbance is evaluated on its own.
+/// when the first state fails (NaN readings for all of them). States that also differ in
+/// their disturbance or position (the points along those states) take the first's
+/// accelerations plus the exact affine change (∂ξ̈/∂d) δd: each one's reading within rounding.
 #[test]
-fn states_differing_only_in_the_imu_biases_read_as_predicted_alone() {
+fn states_tied_to_the_first_read_as_predicted_alone() {
     let m = model();
     let (nx, nq) = (m.layout().nx(), m.layout().nq());
     let mut imu = Imu::new(ImuSpec::default_at(200.0, 1), &m);
+    let count = 8;
     for failing_first in [false, true] {
-        let mut x = states(nx, 6);
-        for i in [1, 3, 4] {
+        let mut x = states(nx, count);
+        // 1 and 3: biases only; 4: disturbance; 6: position and disturbance; 7: position.
+        for i in [1, 3, 4, 6, 7] {
             for r in 0..nx {
                 x[(r, i)] = x[(r, 0)];
             }
         }
+        for (i, shift) in [(6, 0.3), (7, -2.0)] {
+            for r in m.layout().position() {
+                x[(r, i)] += shift * (1 + r) as f64;
+            }
+        }
         if failing_first {
-            for i in [0, 1, 3, 4] {
+            for i in [0, 1, 3, 4, 6, 7] {
                 x[(m.layout().pitch(), i)] = f64::NAN;
             }
         }
         let base: Vec<f64> = (0..nq).map(|c| 0.01 * c as f64).collect();
         let other: Vec<f64> = base.iter().map(|v| v + 0.5).collect();
-        let disturbance = [&base, &base, &base, &base, &other, &base];
-        let bias: Vec<[f64; 6]> = (0..6).map(|i| [1e-3 * i as f64; 6]).collect();
-        let contexts: Vec<MeasurementContext> = (0..6)
+        let disturbance = [&base, &base, &base, &base, &other, &base, &other, &base];
+        let bias: Vec<[f64; 6]> = (0..count).map(|i| [1e-3 * i as f64; 6]).collect();
+        let contexts: Vec<MeasurementContext> = (0..count)
             .map(|i| MeasurementContext {
                 inputs: &INPUTS,
                 disturbance: disturbance[i],
                 bias: &bias[i],
             })
             .collect();
-        let xs: Vec<&[f64]> = (0..6)
+        let xs: Vec<&[f64]> = (0..count)
             .map(|i| &x.as_slice()[i * nx..(i + 1) * nx])
             .collect();
-        let mut batched = vec![vec![0.0; 6]; 6];
+        let mut batched = vec![vec![0.0; 6]; count];
         let mut out: Vec<&mut [f64]> = batched.iter_mut().map(|v| v.as_mut_slice()).collect();
         imu.predict_many(&xs, &contexts, &mut out);
         let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-        for i in 0..6 {
+        for i in 0..count {
             let mut alone = [0.0; 6];
             imu.predict(xs[i], &contexts[i], &mut alone);
-            assert_eq!(
-                bits(&batched[i]),
-                bits(&alone),
-                "state {i} (failing first {failing_first})"
-            );
+            let context = format!("state {i} (failing first {failing_first})");
+            if failing_first || ![4, 6, 7].contains(&i) {
+                assert_eq!(bits(&batched[i]), bits(&alone), "{context}");
+            } else {
+                // Rounding: ξ̈ ~ 10 m/s² through the affine term and the CoM arm (o + d) − o
+                // at |o| ≤ 6 m: a few ulps of 10, far below 1e-12.
+                for (b, a) in batched[i].iter().zip(&alone) {
+                    assert!((b - a).abs() <= 1e-12, "{context}: {b} against {a}");
+                }
+            }
         }
         if !failing_first {
             assert_ne!(bits(&batched[0]), bits(&batched[1]), "the biases count");
+            // δd = 0.5 in every component moves the specific force by ~0.1 m/s² or more.
+            let moved = (3..6).map(|c| (batched[4][c] - batched[0][c]).abs());
+            assert!(moved.fold(0.0, f64::max) > 1e-2, "the disturbance counts");
         }
         assert_eq!(batched[3][3..].iter().all(|v| v.is_nan()), failing_first);
+        assert_eq!(batched[6][3..].iter().all(|v| v.is_nan()), failing_first);
     }
 }

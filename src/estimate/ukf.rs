@@ -1,11 +1,13 @@
 //! The unscented Kalman filter of paper eqs. (35)–(46), with the scaled symmetric set
 //! (2n + 1 points) or the spherical simplex (n + 2 points), and a Cholesky or SVD square root.
 
-use super::moments::{add_lower_moment, weighted_mean, CrossMoments};
+use super::moments::{
+    add_lower_moment, add_symmetric_cross_moment, subtract_gain_moment, weighted_mean, CrossMoments,
+};
 use super::sigma::{cholesky_lower_in_place, matrix_sqrt, symmetric_points, SigmaSet};
 use super::{
-    available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Augmentation,
-    Estimate, EstimateError, Estimator, EstimatorConfig, EstimatorKind, FilterLayout, Measurement,
+    available_rows, check_measurement, kalman_gain, linear_update, Augmentation, Estimate,
+    EstimateError, Estimator, EstimatorConfig, EstimatorKind, FilterLayout, Measurement,
     ProcessModel, SqrtMethod, UpdateInfo,
 };
 use crate::model::Model;
@@ -38,7 +40,8 @@ pub struct Ukf {
     passive_count: usize,
     /// Scratch of `passive_last_root`: the permuted P, factored in place (n × n).
     permuted: DMatrix<f64>,
-    /// The passive-last root S, rows in state order (n × n).
+    /// The root S of the last sigma points (n × n): with the translation shortcut the
+    /// passive-last root, rows in state order.
     root: DMatrix<f64>,
 }
 
@@ -134,14 +137,12 @@ impl Ukf {
         time: f64,
     ) -> Result<(), EstimateError> {
         let not_pd = |pivot| EstimateError::NotPositiveDefinite { time, what, pivot };
-        let other_root;
-        let s = if self.translation_shortcut {
+        if self.translation_shortcut {
             self.passive_last_root(&estimate.p).map_err(not_pd)?;
-            &self.root
         } else {
-            other_root = matrix_sqrt(&estimate.p, self.sqrt).map_err(not_pd)?;
-            &other_root
-        };
+            self.root = matrix_sqrt(&estimate.p, self.sqrt).map_err(not_pd)?;
+        }
+        let s = &self.root;
         let n = estimate.x.len();
         match self.set.symmetric_gamma {
             // χ₀ = x, χ_{1+j} = x + γ S_j, χ_{1+n+j} = x − γ S_j.
@@ -245,7 +246,7 @@ impl Estimator for Ukf {
 
     /// Eqs. (39)–(45) on the available channels. For a selection (the paper's sensors) the
     /// covariance is updated in Joseph form (module doc); otherwise by eq. (46),
-    /// P = P⁻ − K P_y Kᵀ, symmetrized.
+    /// P = P⁻ − K P_y Kᵀ, computed as P⁻ − P_xy Kᵀ (exactly symmetric).
     fn update(
         &mut self,
         estimate: Estimate,
@@ -285,11 +286,17 @@ impl Estimator for Ukf {
             DMatrix::from_fn(m, npts, |a, i| full[(rows[a], i)])
         };
         let y_mean = self.mean(&ys);
-        let x_mean = self.mean(&self.chi);
-        let n = x_mean.len();
-        // P_y = Σ Wᶜ (ŷᵢ − ȳ)(ŷᵢ − ȳ)ᵀ, P_xy = Σ Wᶜ (χᵢ − x̄)(ŷᵢ − ȳ)ᵀ (no temporaries).
+        let n = estimate.x.len();
+        // P_y = Σ Wᶜ (ŷᵢ − ȳ)(ŷᵢ − ȳ)ᵀ, P_xy = Σ Wᶜ (χᵢ − x̄)(ŷᵢ − ȳ)ᵀ (no temporaries); for
+        // the scaled symmetric set P_xy = W γ Σ_j S_j (ŷ_{1+j} − ŷ_{1+n+j})ᵀ, the same sum
+        // in exact arithmetic (`add_symmetric_cross_moment`).
         let mut py = DMatrix::zeros(m, m);
         let mut pxy = DMatrix::zeros(n, m);
+        let symmetric = self.set.symmetric_gamma.filter(|_| npts == 2 * n + 1);
+        let x_mean = match symmetric {
+            Some(_) => DVector::zeros(0),
+            None => self.mean(&self.chi),
+        };
         let moments = CrossMoments {
             ys: ys.as_slice(),
             y_mean: y_mean.as_slice(),
@@ -298,16 +305,25 @@ impl Estimator for Ukf {
             wc: &self.set.wc,
         };
         let mut scratch = vec![0.0; moments.scratch_len()];
-        moments.add_to(py.as_mut_slice(), pxy.as_mut_slice(), &mut scratch);
+        match symmetric {
+            Some(gamma) => {
+                moments.add_py_to(py.as_mut_slice(), &mut scratch);
+                let w_gamma = self.set.wc[1] * gamma;
+                let (root, ys) = (self.root.as_slice(), ys.as_slice());
+                add_symmetric_cross_moment(pxy.as_mut_slice(), n, root, ys, w_gamma);
+            }
+            None => moments.add_to(py.as_mut_slice(), pxy.as_mut_slice(), &mut scratch),
+        }
         let r_star = &self.r[measurement.index];
         for (c, &r) in rows.iter().enumerate() {
             py[(c, c)] += r_star[r];
         }
         let nu = DVector::from_fn(m, |c, _| y[rows[c]] - y_mean[c]);
         // Eq. (44): K = P_xy P_y⁻¹; eq. (46).
-        let (k, nis) = kalman_gain(py.clone(), &pxy, &nu, time)?;
+        let (k, nis) = kalman_gain(py, &pxy, &nu, time)?;
         let x = &estimate.x + &k * &nu;
-        let p = symmetrize(&estimate.p - &k * py * k.transpose());
+        let mut p = estimate.p;
+        subtract_gain_moment(p.as_mut_slice(), n, pxy.as_slice(), k.as_slice());
         if x.iter().any(|v| !v.is_finite()) {
             return Err(EstimateError::NonFinite { time });
         }

@@ -740,24 +740,56 @@ impl Model {
         out: &mut DMatrix<f64>,
     ) -> Result<(), ModelError> {
         let nq = self.layout.nq();
-        self.kinematics(xi, &self.zeros, d);
-        self.assemble_mass_matrix(d);
+        let columns: Vec<usize> = (0..nq).collect();
         let mut unit = vec![0.0; nq];
-        let mut column = vec![0.0; nq];
-        for c in 0..nq {
-            unit.fill(0.0);
-            unit[c] = 1.0;
-            column.fill(0.0);
-            self.add_disturbance(d, &unit, &mut column);
-            self.solve_mass_matrix(d, &mut column).map_err(|pivot| {
-                ModelError::SingularMassMatrix {
-                    pivot,
-                    theta: xi[self.layout.pitch()],
-                }
-            })?;
+        let mut flat = vec![0.0; nq * nq];
+        self.acceleration_disturbance_columns(xi, d, &columns, &mut unit, &mut flat)?;
+        for (c, column) in flat.chunks_exact(nq).enumerate() {
             for (r, v) in column.iter().enumerate() {
                 out[(r, c)] = *v;
             }
+        }
+        Ok(())
+    }
+
+    /// The columns `columns` of ∂ξ̈/∂d = B(ξ)⁻¹ D(ξ) (component form, see
+    /// [`Self::add_disturbance`]), one after the other into `out` (nq values each), without
+    /// allocating: `unit` is nq values of scratch, and every column index is below nq. ξ̈ is affine in d, so ξ̈(d + δd) =
+    /// ξ̈(d) + (∂ξ̈/∂d) δd exactly (in exact arithmetic).
+    pub fn acceleration_disturbance_columns(
+        &self,
+        xi: &[f64],
+        d: &mut ModelData<f64>,
+        columns: &[usize],
+        unit: &mut [f64],
+        out: &mut [f64],
+    ) -> Result<(), ModelError> {
+        let nq = self.layout.nq();
+        for (what, got, expected) in [
+            ("configuration", xi.len(), nq),
+            ("disturbance scratch", unit.len(), nq),
+            ("disturbance columns", out.len(), nq * columns.len()),
+        ] {
+            if got != expected {
+                return Err(ModelError::Dimension {
+                    what,
+                    got,
+                    expected,
+                });
+            }
+        }
+        self.kinematics(xi, &self.zeros, d);
+        self.assemble_mass_matrix(d);
+        for (&c, column) in columns.iter().zip(out.chunks_exact_mut(nq)) {
+            unit.fill(0.0);
+            unit[c] = 1.0;
+            column.fill(0.0);
+            self.add_disturbance(d, unit, column);
+            self.solve_mass_matrix(d, column)
+                .map_err(|pivot| ModelError::SingularMassMatrix {
+                    pivot,
+                    theta: xi[self.layout.pitch()],
+                })?;
         }
         Ok(())
     }

@@ -88,9 +88,12 @@ pub struct Imu {
     /// The measurement model's scratch in [`LANES`] lanes: model data, state, inputs,
     /// disturbance and ξ̈ (see [`Sensor::predict_many`]).
     lanes: (ModelData<Batch<LANES>>, [Vec<Batch<LANES>>; 4]),
-    /// [`Sensor::predict_many`]'s scratch: whether each state has the first's motion, the
-    /// states evaluated, and each state's base motion (None where its batch failed).
-    scratch: (Vec<bool>, Vec<usize>, Vec<Option<BaseMotion>>),
+    /// [`Sensor::predict_many`]'s scratch: each state's [`Tie`] to the first, the states
+    /// evaluated, and each state's base motion (None where its batch failed).
+    scratch: (Vec<Tie>, Vec<usize>, Vec<Option<BaseMotion>>),
+    /// [`Imu::shift_accelerations`]' scratch: the disturbance components that differ, a unit
+    /// disturbance, and the columns of ∂ξ̈/∂d.
+    shift: (Vec<usize>, Vec<f64>, Vec<f64>),
     /// Whether the model's kinematics give R_b as [`rotation_zyx`] does (not with the planted
     /// printed-rotation defect), so that a batch's readings take R_b and ω from them.
     reuse_kinematics: bool,
@@ -141,6 +144,7 @@ impl Imu {
                 .map(|n| vec![Batch::splat(0.0); n]),
             ),
             scratch: (Vec::new(), Vec::new(), Vec::new()),
+            shift: (Vec::new(), Vec::new(), Vec::new()),
             reuse_kinematics: !model.defects().printed_rotation,
         }
     }
@@ -216,6 +220,101 @@ fn reading(motion: &BaseMotion, gravity: f64, y: &mut [f64]) {
     y[3..6].copy_from_slice(f_b.as_slice());
 }
 
+/// How a state's accelerations relate to the first state's in [`Sensor::predict_many`]. The
+/// filters' sigma points come with their centre first, and with a lower-triangular root whose
+/// last columns are the disturbance, the position and the sensor's biases (see
+/// `Ukf::passive_last_root`), many points differ from the centre only there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Tie {
+    /// Evaluated on its own.
+    Own,
+    /// The first's plant state, inputs and disturbance (only the biases differ): the first's
+    /// accelerations, the same arithmetic on the same numbers (to the bit).
+    Same,
+    /// The first's inputs, configuration and velocities apart from the position, and possibly
+    /// another disturbance: the first's accelerations plus (∂ξ̈/∂d) δd. ξ̈ depends on neither
+    /// the position (uniform gravity) nor, beyond this affine term, on d, so this is the
+    /// state's own acceleration in exact arithmetic and within rounding in floating point
+    /// (the model's CoM arm (o + d) − o rounds with the position o).
+    Shifted,
+}
+
+/// State `i`'s [`Tie`] to state 0.
+fn tie(xs: &[&[f64]], contexts: &[MeasurementContext], layout: &StateLayout, i: usize) -> Tie {
+    let bits = |a: &[f64], b: &[f64]| {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    };
+    let (x, x0, p) = (xs[i], xs[0], layout.position());
+    let (c, c0) = (&contexts[i], &contexts[0]);
+    let tied = i > 0
+        && x.len() == x0.len()
+        && bits(&x[..p.start], &x0[..p.start])
+        && bits(&x[p.end..], &x0[p.end..])
+        && bits(c.inputs, c0.inputs)
+        && c.disturbance.len() == c0.disturbance.len();
+    if !tied {
+        Tie::Own
+    } else if bits(&x[p.clone()], &x0[p]) && bits(c.disturbance, c0.disturbance) {
+        Tie::Same
+    } else {
+        Tie::Shifted
+    }
+}
+
+impl Imu {
+    /// The base motion of every [`Tie::Shifted`] state from the first's (`first`): its R_b and
+    /// ω (the same attitude and rates), its acceleration plus (∂ξ̈/∂d) δd, with ∂ξ̈/∂d at the
+    /// first's configuration for the components that differ. If that fails they stay None
+    /// (predicted one by one).
+    fn shift_accelerations(
+        &mut self,
+        xs: &[&[f64]],
+        contexts: &[MeasurementContext],
+        ties: &[Tie],
+        first: BaseMotion,
+        acc_of: &mut [Option<BaseMotion>],
+    ) {
+        let nq = xs[0].len() / 2;
+        let position = StateLayout::from_nq(nq).position();
+        let d0 = contexts[0].disturbance;
+        let shifted = || (0..xs.len()).filter(|&i| ties[i] == Tie::Shifted);
+        let (mut columns, mut unit, mut jacobian) = std::mem::take(&mut self.shift);
+        columns.clear();
+        columns.extend((0..d0.len()).filter(|&c| {
+            shifted().any(|i| contexts[i].disturbance[c].to_bits() != d0[c].to_bits())
+        }));
+        unit.resize(nq, 0.0);
+        jacobian.resize(nq * columns.len(), 0.0);
+        let ok = columns.is_empty()
+            || self
+                .model
+                .acceleration_disturbance_columns(
+                    &xs[0][..nq],
+                    &mut self.data,
+                    &columns,
+                    &mut unit,
+                    &mut jacobian,
+                )
+                .is_ok();
+        if ok {
+            for i in shifted() {
+                let mut acceleration = first.acceleration;
+                for (&c, column) in columns.iter().zip(jacobian.chunks_exact(nq)) {
+                    let delta = contexts[i].disturbance[c] - d0[c];
+                    for (a, j) in acceleration.iter_mut().zip(&column[position.clone()]) {
+                        *a += j * delta;
+                    }
+                }
+                acc_of[i] = Some(BaseMotion {
+                    acceleration,
+                    ..first
+                });
+            }
+        }
+        self.shift = (columns, unit, jacobian);
+    }
+}
+
 impl Sensor for Imu {
     fn name(&self) -> &str {
         "imu"
@@ -273,30 +372,23 @@ impl Sensor for Imu {
     }
     /// The model's accelerations for [`LANES`] states at once (each lane bit-identical to
     /// [`Self::predict`]'s; a batch that fails is predicted one by one, which gives NaN
-    /// readings for exactly the failing states).
+    /// readings for exactly the failing states). States tied to the first ([`Tie`]) take its
+    /// accelerations instead of an evaluation of their own.
     fn predict_many(
         &mut self,
         xs: &[&[f64]],
         contexts: &[MeasurementContext],
         ys: &mut [&mut [f64]],
     ) {
-        let Some(first) = xs.first() else { return };
-        let layout = StateLayout::from_nq(first.len() / 2);
-        // A state that differs from the first only in the sensor's biases (a sigma point
-        // along a bias state: a Cholesky factor is lower triangular and the biases come
-        // last) has the first's accelerations: the same arithmetic on the same numbers.
-        let bits = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
-        let like_first = |i: usize| {
-            i > 0
-                && bits(xs[i], xs[0])
-                && bits(contexts[i].inputs, contexts[0].inputs)
-                && bits(contexts[i].disturbance, contexts[0].disturbance)
-        };
-        let (mut like, mut order, mut acc_of) = std::mem::take(&mut self.scratch);
-        like.clear();
-        like.extend((0..xs.len()).map(like_first));
+        if xs.is_empty() {
+            return;
+        }
+        let layout = StateLayout::from_nq(xs[0].len() / 2);
+        let (mut ties, mut order, mut acc_of) = std::mem::take(&mut self.scratch);
+        ties.clear();
+        ties.extend((0..xs.len()).map(|i| tie(xs, contexts, &layout, i)));
         order.clear();
-        order.extend((0..xs.len()).filter(|&i| !like[i]));
+        order.extend((0..xs.len()).filter(|&i| ties[i] == Tie::Own));
         acc_of.clear();
         acc_of.resize(xs.len(), None);
         for chunk in order.chunks(LANES) {
@@ -325,8 +417,11 @@ impl Sensor for Imu {
                 }
             }
         }
+        if let (Some(first), true) = (acc_of[0], ties.contains(&Tie::Shifted)) {
+            self.shift_accelerations(xs, contexts, &ties, first, &mut acc_of);
+        }
         for i in 0..xs.len() {
-            match acc_of[if like[i] { 0 } else { i }] {
+            match acc_of[if ties[i] == Tie::Same { 0 } else { i }] {
                 Some(motion) => {
                     reading(&motion, self.model.gravity(), ys[i]);
                     for (v, b) in ys[i].iter_mut().zip(contexts[i].bias) {
@@ -336,7 +431,7 @@ impl Sensor for Imu {
                 None => self.predict(xs[i], &contexts[i], ys[i]),
             }
         }
-        self.scratch = (like, order, acc_of);
+        self.scratch = (ties, order, acc_of);
     }
     fn bias_states(&self) -> usize {
         6

@@ -117,9 +117,11 @@ pub trait Sensor: Send {
     /// The nominal measurement model ŷ = h(x, context), noise-free, into `y`.
     fn predict(&mut self, x: &[f64], context: &MeasurementContext, y: &mut [f64]);
     /// [`Self::predict`] for several states at once: `xs[i]` with `contexts[i]` into `ys[i]`
-    /// (the filters hand over every sigma point). The default predicts them one by one; an
-    /// override (the IMU batches its model evaluations) gives each state's prediction to the
-    /// bit as [`Self::predict`] does.
+    /// (the filters hand over every sigma point, the centre first). The default predicts them
+    /// one by one; an override may share work between the states, and must give each
+    /// state's prediction as [`Self::predict`] does, to the bit or, where it uses an exact
+    /// identity (the IMU's states that differ from the first only in the position and the
+    /// disturbance), within rounding.
     fn predict_many(
         &mut self,
         xs: &[&[f64]],
