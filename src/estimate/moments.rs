@@ -58,53 +58,6 @@ fn subtract_gain_moment_avx(p: &mut [f64], n: usize, pxy: &[f64], k: &[f64]) {
 #[inline(always)]
 fn subtract_gain_moment_with(p: &mut [f64], n: usize, pxy: &[f64], k: &[f64]) {
     debug_assert_eq!((n * n, pxy.len()), (p.len(), k.len()));
-    match k.len() / n.max(1) {
-        1 => subtract_gain_fixed::<1>(p, n, pxy, k),
-        2 => subtract_gain_fixed::<2>(p, n, pxy, k),
-        3 => subtract_gain_fixed::<3>(p, n, pxy, k),
-        4 => subtract_gain_fixed::<4>(p, n, pxy, k),
-        5 => subtract_gain_fixed::<5>(p, n, pxy, k),
-        6 => subtract_gain_fixed::<6>(p, n, pxy, k),
-        _ => subtract_gain_any(p, n, pxy, k),
-    }
-    mirror_lower(p, n);
-}
-
-/// [`subtract_gain_moment`]'s lower triangle for M channels known at compile time: row c of
-/// K in registers, the same operations per entry as [`subtract_gain_any`].
-#[inline(always)]
-fn subtract_gain_fixed<const M: usize>(p: &mut [f64], n: usize, pxy: &[f64], k: &[f64]) {
-    let full = n / ROWS * ROWS;
-    for (c, column) in p.chunks_exact_mut(n).enumerate() {
-        let kc: [f64; M] = std::array::from_fn(|a| k[a * n + c]);
-        let first = c / ROWS;
-        for (block, out) in column[..full]
-            .chunks_exact_mut(ROWS)
-            .enumerate()
-            .skip(first)
-        {
-            let r0 = block * ROWS;
-            let mut acc: [f64; ROWS] = out.try_into().expect("a block of ROWS");
-            for (a, &k_ca) in kc.iter().enumerate() {
-                let x: &[f64; ROWS] = pxy[a * n + r0..][..ROWS].try_into().expect("ROWS");
-                for l in 0..ROWS {
-                    acc[l] -= x[l] * k_ca;
-                }
-            }
-            out.copy_from_slice(&acc);
-        }
-        for r in full.max(c)..n {
-            let mut v = column[r];
-            for (a, &k_ca) in kc.iter().enumerate() {
-                v -= pxy[a * n + r] * k_ca;
-            }
-            column[r] = v;
-        }
-    }
-}
-
-/// [`subtract_gain_moment`]'s lower triangle for any number of channels.
-fn subtract_gain_any(p: &mut [f64], n: usize, pxy: &[f64], k: &[f64]) {
     let full = n / ROWS * ROWS;
     let (pxy_columns, k_columns) = (pxy.chunks_exact(n), k.chunks_exact(n));
     for (c, column) in p.chunks_exact_mut(n).enumerate() {
@@ -129,6 +82,7 @@ fn subtract_gain_any(p: &mut [f64], n: usize, pxy: &[f64], k: &[f64]) {
             column[r] = v;
         }
     }
+    mirror_lower(p, n);
 }
 
 /// Row c of the later columns of the n × n `p` from column c's rows below the diagonal.
@@ -594,11 +548,6 @@ mod tests {
             let error = (&out - &reference).amax();
             assert!(error < 1e-11, "n = {n}, m = {m}: {error}");
             assert_eq!(out, out.transpose(), "exactly symmetric");
-            // The fixed-size form is the generic one to the bit.
-            let mut any = p.clone();
-            subtract_gain_any(any.as_mut_slice(), n, pxy.as_slice(), k.as_slice());
-            mirror_lower(any.as_mut_slice(), n);
-            assert_eq!(any, out, "n = {n}, m = {m}");
             let mut planted = k.clone();
             planted.column_mut(2).fill(0.0);
             assert!((update(&planted) - &reference).amax() > 1e-3);

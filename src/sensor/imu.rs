@@ -270,12 +270,12 @@ impl Imu {
         &mut self,
         xs: &[&[f64]],
         contexts: &[MeasurementContext],
+        layout: &StateLayout,
         ties: &[Tie],
         first: BaseMotion,
         acc_of: &mut [Option<BaseMotion>],
     ) {
-        let nq = xs[0].len() / 2;
-        let position = StateLayout::from_nq(nq).position();
+        let (nq, position) = (layout.nq(), layout.position());
         let d0 = contexts[0].disturbance;
         let shifted = || (0..xs.len()).filter(|&i| ties[i] == Tie::Shifted);
         let (mut columns, mut unit, mut jacobian) = std::mem::take(&mut self.shift);
@@ -418,7 +418,7 @@ impl Sensor for Imu {
             }
         }
         if let (Some(first), true) = (acc_of[0], ties.contains(&Tie::Shifted)) {
-            self.shift_accelerations(xs, contexts, &ties, first, &mut acc_of);
+            self.shift_accelerations(xs, contexts, &layout, &ties, first, &mut acc_of);
         }
         for i in 0..xs.len() {
             match acc_of[if ties[i] == Tie::Same { 0 } else { i }] {
