@@ -5,6 +5,7 @@
 //! ([`model`]) that drives trim, control and estimation.
 
 pub mod agreement;
+mod avx;
 pub mod batch;
 pub mod campaign;
 pub mod claims;

@@ -10,36 +10,23 @@
 
 use super::sigma::cholesky_lower_in_place;
 use super::EstimateError;
+use crate::avx::avx_dispatch;
 use nalgebra::{DMatrix, DVector};
 
 /// Rows of K solved together.
 const ROWS: usize = 4;
 
-/// K = P_xy P_y⁻¹ and the NIS νᵀ P_y⁻¹ ν. Err when P_y is not positive definite, naming the
-/// first failing pivot.
-pub fn kalman_gain(
-    py: DMatrix<f64>,
-    pxy: &DMatrix<f64>,
-    nu: &DVector<f64>,
-    time: f64,
-) -> Result<(DMatrix<f64>, f64), EstimateError> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX (checked just above).
-        return unsafe { kalman_gain_avx(py, pxy, nu, time) };
+avx_dispatch! {
+    /// K = P_xy P_y⁻¹ and the NIS νᵀ P_y⁻¹ ν. Err when P_y is not positive definite, naming the
+    /// first failing pivot.
+    pub fn kalman_gain(
+        py: DMatrix<f64>,
+        pxy: &DMatrix<f64>,
+        nu: &DVector<f64>,
+        time: f64,
+    ) -> Result<(DMatrix<f64>, f64), EstimateError> {
+        kalman_gain_with(py, pxy, nu, time)
     }
-    kalman_gain_with(py, pxy, nu, time)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn kalman_gain_avx(
-    py: DMatrix<f64>,
-    pxy: &DMatrix<f64>,
-    nu: &DVector<f64>,
-    time: f64,
-) -> Result<(DMatrix<f64>, f64), EstimateError> {
-    kalman_gain_with(py, pxy, nu, time)
 }
 
 #[inline(always)]

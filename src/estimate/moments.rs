@@ -7,21 +7,13 @@
 //! Matrices are column-major slices (nalgebra's `DMatrix` storage); a set of points is one
 //! column per point.
 
-/// The weighted mean Σ Wᵢ χᵢ of the points (columns of n = `mean.len()`) into `mean`, as
-/// nalgebra's `axpy(Wᵢ, χᵢ, 1)` from zero point after point: mean(r) = Wᵢ χᵢ(r) + mean(r).
-pub fn weighted_mean(points: &[f64], w: &[f64], mean: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX (checked just above).
-        return unsafe { weighted_mean_avx(points, w, mean) };
+use crate::avx::avx_dispatch;
+avx_dispatch! {
+    /// The weighted mean Σ Wᵢ χᵢ of the points (columns of n = `mean.len()`) into `mean`, as
+    /// nalgebra's `axpy(Wᵢ, χᵢ, 1)` from zero point after point: mean(r) = Wᵢ χᵢ(r) + mean(r).
+    pub fn weighted_mean(points: &[f64], w: &[f64], mean: &mut [f64]) {
+        weighted_mean_with(points, w, mean)
     }
-    weighted_mean_with(points, w, mean)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn weighted_mean_avx(points: &[f64], w: &[f64], mean: &mut [f64]) {
-    weighted_mean_with(points, w, mean)
 }
 
 #[inline(always)]
@@ -35,24 +27,15 @@ fn weighted_mean_with(points: &[f64], w: &[f64], mean: &mut [f64]) {
     }
 }
 
-/// The covariance update P ← P − K P_y Kᵀ of eq. (46) in place, as P − P_xy Kᵀ (n × n `p`,
-/// n × m `pxy` and `k`): the same in exact arithmetic, since K P_y = P_xy, and one small
-/// product instead of two. The lower triangle is computed from P's lower triangle, entry
-/// (r, c) losing P_xy(r, a) K(c, a) a after a, and mirrored, so the result is exactly
-/// symmetric (the filters keep P so: for a symmetric P this is the symmetrized update).
-pub fn subtract_gain_moment(p: &mut [f64], n: usize, pxy: &[f64], k: &[f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX (checked just above).
-        return unsafe { subtract_gain_moment_avx(p, n, pxy, k) };
+avx_dispatch! {
+    /// The covariance update P ← P − K P_y Kᵀ of eq. (46) in place, as P − P_xy Kᵀ (n × n `p`,
+    /// n × m `pxy` and `k`): the same in exact arithmetic, since K P_y = P_xy, and one small
+    /// product instead of two. The lower triangle is computed from P's lower triangle, entry
+    /// (r, c) losing P_xy(r, a) K(c, a) a after a, and mirrored, so the result is exactly
+    /// symmetric (the filters keep P so: for a symmetric P this is the symmetrized update).
+    pub fn subtract_gain_moment(p: &mut [f64], n: usize, pxy: &[f64], k: &[f64]) {
+        subtract_gain_moment_with(p, n, pxy, k)
     }
-    subtract_gain_moment_with(p, n, pxy, k)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn subtract_gain_moment_avx(p: &mut [f64], n: usize, pxy: &[f64], k: &[f64]) {
-    subtract_gain_moment_with(p, n, pxy, k)
 }
 
 #[inline(always)]
@@ -96,34 +79,19 @@ fn mirror_lower(p: &mut [f64], n: usize) {
     }
 }
 
-/// Adds the lower triangle of Σ Wᶜᵢ dᵢ dᵢᵀ, dᵢ = χᵢ − x̄, to the n × n matrix `p`: entry
-/// (r, c), r ≥ c, gains dᵢ[r] · (Wᶜᵢ dᵢ[c]) point after point; the strictly upper triangle
-/// is left as it is. `scratch` holds every point's Wᶜᵢ dᵢ, n k values for k points.
-pub fn add_lower_moment(
-    p: &mut [f64],
-    points: &[f64],
-    mean: &[f64],
-    wc: &[f64],
-    scratch: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX (checked just above).
-        return unsafe { add_lower_moment_avx(p, points, mean, wc, scratch) };
+avx_dispatch! {
+    /// Adds the lower triangle of Σ Wᶜᵢ dᵢ dᵢᵀ, dᵢ = χᵢ − x̄, to the n × n matrix `p`: entry
+    /// (r, c), r ≥ c, gains dᵢ[r] · (Wᶜᵢ dᵢ[c]) point after point; the strictly upper triangle
+    /// is left as it is. `scratch` holds every point's Wᶜᵢ dᵢ, n k values for k points.
+    pub fn add_lower_moment(
+        p: &mut [f64],
+        points: &[f64],
+        mean: &[f64],
+        wc: &[f64],
+        scratch: &mut [f64],
+    ) {
+        add_lower_moment_with(p, points, mean, wc, scratch)
     }
-    add_lower_moment_with(p, points, mean, wc, scratch)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn add_lower_moment_avx(
-    p: &mut [f64],
-    points: &[f64],
-    mean: &[f64],
-    wc: &[f64],
-    scratch: &mut [f64],
-) {
-    add_lower_moment_with(p, points, mean, wc, scratch)
 }
 
 #[inline(always)]
@@ -373,38 +341,23 @@ fn add_output_moment<const M: usize>(
     true
 }
 
-/// Adds the scaled symmetric set's P_xy to the n × m `pxy` by its structure. The points are
-/// χ₀ = x̄ and χ_{1+j} = x̄ + γ S_j, χ_{1+n+j} = x̄ − γ S_j, all but the centre with one
-/// weight W (and Σ Wᵐ χ = x̄ exactly in exact arithmetic), so
-/// P_xy = Σ Wᶜᵢ (χᵢ − x̄)(ŷᵢ − ȳ)ᵀ = W γ Σ_j S_j (ŷ_{1+j} − ŷ_{1+n+j})ᵀ:
-/// n² m products instead of (2n + 1) n m, and no differences χᵢ − x̄ (equal within rounding).
-/// `root` is S (n × n, column-major), `ys` the predicted measurements (m per point, 2n + 1 points) and
-/// `w_gamma` the product W γ.
-pub fn add_symmetric_cross_moment(
-    pxy: &mut [f64],
-    n: usize,
-    root: &[f64],
-    ys: &[f64],
-    w_gamma: f64,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX (checked just above).
-        return unsafe { add_symmetric_cross_moment_avx(pxy, n, root, ys, w_gamma) };
+avx_dispatch! {
+    /// Adds the scaled symmetric set's P_xy to the n × m `pxy` by its structure. The points are
+    /// χ₀ = x̄ and χ_{1+j} = x̄ + γ S_j, χ_{1+n+j} = x̄ − γ S_j, all but the centre with one
+    /// weight W (and Σ Wᵐ χ = x̄ exactly in exact arithmetic), so
+    /// P_xy = Σ Wᶜᵢ (χᵢ − x̄)(ŷᵢ − ȳ)ᵀ = W γ Σ_j S_j (ŷ_{1+j} − ŷ_{1+n+j})ᵀ:
+    /// n² m products instead of (2n + 1) n m, and no differences χᵢ − x̄ (equal within rounding).
+    /// `root` is S (n × n, column-major), `ys` the predicted measurements (m per point, 2n + 1 points) and
+    /// `w_gamma` the product W γ.
+    pub fn add_symmetric_cross_moment(
+        pxy: &mut [f64],
+        n: usize,
+        root: &[f64],
+        ys: &[f64],
+        w_gamma: f64,
+    ) {
+        add_symmetric_cross_moment_with(pxy, n, root, ys, w_gamma)
     }
-    add_symmetric_cross_moment_with(pxy, n, root, ys, w_gamma)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn add_symmetric_cross_moment_avx(
-    pxy: &mut [f64],
-    n: usize,
-    root: &[f64],
-    ys: &[f64],
-    w_gamma: f64,
-) {
-    add_symmetric_cross_moment_with(pxy, n, root, ys, w_gamma)
 }
 
 #[inline(always)]

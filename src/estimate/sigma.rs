@@ -1,6 +1,7 @@
 //! Sigma-point sets and matrix square roots.
 
 use super::{SigmaSetError, SqrtMethod};
+use crate::avx::avx_dispatch;
 use nalgebra::{DMatrix, DVector};
 
 /// Unit sigma points σ_i (columns, in units of the square root of P) with mean and covariance
@@ -15,23 +16,14 @@ pub struct SigmaSet {
     pub symmetric_gamma: Option<f64>,
 }
 
-/// The symmetric set's offset points from x and the columns of S (column-major, n × n):
-/// column j of `plus` is x + γ S_j and of `minus` x − γ S_j, entry by entry as d = γ S(r, j),
-/// x(r) + d and x(r) − d. Compiled for AVX when the processor has it (the same operations per
-/// entry, IEEE lane by lane, so the same bits either way).
-pub fn symmetric_points(x: &[f64], s: &[f64], gamma: f64, plus: &mut [f64], minus: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX (checked just above).
-        return unsafe { symmetric_points_avx(x, s, gamma, plus, minus) };
+avx_dispatch! {
+    /// The symmetric set's offset points from x and the columns of S (column-major, n × n):
+    /// column j of `plus` is x + γ S_j and of `minus` x − γ S_j, entry by entry as d = γ S(r, j),
+    /// x(r) + d and x(r) − d. Compiled for AVX when the processor has it (the same operations per
+    /// entry, IEEE lane by lane, so the same bits either way).
+    pub fn symmetric_points(x: &[f64], s: &[f64], gamma: f64, plus: &mut [f64], minus: &mut [f64]) {
+        symmetric_points_with(x, s, gamma, plus, minus)
     }
-    symmetric_points_with(x, s, gamma, plus, minus)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn symmetric_points_avx(x: &[f64], s: &[f64], gamma: f64, plus: &mut [f64], minus: &mut [f64]) {
-    symmetric_points_with(x, s, gamma, plus, minus)
 }
 
 #[inline(always)]
@@ -49,26 +41,17 @@ fn symmetric_points_with(x: &[f64], s: &[f64], gamma: f64, plus: &mut [f64], min
     }
 }
 
-/// Lower Cholesky factor of the n × n column-major matrix `a` in place: on entry its lower
-/// triangle (i ≥ k at k n + i) holds A's, on return L's; the strict upper triangle is neither
-/// read nor written. Column by column (left-looking), each entry with nalgebra's
-/// `Cholesky::new` operations in its order, A(i, j) − Σₖ L(i, k) L(j, k) over k ascending, then
-/// ÷ L(j, j), or √ on the diagonal: so L is nalgebra's factor to the bit. A column's entries
-/// are independent sums, so they run in vector lanes (AVX when the processor has it). Err: the
-/// first non-positive (or NaN) pivot, where nalgebra returns None.
-pub fn cholesky_lower_in_place(a: &mut [f64], n: usize) -> Result<(), usize> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX (checked just above).
-        return unsafe { cholesky_lower_avx(a, n) };
+avx_dispatch! {
+    /// Lower Cholesky factor of the n × n column-major matrix `a` in place: on entry its lower
+    /// triangle (i ≥ k at k n + i) holds A's, on return L's; the strict upper triangle is neither
+    /// read nor written. Column by column (left-looking), each entry with nalgebra's
+    /// `Cholesky::new` operations in its order, A(i, j) − Σₖ L(i, k) L(j, k) over k ascending, then
+    /// ÷ L(j, j), or √ on the diagonal: so L is nalgebra's factor to the bit. A column's entries
+    /// are independent sums, so they run in vector lanes (AVX when the processor has it). Err: the
+    /// first non-positive (or NaN) pivot, where nalgebra returns None.
+    pub fn cholesky_lower_in_place(a: &mut [f64], n: usize) -> Result<(), usize> {
+        cholesky_lower_with(a, n)
     }
-    cholesky_lower_with(a, n)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn cholesky_lower_avx(a: &mut [f64], n: usize) -> Result<(), usize> {
-    cholesky_lower_with(a, n)
 }
 
 #[inline(always)]

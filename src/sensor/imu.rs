@@ -16,6 +16,7 @@
 //! 1.86e-3 m/s²/√Hz and bias random walk 6e-3 m/s³/√Hz.
 
 use super::{Channel, MeasurementContext, NoiseSource, PlantSample, Sensor};
+use crate::avx::avx_dispatch;
 use crate::batch::{Batch, LANES};
 use crate::model::{Model, ModelData};
 use crate::rotation::{euler_rate_matrix, rotation_zyx};
@@ -159,36 +160,20 @@ impl Imu {
     }
 }
 
-/// The model's accelerations for [`LANES`] states, compiled for AVX when the processor has
-/// it (the same results to the bit: IEEE arithmetic lane by lane, as in
-/// [`crate::integrate::Rk4::step_lanes`]).
-fn accelerations_lanes(
-    model: &Model,
-    x: &[Batch<LANES>],
-    u: &[Batch<LANES>],
-    dist: &[Batch<LANES>],
-    data: &mut ModelData<Batch<LANES>>,
-    acc: &mut [Batch<LANES>],
-) -> Result<(), crate::model::ModelError> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the processor has AVX (checked just above).
-        return unsafe { accelerations_avx(model, x, u, dist, data, acc) };
+avx_dispatch! {
+    /// The model's accelerations for [`LANES`] states, compiled for AVX when the processor has
+    /// it (the same results to the bit: IEEE arithmetic lane by lane, as in
+    /// [`crate::integrate::Rk4::step_lanes`]).
+    fn accelerations_lanes(
+        model: &Model,
+        x: &[Batch<LANES>],
+        u: &[Batch<LANES>],
+        dist: &[Batch<LANES>],
+        data: &mut ModelData<Batch<LANES>>,
+        acc: &mut [Batch<LANES>],
+    ) -> Result<(), crate::model::ModelError> {
+        model.accelerations_disturbed(x, u, dist, data, acc)
     }
-    model.accelerations_disturbed(x, u, dist, data, acc)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn accelerations_avx(
-    model: &Model,
-    x: &[Batch<LANES>],
-    u: &[Batch<LANES>],
-    dist: &[Batch<LANES>],
-    data: &mut ModelData<Batch<LANES>>,
-    acc: &mut [Batch<LANES>],
-) -> Result<(), crate::model::ModelError> {
-    model.accelerations_disturbed(x, u, dist, data, acc)
 }
 
 /// Lane l of every entry of `out` from `sources[l]`.
