@@ -13,6 +13,36 @@
 use crate::scalar::{c, cos, sin, sin_cos, Real};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
+/// `matrix3!(|r, k| entry)`: the 3×3 matrix whose entry (r, k) is `entry`, written out nine
+/// times with r and k constant (column-major storage filled directly). Neither nalgebra's
+/// `from_fn` nor a function taking a closure: both were compiled out of line for a wide scalar
+/// (the EKF's tangents, the UKF's lanes), and out of line a kernel is not compiled for AVX.
+macro_rules! matrix3 {
+    (|$r:ident, $k:ident| $entry:expr) => {
+        Matrix3::from_data(nalgebra::ArrayStorage([
+            [
+                matrix3!(@ $r, $k, 0, 0, $entry),
+                matrix3!(@ $r, $k, 1, 0, $entry),
+                matrix3!(@ $r, $k, 2, 0, $entry),
+            ],
+            [
+                matrix3!(@ $r, $k, 0, 1, $entry),
+                matrix3!(@ $r, $k, 1, 1, $entry),
+                matrix3!(@ $r, $k, 2, 1, $entry),
+            ],
+            [
+                matrix3!(@ $r, $k, 0, 2, $entry),
+                matrix3!(@ $r, $k, 1, 2, $entry),
+                matrix3!(@ $r, $k, 2, 2, $entry),
+            ],
+        ]))
+    };
+    (@ $r:ident, $k:ident, $rv:literal, $kv:literal, $entry:expr) => {{
+        let ($r, $k): (usize, usize) = ($rv, $kv);
+        $entry
+    }};
+}
+
 /// R_b = Rz(ψ) Ry(θ) Rx(φ).
 pub fn rotation_zyx<T: Real>(phi: T, theta: T, psi: T) -> Matrix3<T> {
     rotation_zyx_from(sin_cos(phi), sin_cos(theta), sin_cos(psi))
@@ -110,34 +140,23 @@ pub fn axis_angle_from<T: Real>(
     (s, co): (T, T),
 ) -> Matrix3<T> {
     let v = T::one() - co;
-    matrix3(|r, col| {
+    matrix3!(|r, col| {
         let i = if r == col { T::one() } else { T::zero() };
         i + s * c::<T>(k[(r, col)]) + v * c::<T>(k2[(r, col)])
     })
-}
-
-/// A 3×3 matrix from its entries (column-major storage filled directly; nalgebra's
-/// `from_fn` is compiled out of line for a wide scalar such as the EKF's tangents).
-#[inline(always)]
-pub fn matrix3<T: Real>(f: impl Fn(usize, usize) -> T) -> Matrix3<T> {
-    Matrix3::from_data(nalgebra::ArrayStorage([
-        [f(0, 0), f(1, 0), f(2, 0)],
-        [f(0, 1), f(1, 1), f(2, 1)],
-        [f(0, 2), f(1, 2), f(2, 2)],
-    ]))
 }
 
 /// a b for 3×3 matrices, written out (the model's kinematics call nalgebra's generic product
 /// out of line; measured, inlining it changed the instruction count by under 1 %).
 #[inline(always)]
 pub fn mul3<T: Real>(a: &Matrix3<T>, b: &Matrix3<T>) -> Matrix3<T> {
-    matrix3(|r, k| a[(r, 0)] * b[(0, k)] + a[(r, 1)] * b[(1, k)] + a[(r, 2)] * b[(2, k)])
+    matrix3!(|r, k| a[(r, 0)] * b[(0, k)] + a[(r, 1)] * b[(1, k)] + a[(r, 2)] * b[(2, k)])
 }
 
 /// a b with a constant (f64) b.
 #[inline(always)]
 pub fn mul3_const<T: Real>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
-    matrix3(|r, k| {
+    matrix3!(|r, k| {
         a[(r, 0)] * c::<T>(b[(0, k)])
             + a[(r, 1)] * c::<T>(b[(1, k)])
             + a[(r, 2)] * c::<T>(b[(2, k)])
@@ -148,13 +167,13 @@ pub fn mul3_const<T: Real>(a: &Matrix3<T>, b: &Matrix3<f64>) -> Matrix3<T> {
 #[inline(always)]
 pub fn congruence3<T: Real>(r: &Matrix3<T>, i: &Matrix3<f64>) -> Matrix3<T> {
     let ri = mul3_const(r, i);
-    matrix3(|a, b| ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)])
+    matrix3!(|a, b| ri[(a, 0)] * r[(b, 0)] + ri[(a, 1)] * r[(b, 1)] + ri[(a, 2)] * r[(b, 2)])
 }
 
 /// f64 matrix as a generic-scalar matrix.
 #[inline(always)]
 pub fn lift3<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
-    matrix3(|r, k| c::<T>(m[(r, k)]))
+    matrix3!(|r, k| c::<T>(m[(r, k)]))
 }
 
 /// f64 vector as a generic-scalar vector.
