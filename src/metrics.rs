@@ -2,7 +2,7 @@
 //! estimator's side, and engine-versus-model differences.
 
 use crate::control::controller::wrap_angle;
-use crate::sim::trace::Trace;
+use crate::sim::trace::{EstimationTrace, Trace};
 use crate::state::{Group, StateLayout};
 use serde::Serialize;
 
@@ -198,6 +198,24 @@ pub struct EstimationMetrics {
     /// µs per predict + update (wall time, informative only)
     pub step_micros: f64,
     pub failure: Option<String>,
+    /// The estimator's extra states (disturbance components, sensor biases), in its order;
+    /// empty when it has none.
+    pub extra_states: Vec<ExtraStateMetrics>,
+}
+
+/// One extra state of the estimator over a run: what it settled on and how sure it was.
+#[derive(Clone, Debug, Serialize)]
+pub struct ExtraStateMetrics {
+    /// e.g. `force_z`, `joint_2`, `imu_bias_0`
+    pub name: String,
+    /// N for a disturbance force, N m for a torque, a bias its channel's unit
+    pub unit: String,
+    /// Mean and standard deviation of the estimate over the window (SI)
+    pub window_mean: f64,
+    pub window_std: f64,
+    /// The last estimate and its σ = √P (SI)
+    pub final_value: f64,
+    pub final_sigma: f64,
 }
 
 impl EstimationMetrics {
@@ -275,5 +293,95 @@ pub fn estimation_metrics(
         max_covariance_asymmetry: tr.max_asymmetry,
         step_micros: tr.step_micros,
         failure: tr.failure.clone(),
+        extra_states: extra_state_metrics(tr, &window),
     })
+}
+
+/// [`ExtraStateMetrics`] of every extra state, over the samples `window` (NaN when the
+/// window is empty; the σ of a negative variance, which a failing filter can leave, is NaN).
+fn extra_state_metrics(tr: &EstimationTrace, window: &[usize]) -> Vec<ExtraStateMetrics> {
+    let last = tr.augmented.len().checked_sub(1);
+    tr.augmented_names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let values: Vec<f64> = window
+                .iter()
+                .filter_map(|&k| tr.augmented.get(k).and_then(|row| row.get(i)))
+                .copied()
+                .collect();
+            let count = values.len() as f64;
+            let window_mean = values.iter().sum::<f64>() / count;
+            let window_var = values
+                .iter()
+                .map(|v| (v - window_mean).powi(2))
+                .sum::<f64>()
+                / count;
+            let at_end = |rows: &[Vec<f64>]| {
+                last.and_then(|k| rows.get(k))
+                    .and_then(|row| row.get(i))
+                    .copied()
+                    .unwrap_or(f64::NAN)
+            };
+            ExtraStateMetrics {
+                name: name.clone(),
+                unit: tr.augmented_units.get(i).copied().unwrap_or("").to_string(),
+                window_mean,
+                window_std: window_var.sqrt(),
+                final_value: at_end(&tr.augmented),
+                final_sigma: at_end(&tr.augmented_variance).sqrt(),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A trace with two extra states over four samples, the window the last three.
+    fn trace() -> EstimationTrace {
+        EstimationTrace {
+            augmented: vec![
+                vec![100.0, 0.0],
+                vec![1.0, 2.0],
+                vec![2.0, 2.0],
+                vec![3.0, 2.0],
+            ],
+            augmented_variance: vec![vec![9.0, 9.0]; 3]
+                .into_iter()
+                .chain([vec![0.25, -1.0]])
+                .collect(),
+            augmented_names: vec!["force_z".into(), "joint_1".into()],
+            augmented_units: vec!["N", "N m"],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn extra_states_report_the_window_and_the_last_estimate() {
+        let m = extra_state_metrics(&trace(), &[1, 2, 3]);
+        assert_eq!(m.len(), 2);
+        assert_eq!((m[0].name.as_str(), m[0].unit.as_str()), ("force_z", "N"));
+        // The first sample (100) is outside the window: including it moves the mean to 26.5.
+        assert_eq!(m[0].window_mean, 2.0);
+        assert!((m[0].window_std - (2.0f64 / 3.0).sqrt()).abs() < 1e-15);
+        assert_eq!((m[0].final_value, m[0].final_sigma), (3.0, 0.5));
+        assert_eq!((m[1].window_mean, m[1].window_std), (2.0, 0.0));
+        // A negative variance left by a failing filter is not reported as a σ.
+        assert!(m[1].final_sigma.is_nan());
+    }
+
+    #[test]
+    fn extra_states_without_samples_are_nan_not_zero() {
+        let mut tr = trace();
+        tr.augmented.clear();
+        tr.augmented_variance.clear();
+        let m = extra_state_metrics(&tr, &[]);
+        assert_eq!(m.len(), 2);
+        assert!(m
+            .iter()
+            .all(|x| x.window_mean.is_nan() && x.final_value.is_nan()));
+        assert!(extra_state_metrics(&EstimationTrace::default(), &[0]).is_empty());
+    }
 }

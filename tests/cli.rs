@@ -395,6 +395,56 @@ fn run_paper_case_passes_with_json() {
     assert_eq!(r["passed"], true);
     assert_eq!(r["metrics"]["channels"].as_array().unwrap().len(), 8);
     assert_eq!(r["engine_vs_model"].as_array().unwrap().len(), 16);
+    // The paper's filter has no extra states.
+    assert_eq!(r["estimation"]["extra_states"], serde_json::json!([]));
+}
+
+/// The JSON report carries the estimated disturbance: on the unmodelled payload the vertical
+/// force settles on the payload's weight, as the CSV's `estimate_force_z` column does.
+#[test]
+fn run_json_reports_the_estimated_disturbance() {
+    let out = bin()
+        .args([
+            "run",
+            "--experiment",
+            &root("experiments/unmodelled_payload.toml"),
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let extra = r["estimation"]["extra_states"].as_array().unwrap();
+    let named = |n: &str| extra.iter().find(|x| x["name"] == n).unwrap();
+    let fz = named("force_z");
+    assert_eq!(fz["unit"], "N");
+    // 0.5 kg × 9.81 m/s² down. The window opens at 2 s, after the filter has found the
+    // weight (within 0.3 s); 10 % is the bound on the wrench after 10 s.
+    let weight = 0.5 * 9.81;
+    let mean = fz["window_mean"].as_f64().unwrap();
+    assert!((mean + weight).abs() < 0.1 * weight, "force_z mean {mean}");
+    let sigma = fz["final_sigma"].as_f64().unwrap();
+    assert!(sigma > 0.0 && sigma < 0.1 * weight, "force_z σ {sigma}");
+    // The paper case with the IMU also estimates the IMU's biases, in their channels' units.
+    let out = bin()
+        .args([
+            "run",
+            "--experiment",
+            &root("experiments/paper_case_imu.toml"),
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let units: Vec<(String, String)> = r["estimation"]["extra_states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| (x["name"].to_string(), x["unit"].to_string()))
+        .collect();
+    for (name, unit) in [("imu_bias_0", "rad/s"), ("imu_bias_3", "m/s^2")] {
+        let want = (format!("\"{name}\""), format!("\"{unit}\""));
+        assert!(units.contains(&want), "{want:?} not in {units:?}");
+    }
 }
 
 #[test]

@@ -146,6 +146,24 @@ impl RunReport {
                 if e.nis_in_band { ", inside" } else { ", OUTSIDE" },
                 e.step_micros
             );
+            if !e.extra_states.is_empty() {
+                let states: Vec<String> = e
+                    .extra_states
+                    .iter()
+                    .map(|x| {
+                        format!(
+                            "{} {:+.3e} ± {:.2e} {}",
+                            x.name, x.window_mean, x.window_std, x.unit
+                        )
+                    })
+                    .collect();
+                let _ = writeln!(
+                    s,
+                    "  extra states, mean ± std from {} s: {}",
+                    e.from_time,
+                    states.join(", ")
+                );
+            }
             if let Some(f) = &e.failure {
                 let _ = writeln!(s, "  ESTIMATOR FAILED: {f}");
             }
