@@ -33,14 +33,30 @@ pub struct NoiseFloorReport {
     /// The filter's extra states (disturbance components, biases).
     pub filter_states: Vec<String>,
     pub sensors: Vec<String>,
+    /// s: the correlation time given to the true biases the filter does not estimate, whose
+    /// spread is then the random walk's mean over the criteria window (None: no such bias).
+    pub unestimated_bias_time: Option<f64>,
 }
 
 /// s: a random-walk bias has no stationary state, so the prediction takes the true sensor
-/// biases as first-order Gauss–Markov processes with this correlation time (a common
-/// simulator's IMU bias model). It is three orders of magnitude beyond the loop's slowest
-/// mode (~2 s), so over a run the process is the random walk the plant flies, and the floor
-/// it predicts does not depend on it.
+/// biases as first-order Gauss–Markov processes. A bias the filter estimates gets this
+/// correlation time (a common simulator's IMU bias model): three orders of magnitude beyond
+/// the loop's slowest mode (~2 s), so over a run the process is the random walk the plant
+/// flies, and since the filter tracks it the floor does not depend on it.
+///
+/// A bias the filter does not estimate passes into the error whole, so its spread sets the
+/// floor, and a run's bias only grows from zero as q² t. It gets the run's correlation time
+/// τ = t₀ + t₁ ([`unestimated_bias_time`]): the stationary variance q² τ / 2 is then the
+/// random walk's mean variance over the criteria window [t₀, t₁]. With τ = 1000 s instead,
+/// the unmodelled payload's predicted floor was 1.66 cm per horizontal axis and 1.4° of
+/// attitude estimate, against 1.0 cm and 0.3-0.7° measured over 100-200 s of flight.
 const BIAS_CORRELATION_TIME: f64 = 1000.0;
+
+/// s: the correlation time given to a true bias the filter does not estimate: the criteria
+/// window's start plus its end (see [`BIAS_CORRELATION_TIME`]).
+pub fn unestimated_bias_time(exp: &Experiment) -> f64 {
+    exp.criteria.from_time + exp.duration
+}
 
 fn fail(exp: &Experiment, e: impl std::error::Error + Send + Sync + 'static) -> RunError {
     RunError::Component {
@@ -90,6 +106,9 @@ pub struct LinearisedLoop {
     /// The filter's extra states and the sensors' names.
     pub filter_states: Vec<String>,
     pub sensors: Vec<String>,
+    /// s: the correlation time given to the true biases the filter does not estimate (None
+    /// when it estimates every bias or there is none; see [`BIAS_CORRELATION_TIME`]).
+    pub unestimated_bias_time: Option<f64>,
 }
 
 /// The linear closed loop of `exp` (it needs an estimator: see the module documentation of
@@ -144,6 +163,20 @@ pub fn linear_loop(exp: &Experiment) -> Result<LinearisedLoop, RunError> {
     };
     let nb = truth_biases.len();
     let bias_walk: Vec<f64> = truth_biases.process_noise(h);
+    let estimated = |i: &usize| augmentation.sensor_bias.iter().any(|(j, _)| j == i);
+    let bias_decay: Vec<f64> = truth_biases
+        .sensor_bias
+        .iter()
+        .flat_map(|(i, walk)| {
+            let tau = if estimated(i) {
+                BIAS_CORRELATION_TIME
+            } else {
+                unestimated_bias_time(exp)
+            };
+            std::iter::repeat_n(1.0 - h / tau, walk.len())
+        })
+        .collect();
+    let unestimated = truth_biases.sensor_bias.iter().any(|(i, _)| !estimated(i));
     let mut r_star = spec.config.measurement_noise.clone();
     if let Some(imu) = &exp.imu {
         r_star.push(imu.measurement_noise.clone());
@@ -200,7 +233,7 @@ pub fn linear_loop(exp: &Experiment) -> Result<LinearisedLoop, RunError> {
         q,
         sensors: linear_sensors,
         bias_walk,
-        bias_decay: 1.0 - h / BIAS_CORRELATION_TIME,
+        bias_decay,
         k_x,
         k_z,
         k_d,
@@ -224,6 +257,7 @@ pub fn linear_loop(exp: &Experiment) -> Result<LinearisedLoop, RunError> {
         period: h,
         filter_states: described.names,
         sensors: names,
+        unestimated_bias_time: unestimated.then(|| unestimated_bias_time(exp)),
     })
 }
 
@@ -252,5 +286,6 @@ pub fn noise_floor(exp: &Experiment) -> Result<NoiseFloorReport, RunError> {
         spectral_radius,
         filter_states: l.filter_states,
         sensors: l.sensors,
+        unestimated_bias_time: l.unestimated_bias_time,
     })
 }

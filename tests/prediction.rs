@@ -149,3 +149,43 @@ fn the_unmodelled_payload_joint_loop_flies_at_its_noise_floor() {
     let q2 = *above.last().unwrap();
     assert!(q2 > *AGREES.end(), "measured / floor per joint: {above:?}");
 }
+
+/// A true bias that the filter does not estimate enters the error whole, and a run's random
+/// walk grows from zero, so the prediction takes its mean spread over the criteria window
+/// (correlation time t₀ + t₁). The unmodelled payload does not estimate its IMU's biases: its
+/// predicted position floor grows with the window. Measured on the engine over 100-200 s
+/// (seed 1) X flew at 1.04 cm RMS, against 1.15 cm predicted for that window here and 1.65 cm
+/// with the 1000 s correlation time of an estimated bias. `paper_case_imu` estimates its
+/// biases, so its floor does not depend on the window.
+#[test]
+fn biases_the_filter_does_not_estimate_are_predicted_over_the_window() {
+    let floor = |e: &Experiment| {
+        let p = muav_validate::prediction::noise_floor(e).unwrap();
+        (p.channels[0].control_rms, p.unestimated_bias_time)
+    };
+    let later = |e: &Experiment| {
+        let mut e = e.clone();
+        e.duration = 200.0;
+        e.criteria.from_time = 100.0;
+        e
+    };
+    let payload = experiment("unmodelled_payload.toml");
+    let (window, tau) = floor(&payload);
+    assert_eq!(tau, Some(35.0));
+    let (long, tau_long) = floor(&later(&payload));
+    assert_eq!(tau_long, Some(300.0));
+    println!("payload X floor: 15-20 s {window:.4e} m, 100-200 s {long:.4e} m");
+    // Without its bias the floor is 0.56 cm per axis; the bias adds 0.62 cm over 15-20 s
+    // and 1.00 cm over 100-200 s (0.84 and 1.15 cm in all). A prediction that ignored the
+    // window (a fixed correlation time) would give the same floor for both.
+    assert!(long > 1.25 * window, "{window} {long}");
+    assert!(
+        (0.0077..=0.0128).contains(&long),
+        "{long}: 1.04 cm measured, ±25 %"
+    );
+    let imu = experiment("paper_case_imu.toml");
+    let (x, tau) = floor(&imu);
+    assert_eq!(tau, None);
+    let (x_long, _) = floor(&later(&imu));
+    assert!((x_long / x - 1.0).abs() < 1e-9, "{x} {x_long}");
+}

@@ -412,6 +412,12 @@ pub(super) fn linearize(path: &Path, json: bool) -> Result<(), Failure> {
                 f.sensors.join(", "),
                 if f.filter_states.is_empty() { "none".to_string() } else { f.filter_states.join(", ") }
             );
+            if let Some(tau) = f.unestimated_bias_time {
+                let _ = writeln!(
+                    s,
+                    "    (sensor biases the filter does not estimate: their mean spread over the criteria window, correlation time {tau} s)"
+                );
+            }
             let _ = writeln!(
                 s,
                 "    {:<7} {:>14} {:>17}",

@@ -40,11 +40,11 @@ pub struct LinearLoop {
     /// to the plant state (c_x), to the true sensor biases (c_b, nb_true columns); the filter's
     /// R* and the true noise variances; its period in ticks. c_x has np columns.
     pub sensors: Vec<LinearSensor>,
-    /// True sensor biases: random-walk variance per tick (nb_true), and the factor they keep
+    /// True sensor biases: random-walk variance per tick (nb_true), and the factor each keeps
     /// per tick (1 for a random walk, which has no stationary state; slightly below 1 for a
-    /// first-order Gauss–Markov process).
+    /// first-order Gauss–Markov process), one per bias.
     pub bias_walk: Vec<f64>,
-    pub bias_decay: f64,
+    pub bias_decay: Vec<f64>,
     /// Controller: δu = −k_x x̂ − k_z z − k_d d̂ at every `control_ticks`-th tick;
     /// z⁺ = z + dt_c e_z x̂ (LQR-I).
     pub k_x: DMatrix<f64>,
@@ -357,7 +357,7 @@ impl ClosedLoop {
             phi.view_mut((ox, 0), (np, ns)).copy_from(&plant);
             gamma.view_mut((ox, 0), (np, nn)).copy_from(&(&l.b * &u_n));
             for i in 0..nb {
-                phi[(ob + i, ob + i)] = l.bias_decay;
+                phi[(ob + i, ob + i)] = l.bias_decay[i];
                 gamma[(ob + i, nv + i)] = 1.0;
             }
             phi.view_mut((oa, 0), (na, ns)).copy_from(&m);
@@ -493,7 +493,7 @@ mod tests {
                 ticks: 1,
             }],
             bias_walk: vec![],
-            bias_decay: 1.0,
+            bias_decay: vec![],
             k_x: m(k),
             k_z: DMatrix::zeros(1, 0),
             k_d: DMatrix::zeros(1, 0),
