@@ -175,8 +175,8 @@ fn biases_the_filter_does_not_estimate_are_predicted_over_the_window() {
     let (long, tau_long) = floor(&later(&payload));
     assert_eq!(tau_long, Some(300.0));
     println!("payload X floor: 15-20 s {window:.4e} m, 100-200 s {long:.4e} m");
-    // Without its bias the floor is 0.56 cm per axis; the bias adds 0.62 cm over 15-20 s
-    // and 1.00 cm over 100-200 s (0.84 and 1.15 cm in all). A prediction that ignored the
+    // Without its bias the floor is 0.56 cm per axis; the bias adds, in quadrature, 0.62 cm
+    // over 15-20 s and 1.00 cm over 100-200 s (0.84 and 1.15 cm in all). A prediction that ignored the
     // window (a fixed correlation time) would give the same floor for both.
     assert!(long > 1.25 * window, "{window} {long}");
     assert!(
