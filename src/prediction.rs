@@ -48,8 +48,9 @@ pub struct NoiseFloorReport {
 /// floor, and a run's bias only grows from zero as q² t. It gets the run's correlation time
 /// τ = t₀ + t₁ ([`unestimated_bias_time`]): the stationary variance q² τ / 2 is then the
 /// random walk's mean variance over the criteria window [t₀, t₁]. With τ = 1000 s instead,
-/// the unmodelled payload's predicted floor was 1.66 cm per horizontal axis and 1.4° of
-/// attitude estimate, against 1.0 cm and 0.3-0.7° measured over 100-200 s of flight.
+/// the unmodelled payload's predicted floor was 1.65 cm per horizontal axis (1.4° of attitude
+/// estimate with the payload in the model), against 1.04 cm and 0.3-0.7° measured over
+/// 100-200 s of flight; with τ = 300 s for that window it is 1.15 cm.
 const BIAS_CORRELATION_TIME: f64 = 1000.0;
 
 /// s: the correlation time given to a true bias the filter does not estimate: the criteria

@@ -435,14 +435,13 @@ fn run_json_reports_the_estimated_disturbance() {
         .output()
         .unwrap();
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let units: Vec<(String, String)> = r["estimation"]["extra_states"]
+    let units: Vec<(&str, &str)> = r["estimation"]["extra_states"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|x| (x["name"].to_string(), x["unit"].to_string()))
+        .map(|x| (x["name"].as_str().unwrap(), x["unit"].as_str().unwrap()))
         .collect();
-    for (name, unit) in [("imu_bias_0", "rad/s"), ("imu_bias_3", "m/s^2")] {
-        let want = (format!("\"{name}\""), format!("\"{unit}\""));
+    for want in [("imu_bias_0", "rad/s"), ("imu_bias_3", "m/s^2")] {
         assert!(units.contains(&want), "{want:?} not in {units:?}");
     }
 }
