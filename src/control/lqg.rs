@@ -92,6 +92,110 @@ pub enum LqgError {
     Unstable(f64),
     #[error("{0}")]
     Riccati(#[from] RiccatiError),
+    #[error("the linear loop's {what} is {got_rows} × {got_cols}, expected {rows} × {cols}")]
+    Dimension {
+        what: &'static str,
+        got_rows: usize,
+        got_cols: usize,
+        rows: usize,
+        cols: usize,
+    },
+    #[error("the linear loop's {what} must be at least one tick")]
+    ZeroPeriod { what: &'static str },
+    #[error("the linear loop's {what} ({index}) is outside the filter state (size {size})")]
+    OutOfRange {
+        what: &'static str,
+        index: usize,
+        size: usize,
+    },
+}
+
+impl LinearLoop {
+    /// Checks that the pieces fit together (every matrix's shape against the plant's, the
+    /// filter's and the input's sizes, one decay factor per bias walk, periods of at least
+    /// one tick), so that a loop assembled by hand is refused with the piece named instead
+    /// of panicking inside the solve.
+    pub fn check(&self) -> Result<(), LqgError> {
+        let (np, nu, na) = (self.a.nrows(), self.b.ncols(), self.f.nrows());
+        let (nb, nz, nxp) = (
+            self.bias_walk.len(),
+            self.integrated.len(),
+            self.k_x.ncols(),
+        );
+        let nd = self.disturbance_states.len();
+        let shape = |what: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize| {
+            if m.shape() == (rows, cols) {
+                Ok(())
+            } else {
+                Err(LqgError::Dimension {
+                    what,
+                    got_rows: m.nrows(),
+                    got_cols: m.ncols(),
+                    rows,
+                    cols,
+                })
+            }
+        };
+        let length = |what: &'static str, got: usize, expected: usize| {
+            if got == expected {
+                Ok(())
+            } else {
+                Err(LqgError::Dimension {
+                    what,
+                    got_rows: got,
+                    got_cols: 1,
+                    rows: expected,
+                    cols: 1,
+                })
+            }
+        };
+        shape("plant matrix a", &self.a, np, np)?;
+        shape("plant input matrix b", &self.b, np, nu)?;
+        shape("filter model f", &self.f, na, na)?;
+        shape("filter input matrix g", &self.g, na, nu)?;
+        shape("filter process noise q", &self.q, na, na)?;
+        // The controller sees the physical states: the leading rows of the plant's and of
+        // the filter's state.
+        shape("state gain k_x", &self.k_x, nu, nxp.min(np).min(na))?;
+        shape("integral gain k_z", &self.k_z, nu, nz)?;
+        if nd > 0 {
+            shape("disturbance gain k_d", &self.k_d, nu, nd)?;
+        }
+        length("bias decay factors", self.bias_decay.len(), nb)?;
+        for (what, index) in self
+            .integrated
+            .iter()
+            .map(|&r| ("integrated row", r))
+            .chain((nd > 0).then_some(("disturbance states' end", self.disturbance_states.end - 1)))
+        {
+            if index >= na {
+                return Err(LqgError::OutOfRange {
+                    what,
+                    index,
+                    size: na,
+                });
+            }
+        }
+        if self.control_ticks == 0 {
+            return Err(LqgError::ZeroPeriod {
+                what: "control period",
+            });
+        }
+        for s in &self.sensors {
+            let rows = s.h.nrows();
+            shape("sensor Jacobian h", &s.h, rows, na)?;
+            shape("sensor plant Jacobian c_x", &s.c_x, rows, np)?;
+            shape("sensor bias Jacobian c_b", &s.c_b, rows, nb)?;
+            length("sensor R*", s.r_star.len(), rows)?;
+            length("sensor noise variances", s.noise.len(), rows)?;
+            if s.ticks == 0 {
+                return Err(LqgError::ZeroPeriod {
+                    what: "sensor period",
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 fn gcd(a: usize, b: usize) -> usize {
@@ -181,6 +285,7 @@ fn phase_measurement(l: &LinearLoop, phase: usize) -> (DMatrix<f64>, Vec<f64>) {
 /// the structure-preserving doubling algorithm (quadratic convergence, where iterating the
 /// recursion converges as slowly as the filter's slowest mode); the other phases follow.
 pub fn periodic_kalman_gains(l: &LinearLoop, period: usize) -> Result<Vec<DMatrix<f64>>, LqgError> {
+    l.check()?;
     let na = l.f.nrows();
     let mut composed: Option<RiccatiMap> = None;
     for phase in 0..period {
@@ -266,6 +371,7 @@ impl ClosedLoop {
     /// Builds the phases of `l` with the filter's gains given (they depend on the filter's
     /// model and tuning only, not on the plant: loops that differ in the plant share them).
     pub fn with_gains(l: &LinearLoop, gains: &[DMatrix<f64>]) -> Result<Self, LqgError> {
+        l.check()?;
         let np = l.a.nrows();
         let nxp = l.k_x.ncols();
         let nu = l.b.ncols();
@@ -574,6 +680,48 @@ mod tests {
             (&direct - &composed).amax() < 1e-10 * direct.amax(),
             "{direct} vs {composed}"
         );
+    }
+
+    /// A loop assembled by hand with a piece of the wrong size is refused, naming the piece,
+    /// at both entries (the gains and the closed loop), instead of panicking in the solve.
+    #[test]
+    fn a_loop_whose_pieces_do_not_fit_is_refused_with_the_piece_named() {
+        let ok = scalar_loop(1.0, 0.4, 1.0, 0.1, 0.01);
+        assert!(ok.check().is_ok());
+        // A true bias without its decay factor (the sensor sees it through c_b).
+        let mut short = ok.clone();
+        short.bias_walk = vec![1e-6];
+        short.sensors[0].c_b = DMatrix::zeros(1, 1);
+        let refused = |l: &LinearLoop, piece: &str| {
+            for err in [
+                noise_floor(l).err(),
+                periodic_kalman_gains(l, 1).err(),
+                ClosedLoop::with_gains(l, &[DMatrix::zeros(1, 1)]).err(),
+            ] {
+                let text = err.map(|e| e.to_string()).unwrap_or_default();
+                assert!(text.contains(piece), "{piece}: {text:?}");
+            }
+        };
+        refused(&short, "bias decay factors");
+        let mut sensor = ok.clone();
+        sensor.sensors[0].h = DMatrix::zeros(1, 2);
+        refused(&sensor, "sensor Jacobian h");
+        let mut noise = ok.clone();
+        noise.sensors[0].noise = vec![];
+        refused(&noise, "sensor noise variances");
+        let mut gain = ok.clone();
+        gain.k_z = DMatrix::zeros(1, 1);
+        refused(&gain, "integral gain k_z");
+        let mut row = ok.clone();
+        row.integrated = vec![1];
+        row.k_z = DMatrix::zeros(1, 1);
+        refused(&row, "integrated row");
+        let mut period = ok.clone();
+        period.control_ticks = 0;
+        refused(&period, "control period");
+        let mut sensor_period = ok;
+        sensor_period.sensors[0].ticks = 0;
+        refused(&sensor_period, "sensor period");
     }
 
     /// An unstable loop has no floor.
