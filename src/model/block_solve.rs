@@ -11,8 +11,10 @@ use crate::scalar::Real;
 use nalgebra::DMatrix;
 
 /// Solves B x = b in place by the block structure for a rotational block of size `NR`
-/// (B is `3 + NR` square, its translation block m 1₃ with `inv_m` = 1/m). Returns the
-/// failing pivot (in B's rows) when S is not positive definite.
+/// (B is `3 + NR` square, its translation block m 1₃ with `inv_m` = 1/m). `b` holds one or
+/// more right-hand sides, one after the other (3 + NR values each): B is factored once and
+/// each is solved with the same operations as alone. Returns the failing pivot (in B's rows)
+/// when S is not positive definite.
 // Indexed loops: they read as the factorization's formulas and keep its operation order.
 #[allow(clippy::needless_range_loop)]
 #[inline(always)]
@@ -63,35 +65,38 @@ pub(super) fn solve_fixed<T: Real, const NR: usize>(
         }
         l[i][i] = diag.square_root();
     }
-    let (b1, b2) = b.split_at_mut(R0);
-    let mut x = [zero; NR];
-    for (i, v) in x.iter_mut().enumerate() {
-        *v = b2[i];
-        for (row, bk) in a.iter().zip(b1.iter()) {
-            *v -= row[i] * *bk * inv_m;
+    debug_assert_eq!(b.len() % n, 0);
+    for rhs in b.chunks_exact_mut(n) {
+        let (b1, b2) = rhs.split_at_mut(R0);
+        let mut x = [zero; NR];
+        for (i, v) in x.iter_mut().enumerate() {
+            *v = b2[i];
+            for (row, bk) in a.iter().zip(b1.iter()) {
+                *v -= row[i] * *bk * inv_m;
+            }
         }
-    }
-    for i in 0..NR {
-        let mut acc = x[i];
-        for k in 0..i {
-            acc -= l[i][k] * x[k];
+        for i in 0..NR {
+            let mut acc = x[i];
+            for k in 0..i {
+                acc -= l[i][k] * x[k];
+            }
+            x[i] = acc / l[i][i];
         }
-        x[i] = acc / l[i][i];
-    }
-    for i in (0..NR).rev() {
-        let xi = x[i] / l[i][i];
-        x[i] = xi;
-        for k in 0..i {
-            x[k] -= l[i][k] * xi;
+        for i in (0..NR).rev() {
+            let xi = x[i] / l[i][i];
+            x[i] = xi;
+            for k in 0..i {
+                x[k] -= l[i][k] * xi;
+            }
         }
-    }
-    b2.copy_from_slice(&x);
-    for (row, v) in a.iter().zip(b1.iter_mut()) {
-        let mut s = *v;
-        for (aki, x2) in row.iter().zip(x.iter()) {
-            s -= *aki * *x2;
+        b2.copy_from_slice(&x);
+        for (row, v) in a.iter().zip(b1.iter_mut()) {
+            let mut s = *v;
+            for (aki, x2) in row.iter().zip(x.iter()) {
+                s -= *aki * *x2;
+            }
+            *v = s * inv_m;
         }
-        *v = s * inv_m;
     }
     Ok(())
 }

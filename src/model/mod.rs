@@ -785,13 +785,13 @@ impl Model {
             unit[c] = 1.0;
             column.fill(0.0);
             self.add_disturbance(d, unit, column);
-            self.solve_mass_matrix(d, column)
-                .map_err(|pivot| ModelError::SingularMassMatrix {
-                    pivot,
-                    theta: xi[self.layout.pitch()],
-                })?;
         }
-        Ok(())
+        // All columns against one factorization of B (each solved as alone).
+        self.solve_mass_matrix(d, out)
+            .map_err(|pivot| ModelError::SingularMassMatrix {
+                pivot,
+                theta: xi[self.layout.pitch()],
+            })
     }
 
     /// Solves B x = b in place (after [`Self::assemble_mass_matrix`]) by the block structure
@@ -799,6 +799,8 @@ impl Model {
     /// (D − AᵀA/m) x₂ = b₂ − Aᵀ b₁/m by Cholesky, then x₁ = (b₁ − A x₂)/m.
     /// The Schur complement of an SPD matrix is SPD; a failed pivot is reported in B's rows.
     #[inline(always)]
+    /// `b` holds one or more right-hand sides of nq values, one after the other; the
+    /// fixed-size form factors B once for all of them, each solved as it is alone.
     fn solve_mass_matrix<T: Real>(&self, d: &mut ModelData<T>, b: &mut [T]) -> Result<(), usize> {
         // Translation block: the position rows; the rest: the rotational coordinates.
         let (position, rotational) = (self.layout.position(), self.layout.rotational());
@@ -814,7 +816,10 @@ impl Model {
             7 => return block_solve::solve_fixed::<T, 7>(&d.mass_matrix, inv_m, b),
             _ => {}
         }
-        self.solve_mass_matrix_generic(d, inv_m, b)
+        for rhs in b.chunks_exact_mut(self.layout.nq()) {
+            self.solve_mass_matrix_generic(d, inv_m, rhs)?;
+        }
+        Ok(())
     }
 
     /// [`Self::solve_mass_matrix`] for any size (the Schur complement in `d`'s scratch).
@@ -1259,6 +1264,19 @@ mod tests {
                     .solve_mass_matrix_generic(&mut d, inv_m, &mut generic)
                     .unwrap();
                 assert_eq!(fixed, generic, "{file}, case {case}");
+                // Three right-hand sides at once (one factorization): each as alone.
+                let mut many: Vec<f64> = (0..3 * nq).map(|i| (i as f64 * 0.9).cos()).collect();
+                let alone: Vec<f64> = many
+                    .chunks(nq)
+                    .flat_map(|rhs| {
+                        let mut x = rhs.to_vec();
+                        model.solve_mass_matrix(&mut d, &mut x).unwrap();
+                        x
+                    })
+                    .collect();
+                model.solve_mass_matrix(&mut d, &mut many).unwrap();
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&many), bits(&alone), "{file}, case {case}: many");
             }
             // An indefinite B (a negative inertia planted on the second rotational pivot).
             let r1 = model.layout().rotational().start + 1;
