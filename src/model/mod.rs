@@ -798,9 +798,9 @@ impl Model {
     /// B = [m 1₃, A; Aᵀ, D] (m the total mass):
     /// (D − AᵀA/m) x₂ = b₂ − Aᵀ b₁/m by Cholesky, then x₁ = (b₁ − A x₂)/m.
     /// The Schur complement of an SPD matrix is SPD; a failed pivot is reported in B's rows.
-    #[inline(always)]
     /// `b` holds one or more right-hand sides of nq values, one after the other; the
     /// fixed-size form factors B once for all of them, each solved as it is alone.
+    #[inline(always)]
     fn solve_mass_matrix<T: Real>(&self, d: &mut ModelData<T>, b: &mut [T]) -> Result<(), usize> {
         // Translation block: the position rows; the rest: the rotational coordinates.
         let (position, rotational) = (self.layout.position(), self.layout.rotational());
