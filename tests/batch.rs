@@ -7,7 +7,7 @@ mod common;
 
 use muav_validate::estimate::{AugmentationConfig, EstimateError, ProcessModel};
 use muav_validate::model::{Model, PlantedDefects};
-use muav_validate::sensor::imu::{Imu, ImuSpec};
+use muav_validate::sensor::imu::{Imu, ImuSpec, VerticalForce};
 use muav_validate::sensor::{MeasurementContext, Sensor};
 use nalgebra::DMatrix;
 
@@ -110,13 +110,19 @@ fn the_imus_batched_measurement_model_is_bit_identical_to_one_by_one() {
         ..Default::default()
     };
     for m in [model(), model().with_defects(printed)] {
-        imu_batch_matches_alone(&m);
+        for mode in [VerticalForce::Felt, VerticalForce::Weight] {
+            imu_batch_matches_alone(&m, mode);
+        }
     }
 }
 
-fn imu_batch_matches_alone(m: &Model) {
+fn imu_batch_matches_alone(m: &Model, vertical_force: VerticalForce) {
     let (nx, nq) = (m.layout().nx(), m.layout().nq());
-    let mut imu = Imu::new(ImuSpec::default_at(200.0, 1), m);
+    let spec = ImuSpec {
+        vertical_force,
+        ..ImuSpec::default_at(200.0, 1)
+    };
+    let mut imu = Imu::new(spec, m);
     let mut x = states(nx, 7);
     x[(m.layout().pitch(), 2)] = f64::NAN;
     let disturbance: Vec<Vec<f64>> = (0..7)
@@ -157,13 +163,22 @@ fn imu_batch_matches_alone(m: &Model) {
 /// when the first state fails (NaN readings for all of them). States that also differ in
 /// their disturbance or position (the points along those states) take the first's
 /// accelerations plus the exact affine change (∂ξ̈/∂d) δd: each one's reading within rounding.
+/// Both readings of the vertical force ([`VerticalForce`]): the weight's takes each state's
+/// own force.
 #[test]
 fn states_tied_to_the_first_read_as_predicted_alone() {
     let m = model();
     let (nx, nq) = (m.layout().nx(), m.layout().nq());
-    let mut imu = Imu::new(ImuSpec::default_at(200.0, 1), &m);
     let count = 8;
-    for failing_first in [false, true] {
+    let (felt, weight) = (VerticalForce::Felt, VerticalForce::Weight);
+    for (failing_first, vertical_force) in
+        [(false, felt), (true, felt), (false, weight), (true, weight)]
+    {
+        let spec = ImuSpec {
+            vertical_force,
+            ..ImuSpec::default_at(200.0, 1)
+        };
+        let mut imu = Imu::new(spec, &m);
         let mut x = states(nx, count);
         // 1 and 3: biases only; 4: disturbance; 6: position and disturbance; 7: position.
         for i in [1, 3, 4, 6, 7] {
@@ -202,7 +217,7 @@ fn states_tied_to_the_first_read_as_predicted_alone() {
         for i in 0..count {
             let mut alone = [0.0; 6];
             imu.predict(xs[i], &contexts[i], &mut alone);
-            let context = format!("state {i} (failing first {failing_first})");
+            let context = format!("state {i} (failing first {failing_first}, {vertical_force:?})");
             if failing_first || ![4, 6, 7].contains(&i) {
                 assert_eq!(bits(&batched[i]), bits(&alone), "{context}");
             } else {

@@ -394,6 +394,11 @@ fn bad_disturbance_and_imu_settings_exit_2_naming_the_key() {
             "gyro_noise",
         ),
         (
+            "estimate_biases = true",
+            "estimate_biases = true\nvertical_force = \"wieght\"",
+            "imu.vertical_force",
+        ),
+        (
             "rate = 200.0                      # Hz\n",
             "rate = 300.0                      # Hz\n",
             "imu.rate",
@@ -426,4 +431,67 @@ fn bad_disturbance_and_imu_settings_exit_2_naming_the_key() {
         assert_eq!(out.status.code(), Some(2), "{to}: {err}");
         assert!(err.contains(key) && err.contains("bad.toml"), "{to}: {err}");
     }
+}
+
+/// The accelerometer's reading of a vertical force estimate read as a weight
+/// (`[imu] vertical_force = "weight"`) is the reading of the vehicle that has that weight: a
+/// model whose base is Δm heavier, at a roll of 10° and a pitch of 5°, arm bent. Read as a
+/// felt force (the default) it is off by F_z sin φ cos θ / m on body Y, which is what pins the
+/// payload's roll estimate; this is the planted defect the check must see.
+#[test]
+fn a_weight_estimate_is_read_as_the_heavier_vehicle_reads() {
+    use muav_validate::sensor::imu::{Imu, ImuSpec, VerticalForce};
+    use muav_validate::sensor::{MeasurementContext, Sensor};
+    let v = muav_validate::vehicle::load_urdf(&common::manifest("urdf/muav.urdf")).unwrap();
+    let light = Model::new(&v, 9.81);
+    let extra = 0.5;
+    let mut heavy_vehicle = v.clone();
+    heavy_vehicle.bodies[0].inertial.mass += extra;
+    let heavy = Model::new(&heavy_vehicle, 9.81);
+    let l = light.layout();
+    let mut x = vec![0.0; l.nx()];
+    x[l.position().end - 1] = 2.0;
+    x[l.roll()] = 10f64.to_radians();
+    x[l.pitch()] = 5f64.to_radians();
+    x[l.joint(0)] = 0.3;
+    x[l.joint(1)] = std::f64::consts::FRAC_PI_2;
+    let inputs = [13.0, 12.8, 12.9, 13.1, 0.0, 0.0];
+    let read = |m: &Model, mode: VerticalForce, f_z: f64| {
+        let mut spec = ImuSpec::default_at(200.0, 1);
+        spec.vertical_force = mode;
+        let mut imu = Imu::new(spec, m);
+        let mut d = vec![0.0; l.nq()];
+        d[2] = f_z;
+        let mut y = [0.0; 6];
+        let context = MeasurementContext {
+            inputs: &inputs,
+            disturbance: &d,
+            bias: &[0.0; 6],
+        };
+        imu.predict(&x, &context, &mut y);
+        y
+    };
+    let truth = read(&heavy, VerticalForce::Felt, 0.0);
+    let weight = read(&light, VerticalForce::Weight, -extra * 9.81);
+    let felt = read(&light, VerticalForce::Felt, -extra * 9.81);
+    let worst = |y: &[f64; 6]| (0..6).map(|k| (y[k] - truth[k]).abs()).fold(0.0, f64::max);
+    // The felt reading's body-Y error, F_z sin φ cos θ / m: about 0.09 m/s² here.
+    let predicted =
+        extra * 9.81 * 10f64.to_radians().sin() * 5f64.to_radians().cos() / light.total_mass();
+    // Measured 0.183 against 0.179: the rest is the arm's motion relative to the base.
+    assert!(
+        ((felt[4] - truth[4]).abs() - predicted).abs() < 0.1 * predicted,
+        "felt: {felt:?} against {truth:?}, predicted body-Y error {predicted}"
+    );
+    // The weight reading is exact for a rigid vehicle. What is left is the arm's motion
+    // relative to the base, which a force on the base and a heavier base drive differently:
+    // measured 0.0045 m/s² (2.5 % of the felt error); the bound is 4 times that.
+    assert!(
+        worst(&weight) < 0.1 * predicted,
+        "weight: {weight:?} against {truth:?} (felt error {predicted})"
+    );
+    assert!(
+        weight[..3] == truth[..3],
+        "the gyroscope does not see the force"
+    );
 }

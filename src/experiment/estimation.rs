@@ -7,7 +7,7 @@ use crate::estimate::{
     disturbance_component_name, paper_process_noise, AugmentationConfig, EstimatorConfig,
     EstimatorKind, SqrtMethod,
 };
-use crate::sensor::imu::ImuSpec;
+use crate::sensor::imu::{ImuSpec, VerticalForce};
 use crate::sensor::pose::{paper_measurement_noise, pose_channels};
 use crate::state::StateLayout;
 
@@ -507,6 +507,16 @@ pub(super) fn imu_setup(
         )?,
         dropout,
         seed: d.seed,
+        vertical_force: match i.vertical_force.as_deref() {
+            None | Some("felt") => VerticalForce::Felt,
+            Some("weight") => VerticalForce::Weight,
+            Some(other) => {
+                return Err(ctx.invalid(
+                    "imu.vertical_force",
+                    format!("\"{other}\" is not one of \"felt\", \"weight\""),
+                ))
+            }
+        },
     };
     let g = positive("gyro_bias_std", i.gyro_bias_std, DEFAULT_BIAS_STD[0])?;
     let a = positive("accel_bias_std", i.accel_bias_std, DEFAULT_BIAS_STD[3])?;

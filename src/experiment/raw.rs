@@ -132,6 +132,7 @@ pub struct RawImu {
     pub measurement_noise: Option<Vec<f64>>,
     pub dropout: Option<f64>,
     pub seed: Option<u64>,
+    pub vertical_force: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -203,6 +203,11 @@ impl Model {
         self.layout
     }
 
+    /// The vehicle's total mass (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.total_mass
+    }
+
     pub fn gravity(&self) -> f64 {
         self.gravity
     }

@@ -11,6 +11,21 @@
 //! Estimator side ([`Sensor::predict`]): the same expressions with the model's acceleration
 //! ξ̈(x, F, d) of the base origin, plus the estimated biases.
 //!
+//! How the accelerometer reads the estimated vertical force F_z ([`VerticalForce`]): as a
+//! force on the vehicle it is felt, R_bᵀ F / m of it (the default, the model's own reading).
+//! Read as a weight error (`Weight`), it is the weight of a mass Δm = −F_z / g the model
+//! lacks. No accelerometer feels weight: a rigid vehicle reads its thrust over its true mass,
+//! T e_z / (m + Δm), whatever its tilt. With f the model's reading above, and the rigid
+//! relation m f = T e_z + R_bᵀ F, that is
+//!
+//! f_w = (m f − R_bᵀ F_z e_z) / (m + Δm),
+//!
+//! exact for a rigid vehicle, and within the arm's motion relative to the base otherwise. The
+//! model's dynamics are not changed: only what the filter expects the accelerometer to read.
+//! Why it matters: read as felt, a weight estimate F_z < 0 predicts a body-Y reading
+//! F_z sin φ cos θ / m at a roll φ that the true accelerometer never shows, so the filter pins
+//! its roll estimate (`experiments/unmodelled_payload.toml`).
+//!
 //! Defaults (the README gives them with their source): a commonly used simulator IMU,
 //! gyroscope 1.87e-4 rad/s/√Hz and bias random walk 3.88e-5 rad/s²/√Hz, accelerometer
 //! 1.86e-3 m/s²/√Hz and bias random walk 6e-3 m/s³/√Hz.
@@ -42,6 +57,21 @@ pub struct ImuSpec {
     /// Probability that a channel's sample is lost.
     pub dropout: f64,
     pub seed: u64,
+    /// How the filter's accelerometer model reads the estimated vertical force (see the
+    /// module documentation). Not a property of the physical IMU: the plant never reads it.
+    pub vertical_force: VerticalForce,
+}
+
+/// How the accelerometer's measurement model reads the estimated vertical force (world Z)
+/// of the disturbance states (see the module documentation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VerticalForce {
+    /// A force on the vehicle, felt as R_bᵀ F / m (the model's own reading).
+    #[default]
+    Felt,
+    /// The weight of a mass error Δm = −F_z / g, which no accelerometer feels.
+    Weight,
 }
 
 impl ImuSpec {
@@ -57,6 +87,7 @@ impl ImuSpec {
             accel_initial_bias: [0.0; 3],
             dropout: 0.0,
             seed,
+            vertical_force: VerticalForce::Felt,
         }
     }
 
@@ -158,6 +189,20 @@ impl Imu {
     pub fn spec(&self) -> &ImuSpec {
         &self.spec
     }
+
+    /// The model's reading at `motion` with `context`'s disturbance and biases into `y`.
+    fn model_reading(&self, motion: &BaseMotion, context: &MeasurementContext, y: &mut [f64]) {
+        let gravity = self.model.gravity();
+        reading(motion, gravity, y);
+        if self.spec.vertical_force == VerticalForce::Weight {
+            // Force z of the component form [force (world, 3), torque (body, 3), joints].
+            let f_z = context.disturbance.get(2).copied().unwrap_or(0.0);
+            read_as_weight(motion, self.model.total_mass(), gravity, f_z, y);
+        }
+        for (v, b) in y.iter_mut().zip(context.bias) {
+            *v += b;
+        }
+    }
 }
 
 avx_dispatch! {
@@ -203,6 +248,21 @@ fn reading(motion: &BaseMotion, gravity: f64, y: &mut [f64]) {
     let f_b = rt * Vector3::new(a[0], a[1], a[2] + gravity);
     y[..3].copy_from_slice(omega_b.as_slice());
     y[3..6].copy_from_slice(f_b.as_slice());
+}
+
+/// `y`'s accelerometer part (a model reading, before the biases) re-read with the vertical
+/// force `f_z` (world, N) as the weight of a mass error (see the module documentation):
+/// f_w = (m f − R_bᵀ F_z e_z) / (m − F_z / g). NaN where that mass would not be positive.
+fn read_as_weight(motion: &BaseMotion, mass: f64, gravity: f64, f_z: f64, y: &mut [f64]) {
+    let corrected = mass - f_z / gravity;
+    let felt = motion.rotation.transpose() * Vector3::new(0.0, 0.0, f_z);
+    for (v, w) in y[3..6].iter_mut().zip(felt.iter()) {
+        *v = if corrected > 0.0 {
+            (mass * *v - w) / corrected
+        } else {
+            f64::NAN
+        };
+    }
 }
 
 /// How a state's accelerations relate to the first state's in [`Sensor::predict_many`]. The
@@ -350,10 +410,7 @@ impl Sensor for Imu {
         } else {
             [f64::NAN; 3]
         };
-        reading(&base_motion(x, &layout, a), self.model.gravity(), y);
-        for (v, b) in y.iter_mut().zip(context.bias) {
-            *v += b;
-        }
+        self.model_reading(&base_motion(x, &layout, a), context, y);
     }
     /// The model's accelerations for [`LANES`] states at once (each lane bit-identical to
     /// [`Self::predict`]'s; a batch that fails is predicted one by one, which gives NaN
@@ -407,12 +464,7 @@ impl Sensor for Imu {
         }
         for i in 0..xs.len() {
             match acc_of[if ties[i] == Tie::Same { 0 } else { i }] {
-                Some(motion) => {
-                    reading(&motion, self.model.gravity(), ys[i]);
-                    for (v, b) in ys[i].iter_mut().zip(contexts[i].bias) {
-                        *v += b;
-                    }
-                }
+                Some(motion) => self.model_reading(&motion, &contexts[i], ys[i]),
                 None => self.predict(xs[i], &contexts[i], ys[i]),
             }
         }
