@@ -66,37 +66,58 @@ pub(super) fn solve_fixed<T: Real, const NR: usize>(
         l[i][i] = diag.square_root();
     }
     debug_assert_eq!(b.len() % n, 0);
-    for rhs in b.chunks_exact_mut(n) {
-        let (b1, b2) = rhs.split_at_mut(R0);
-        let mut x = [zero; NR];
-        for (i, v) in x.iter_mut().enumerate() {
-            *v = b2[i];
-            for (row, bk) in a.iter().zip(b1.iter()) {
-                *v -= row[i] * *bk * inv_m;
-            }
-        }
-        for i in 0..NR {
-            let mut acc = x[i];
-            for k in 0..i {
-                acc -= l[i][k] * x[k];
-            }
-            x[i] = acc / l[i][i];
-        }
-        for i in (0..NR).rev() {
-            let xi = x[i] / l[i][i];
-            x[i] = xi;
-            for k in 0..i {
-                x[k] -= l[i][k] * xi;
-            }
-        }
-        b2.copy_from_slice(&x);
-        for (row, v) in a.iter().zip(b1.iter_mut()) {
-            let mut s = *v;
-            for (aki, x2) in row.iter().zip(x.iter()) {
-                s -= *aki * *x2;
-            }
-            *v = s * inv_m;
+    // One right-hand side (f's case) without the loop over them.
+    if b.len() == n {
+        substitute(&a, &l, inv_m, b);
+    } else {
+        for rhs in b.chunks_exact_mut(n) {
+            substitute(&a, &l, inv_m, rhs);
         }
     }
     Ok(())
+}
+
+/// One right-hand side `rhs` (3 + NR values) of [`solve_fixed`] against A and the Schur
+/// complement's factor L: x₂ = S⁻¹ (b₂ − Aᵀ b₁/m), then x₁ = (b₁ − A x₂)/m, in place.
+#[allow(clippy::needless_range_loop)]
+#[inline(always)]
+fn substitute<T: Real, const NR: usize>(
+    a: &[[T; NR]; 3],
+    l: &[[T; NR]; NR],
+    inv_m: T,
+    rhs: &mut [T],
+) {
+    const R0: usize = 3;
+    let zero = T::zero();
+    let rhs = &mut rhs[..R0 + NR];
+    let (b1, b2) = rhs.split_at_mut(R0);
+    let mut x = [zero; NR];
+    for (i, v) in x.iter_mut().enumerate() {
+        *v = b2[i];
+        for (row, bk) in a.iter().zip(b1.iter()) {
+            *v -= row[i] * *bk * inv_m;
+        }
+    }
+    for i in 0..NR {
+        let mut acc = x[i];
+        for k in 0..i {
+            acc -= l[i][k] * x[k];
+        }
+        x[i] = acc / l[i][i];
+    }
+    for i in (0..NR).rev() {
+        let xi = x[i] / l[i][i];
+        x[i] = xi;
+        for k in 0..i {
+            x[k] -= l[i][k] * xi;
+        }
+    }
+    b2.copy_from_slice(&x);
+    for (row, v) in a.iter().zip(b1.iter_mut()) {
+        let mut s = *v;
+        for (aki, x2) in row.iter().zip(x.iter()) {
+            s -= *aki * *x2;
+        }
+        *v = s * inv_m;
+    }
 }

@@ -195,8 +195,9 @@ impl Imu {
         let gravity = self.model.gravity();
         reading(motion, gravity, y);
         if self.spec.vertical_force == VerticalForce::Weight {
-            // Force z of the component form [force (world, 3), torque (body, 3), joints].
-            let f_z = context.disturbance.get(2).copied().unwrap_or(0.0);
+            // The component form's force takes the position's indices (`Model::add_disturbance`).
+            let z = self.model.layout().position_axes()[2];
+            let f_z = context.disturbance.get(z).copied().unwrap_or(0.0);
             read_as_weight(motion, self.model.total_mass(), gravity, f_z, y);
         }
         for (v, b) in y.iter_mut().zip(context.bias) {
@@ -255,7 +256,8 @@ fn reading(motion: &BaseMotion, gravity: f64, y: &mut [f64]) {
 /// f_w = (m f − R_bᵀ F_z e_z) / (m − F_z / g). NaN where that mass would not be positive.
 fn read_as_weight(motion: &BaseMotion, mass: f64, gravity: f64, f_z: f64, y: &mut [f64]) {
     let corrected = mass - f_z / gravity;
-    let felt = motion.rotation.transpose() * Vector3::new(0.0, 0.0, f_z);
+    // R_bᵀ F_z e_z: F_z times R_b's third row.
+    let felt = motion.rotation.row(2).transpose() * f_z;
     for (v, w) in y[3..6].iter_mut().zip(felt.iter()) {
         *v = if corrected > 0.0 {
             (mass * *v - w) / corrected
