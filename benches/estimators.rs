@@ -75,6 +75,7 @@ fn disturbance_and_imu(c: &mut Criterion) {
     let mut cfg = spec.config.clone();
     cfg.augmentation = AugmentationConfig {
         disturbance: (0..layout.nq()).map(|c| (c, 1e-3)).collect(),
+        payload: None,
         sensor_bias: Vec::new(),
     };
     let views: Vec<&dyn Sensor> = sensors.iter().map(|s| s.as_ref()).collect();
@@ -131,6 +132,38 @@ fn disturbance_and_imu(c: &mut Criterion) {
                     inputs: &u,
                 };
                 f.update(initial.clone(), m, 0.01).unwrap()
+            })
+        },
+    );
+    // One predict + IMU update of estimated_payload's filter (the payload mass a state),
+    // at the converged mass.
+    let payload_exp = load_experiment(&root.join("experiments/estimated_payload.toml")).unwrap();
+    let mut payload_sensors = muav_validate::run::file_sensors(&payload_exp, &model).unwrap();
+    let setup = muav_validate::run::file_estimator(&payload_exp, &model, &mut payload_sensors)
+        .unwrap()
+        .unwrap();
+    let (mut payload_filter, mut loaded) = (setup.estimator, setup.initial);
+    let mass = loaded.x.len() - 1;
+    loaded.x[mass] = 0.5;
+    loaded.p[(mass, mass)] = 1e-6;
+    c.bench_function(
+        &format!(
+            "{} with a payload mass state, predict + IMU update (n = {})",
+            payload_filter.name(),
+            loaded.x.len()
+        ),
+        |b| {
+            b.iter(|| {
+                let e = payload_filter
+                    .predict(black_box(loaded.clone()), &u, 0.005)
+                    .unwrap();
+                let m = Measurement {
+                    index: 1,
+                    sensor: payload_sensors[1].as_mut(),
+                    y: black_box(&y_imu),
+                    inputs: &u,
+                };
+                payload_filter.update(e, m, 0.005).unwrap()
             })
         },
     );

@@ -76,7 +76,7 @@ fn jacobian(
     z: &[f64],
     inputs: &[f64],
 ) -> DMatrix<f64> {
-    let mut layout = FilterLayout::new(&model.layout(), augmentation);
+    let mut layout = FilterLayout::new(&model.layout(), augmentation).unprojected();
     let m = sensor.channels().len();
     let mut out = DMatrix::zeros(m, z.len());
     let (mut hp, mut hm) = (vec![0.0; m], vec![0.0; m]);
@@ -133,9 +133,28 @@ pub fn linear_loop(exp: &Experiment) -> Result<LinearisedLoop, RunError> {
     model
         .acceleration_disturbance_jacobian(&trim.state[..nq], &mut model.data(), &mut bd)
         .map_err(|e| fail(exp, e))?;
-    let mut b_all = DMatrix::zeros(nx, nu + nq);
+    // A payload mass state's column, ∂f/∂m at m = 0, discretized beside them.
+    let payload_column = match &augmentation.payload {
+        Some(p) => Some(
+            crate::estimate::observability::payload_mass_column(
+                &model,
+                &trim.state,
+                &trim.inputs,
+                &p.point,
+            )
+            .map_err(|e| fail(exp, e))?,
+        ),
+        None => None,
+    };
+    let np = usize::from(payload_column.is_some());
+    let mut b_all = DMatrix::zeros(nx, nu + nq + np);
     b_all.view_mut((0, 0), (nx, nu)).copy_from(&lin.b);
     b_all.view_mut((nq, nu), (nq, nq)).copy_from(&bd);
+    if let Some(column) = &payload_column {
+        for (r, v) in column.iter().enumerate() {
+            b_all[(nq + r, nu + nq)] = *v;
+        }
+    }
     let d = discretize(&lin.a, &b_all, h).map_err(|e| fail(exp, e))?;
     let (a_h, b_h) = (d.a.clone(), d.b.view((0, 0), (nx, nu)).into_owned());
     let bd_h = d.b.view((0, nu), (nx, nq)).into_owned();
@@ -147,6 +166,10 @@ pub fn linear_loop(exp: &Experiment) -> Result<LinearisedLoop, RunError> {
     for (k, &c) in sel.iter().enumerate() {
         f.view_mut((0, nx + k), (nx, 1)).copy_from(&bd_h.column(c));
     }
+    if np > 0 {
+        f.view_mut((0, nx + sel.len()), (nx, 1))
+            .copy_from(&d.b.column(nu + nq));
+    }
     let mut g = DMatrix::zeros(na, nu);
     g.view_mut((0, 0), (nx, nu)).copy_from(&b_h);
     let mut q_diag = spec.config.process_noise.clone();
@@ -155,6 +178,7 @@ pub fn linear_loop(exp: &Experiment) -> Result<LinearisedLoop, RunError> {
     // Every sensor's bias, for the truth (estimated or not).
     let truth_biases = AugmentationConfig {
         disturbance: Vec::new(),
+        payload: None,
         sensor_bias: sensors
             .iter()
             .enumerate()

@@ -136,8 +136,8 @@ pub fn file_sensors(exp: &Experiment, model: &Model) -> Result<Vec<Box<dyn Senso
 }
 
 /// The extra filter states of `exp` for these sensors: the disturbance components (the
-/// observable ones, decided at the first reference, or the listed ones, each checked) and
-/// the estimated sensor biases.
+/// observable ones, decided at the first reference, or the listed ones, each checked), the
+/// payload mass when it is a state, and the estimated sensor biases.
 pub fn file_augmentation(
     exp: &Experiment,
     model: &Model,
@@ -163,7 +163,10 @@ pub fn file_augmentation(
             .filter(|c| list.contains(c))
             .collect(),
     };
-    let observability = if candidates.is_empty() {
+    let payload = spec.payload.as_ref().map(|p| p.state);
+    // With a payload state the selection runs even for no disturbance component: it checks
+    // that the sensors see the payload's mass.
+    let observability = if candidates.is_empty() && payload.is_none() {
         None
     } else {
         let pose = &exp.reference.waypoints[0].pose;
@@ -176,6 +179,7 @@ pub fn file_augmentation(
             &trim.inputs,
             sensors,
             &biases,
+            payload.map(|p| p.point),
             &candidates,
         )
         .map_err(|e| RunError::Component {
@@ -207,6 +211,7 @@ pub fn file_augmentation(
     Ok((
         AugmentationConfig {
             disturbance,
+            payload,
             sensor_bias: biases,
         },
         observability,
@@ -228,7 +233,7 @@ pub fn preferred_disturbance_order(layout: &crate::state::StateLayout) -> Vec<us
 }
 
 /// The experiment's filter and its initial estimate: x̂(0) = x(0) + error, then the
-/// disturbance's and the biases' initial values, P(0) diagonal.
+/// disturbance's, the payload mass's and the biases' initial values, P(0) diagonal.
 pub fn file_estimator(
     exp: &Experiment,
     model: &Model,
@@ -255,6 +260,10 @@ pub fn file_estimator(
     for (c, _) in &config.augmentation.disturbance {
         x0.push(spec.disturbance.initial[*c]);
         p0.push(spec.disturbance.initial_std[*c].powi(2));
+    }
+    if let (Some(p), true) = (&spec.payload, config.augmentation.payload.is_some()) {
+        x0.push(p.initial_mass);
+        p0.push(p.initial_std.powi(2));
     }
     if let (Some(imu), false) = (&exp.imu, config.augmentation.sensor_bias.is_empty()) {
         x0.extend([0.0; 6]);

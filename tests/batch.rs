@@ -5,8 +5,8 @@
 
 mod common;
 
-use muav_validate::estimate::{AugmentationConfig, EstimateError, ProcessModel};
-use muav_validate::model::{Model, PlantedDefects};
+use muav_validate::estimate::{AugmentationConfig, EstimateError, PayloadState, ProcessModel};
+use muav_validate::model::{Model, PlantedDefects, PointPayload};
 use muav_validate::sensor::imu::{Imu, ImuSpec, VerticalForce};
 use muav_validate::sensor::{MeasurementContext, Sensor};
 use nalgebra::DMatrix;
@@ -34,17 +34,42 @@ fn states(rows: usize, count: usize) -> DMatrix<f64> {
 
 const INPUTS: [f64; 6] = [11.7, 11.6, 11.6, 11.7, 0.1, -0.05];
 
+/// A payload at the tip of link_2 (as in `urdf/muav_payload.urdf`).
+fn tip() -> PointPayload {
+    PointPayload {
+        body: 2,
+        offset: nalgebra::Vector3::new(0.0, 0.0, -0.2),
+    }
+}
+
 #[test]
 fn batched_sigma_point_propagation_is_bit_identical_to_one_by_one() {
     let m = model();
     let (nx, nq) = (m.layout().nx(), m.layout().nq());
     let aware = AugmentationConfig {
         disturbance: (0..nq).map(|c| (c, 1e-3)).collect(),
+        payload: None,
         sensor_bias: Vec::new(),
     };
-    for (augmentation, rows) in [(AugmentationConfig::default(), nx), (aware, nx + nq)] {
-        // 11 columns: two full batches and a short one, over a subset with a gap.
-        let chi = states(rows, 12);
+    // With a payload mass state too (its row of `states` is a mass of −0.16 to 0.16 kg).
+    let loaded = AugmentationConfig {
+        payload: Some(PayloadState {
+            point: tip(),
+            random_walk: 1e-3,
+        }),
+        ..aware.clone()
+    };
+    for (augmentation, rows) in [
+        (AugmentationConfig::default(), nx),
+        (aware, nx + nq),
+        (loaded, nx + nq + 1),
+    ] {
+        // 11 columns: two full batches and a short one, over a subset with a gap. A payload
+        // mass of 0.14 to 0.46 kg (a negative one would be projected onto zero).
+        let mut chi = states(rows, 12);
+        if rows == nx + nq + 1 {
+            chi.row_mut(rows - 1).add_scalar_mut(0.3);
+        }
         let columns: Vec<usize> = (0..12).filter(|&i| i != 5).collect();
         let mut batched = chi.clone();
         let mut process = ProcessModel::augmented(&m, 0.01, &augmentation);
@@ -111,12 +136,14 @@ fn the_imus_batched_measurement_model_is_bit_identical_to_one_by_one() {
     };
     for m in [model(), model().with_defects(printed)] {
         for mode in [VerticalForce::Felt, VerticalForce::Weight] {
-            imu_batch_matches_alone(&m, mode);
+            imu_batch_matches_alone(&m, mode, false);
         }
+        // A payload state: one mass per state (0.3 kg and up).
+        imu_batch_matches_alone(&m, VerticalForce::Felt, true);
     }
 }
 
-fn imu_batch_matches_alone(m: &Model, vertical_force: VerticalForce) {
+fn imu_batch_matches_alone(m: &Model, vertical_force: VerticalForce, payload: bool) {
     let (nx, nq) = (m.layout().nx(), m.layout().nq());
     let spec = ImuSpec {
         vertical_force,
@@ -133,6 +160,7 @@ fn imu_batch_matches_alone(m: &Model, vertical_force: VerticalForce) {
         .map(|i| MeasurementContext {
             inputs: &INPUTS,
             disturbance: &disturbance[i],
+            payload: payload.then(|| (tip(), 0.3 + 0.05 * i as f64)),
             bias: &bias[i],
         })
         .collect();
@@ -164,16 +192,23 @@ fn imu_batch_matches_alone(m: &Model, vertical_force: VerticalForce) {
 /// their disturbance or position (the points along those states) take the first's
 /// accelerations plus the exact affine change (∂ξ̈/∂d) δd: each one's reading within rounding.
 /// Both readings of the vertical force ([`VerticalForce`]): the weight's takes each state's
-/// own force.
+/// own force. With a payload mass state, every reading is to the bit.
 #[test]
 fn states_tied_to_the_first_read_as_predicted_alone() {
     let m = model();
     let (nx, nq) = (m.layout().nx(), m.layout().nq());
     let count = 8;
     let (felt, weight) = (VerticalForce::Felt, VerticalForce::Weight);
-    for (failing_first, vertical_force) in
-        [(false, felt), (true, felt), (false, weight), (true, weight)]
-    {
+    // With a payload state (the same mass everywhere) the points along the disturbance and
+    // the position are evaluated on their own: all to the bit.
+    for (failing_first, vertical_force, payload) in [
+        (false, felt, false),
+        (true, felt, false),
+        (false, weight, false),
+        (true, weight, false),
+        (false, felt, true),
+        (true, felt, true),
+    ] {
         let spec = ImuSpec {
             vertical_force,
             ..ImuSpec::default_at(200.0, 1)
@@ -204,6 +239,7 @@ fn states_tied_to_the_first_read_as_predicted_alone() {
             .map(|i| MeasurementContext {
                 inputs: &INPUTS,
                 disturbance: disturbance[i],
+                payload: payload.then(|| (tip(), 0.4)),
                 bias: &bias[i],
             })
             .collect();
@@ -217,8 +253,10 @@ fn states_tied_to_the_first_read_as_predicted_alone() {
         for i in 0..count {
             let mut alone = [0.0; 6];
             imu.predict(xs[i], &contexts[i], &mut alone);
-            let context = format!("state {i} (failing first {failing_first}, {vertical_force:?})");
-            if failing_first || ![4, 6, 7].contains(&i) {
+            let context = format!(
+                "state {i} (failing first {failing_first}, {vertical_force:?}, payload {payload})"
+            );
+            if failing_first || payload || ![4, 6, 7].contains(&i) {
                 assert_eq!(bits(&batched[i]), bits(&alone), "{context}");
             } else {
                 // Rounding: ξ̈ ~ 10 m/s² through the affine term and the CoM arm (o + d) − o

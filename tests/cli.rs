@@ -39,7 +39,7 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
     assert_eq!(report["checks"][1]["name"], "engine hover");
     assert_eq!(report["checks"][1]["passed"], true);
     assert_eq!(report["agreement_verdict"], "agree");
-    assert_eq!(report["experiments"].as_array().unwrap().len(), 11);
+    assert_eq!(report["experiments"].as_array().unwrap().len(), 12);
     assert_eq!(report["claims"].as_array().unwrap().len(), 7);
     // One column per configuration of the paper case (the integral-action claim has one).
     assert_eq!(report["claims"][0]["cells"].as_array().unwrap().len(), 3);
@@ -51,6 +51,7 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
         "near_ground.rrd",
         "paper_case.rrd",
         "paper_case_imu.rrd",
+        "estimated_payload.rrd",
         "payload_mismatch.rrd",
         "realistic_actuators.rrd",
         "sensor_dropouts.rrd",
@@ -556,7 +557,7 @@ fn main_command_flies_the_vehicle_passed_for_one_and_three_joints() {
         assert_eq!(report["agreement_verdict"], "agree");
         assert_eq!(report["generated_set"], true);
         let skipped = report["skipped"].as_array().unwrap();
-        assert_eq!(skipped.len(), 11, "{urdf}: {skipped:?}");
+        assert_eq!(skipped.len(), 12, "{urdf}: {skipped:?}");
         assert!(skipped
             .iter()
             .all(|s| s["reason"].as_str().unwrap().contains("vehicle")));

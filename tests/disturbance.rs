@@ -364,9 +364,6 @@ fn with_the_imu_the_closed_loop_meets_the_rms_bounds() {
 /// of engine steps.
 #[test]
 fn bad_disturbance_and_imu_settings_exit_2_naming_the_key() {
-    let text =
-        std::fs::read_to_string(common::manifest("experiments/paper_case_imu.toml")).unwrap();
-    let dir = common::tempdir().unwrap();
     let cases = [
         (
             "force_random_walk = 0.003",
@@ -414,23 +411,7 @@ fn bad_disturbance_and_imu_settings_exit_2_naming_the_key() {
             "estimator.disturbance",
         ),
     ];
-    for (from, to, key) in cases {
-        assert!(text.contains(from), "{from}");
-        let path = dir.path().join("bad.toml");
-        let edited = text.replacen(from, to, 1).replace(
-            "../urdf/muav.urdf",
-            &common::manifest("urdf/muav.urdf").display().to_string(),
-        );
-        std::fs::write(&path, edited).unwrap();
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_muav-validate"))
-            .args(["run", "--experiment"])
-            .arg(&path)
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{to}: {err}");
-        assert!(err.contains(key) && err.contains("bad.toml"), "{to}: {err}");
-    }
+    common::assert_edits_exit_2_naming_the_key("paper_case_imu.toml", &cases);
 }
 
 /// The accelerometer's reading of a vertical force estimate read as a weight
@@ -466,6 +447,7 @@ fn a_weight_estimate_is_read_as_the_heavier_vehicle_reads() {
         let context = MeasurementContext {
             inputs: &inputs,
             disturbance: &d,
+            payload: None,
             bias: &[0.0; 6],
         };
         imu.predict(&x, &context, &mut y);

@@ -396,7 +396,11 @@ pub(super) fn linearize(path: &Path, json: bool) -> Result<(), Failure> {
             let _ = writeln!(
                 s,
                 "  disturbance states: {} (observable with these sensors); left out: {}",
-                o.observable_names.join(", "),
+                if o.observable_names.is_empty() {
+                    "none".to_string()
+                } else {
+                    o.observable_names.join(", ")
+                },
                 if o.left_out_names.is_empty() {
                     "none".to_string()
                 } else {

@@ -64,7 +64,7 @@ impl<T: Real> TangentStep<T> {
     fn step(&mut self, model: &Model, dt: f64) -> Result<(), ModelError> {
         let dist = self.disturbed.then_some(&self.dist[..]);
         self.rk
-            .step_lanes(model, &mut self.data, &mut self.x, &self.u, dist, dt)
+            .step_lanes(model, &mut self.data, &mut self.x, &self.u, dist, None, dt)
     }
 }
 
@@ -382,6 +382,7 @@ mod tests {
                 dt,
                 augmentation: AugmentationConfig {
                     disturbance: disturbance.clone(),
+                    payload: None,
                     sensor_bias: Vec::new(),
                 },
             };

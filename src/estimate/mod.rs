@@ -42,7 +42,7 @@ pub mod ukf;
 
 use crate::batch::Batch;
 use crate::integrate::Rk4;
-use crate::model::{Model, ModelData, ModelError};
+use crate::model::{Model, ModelData, ModelError, PointPayload};
 use crate::sensor::Sensor;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -90,8 +90,10 @@ pub struct Augmentation {
     /// Estimated disturbance components (indices into [force (world, 3), torque (body, 3),
     /// joint torques (n)]), in state order.
     pub disturbance: Vec<usize>,
+    /// Whether the mass of a point payload is a state (after the disturbance).
+    pub payload: bool,
     /// Per sensor (by index), the number of its bias states, in state order after the
-    /// disturbance.
+    /// disturbance and the payload.
     pub sensor_bias: Vec<(usize, usize)>,
     /// Names of the extra states, for reports.
     pub names: Vec<String>,
@@ -100,7 +102,9 @@ pub struct Augmentation {
 impl Augmentation {
     /// Number of extra states.
     pub fn len(&self) -> usize {
-        self.disturbance.len() + self.sensor_bias.iter().map(|(_, n)| n).sum::<usize>()
+        self.disturbance.len()
+            + usize::from(self.payload)
+            + self.sensor_bias.iter().map(|(_, n)| n).sum::<usize>()
     }
     pub fn is_empty(&self) -> bool {
         self.len() == 0
@@ -145,6 +149,8 @@ pub enum EstimateError {
         expected: usize,
         got: usize,
     },
+    #[error("the {filter} has no payload state (the UKF kinds have)")]
+    NoPayloadState { filter: &'static str },
 }
 
 /// A state estimator (see the module documentation).
@@ -282,6 +288,25 @@ pub struct EstimatorConfig {
     pub augmentation: AugmentationConfig,
 }
 
+/// The mass of a point payload as a filter state: the point (see [`PointPayload`]: the
+/// mass enters the mass matrix, the Coriolis and gravity terms, so that the filter's model
+/// carries what a grasped load does to the arm's inertia, which a generalized-force
+/// disturbance cannot) and its mass's random walk.
+///
+/// A negative mass is no vehicle: B loses definiteness already at about −0.07 kg at the
+/// paper's arm tip (the elbow's own inertia over the arm's length squared), where a sigma
+/// point of a wide prior falls. So the filters project the mass onto m ≥ 0, the constraint
+/// handling of Kandepu, Foss and Imsland ("Applying the unscented Kalman filter for nonlinear
+/// state estimation", J. Process Control 18, 2008): every point is clipped to m ≥ 0 before
+/// it propagates (the process model keeps the clipped value), and the measurement models
+/// read a negative mass as zero. A NaN mass is not clipped (it fails as any NaN state does).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PayloadState {
+    pub point: PointPayload,
+    /// kg/√s.
+    pub random_walk: f64,
+}
+
 /// The extra states of a filter and their random walks.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct AugmentationConfig {
@@ -289,6 +314,8 @@ pub struct AugmentationConfig {
     /// torque (body, 3), joint torques (n)], see [`Model::add_disturbance`]) with each one's
     /// random-walk intensity (N/√s or N·m/√s).
     pub disturbance: Vec<(usize, f64)>,
+    /// The mass of a point payload as a state, after the disturbance.
+    pub payload: Option<PayloadState>,
     /// Per sensor index whose biases are estimated, each bias state's random-walk intensity
     /// (the channel's unit per √s).
     pub sensor_bias: Vec<(usize, Vec<f64>)>,
@@ -297,7 +324,14 @@ pub struct AugmentationConfig {
 impl AugmentationConfig {
     /// Number of extra states.
     pub fn len(&self) -> usize {
-        self.disturbance.len() + self.sensor_bias.iter().map(|(_, b)| b.len()).sum::<usize>()
+        self.disturbance.len()
+            + usize::from(self.payload.is_some())
+            + self.sensor_bias.iter().map(|(_, b)| b.len()).sum::<usize>()
+    }
+
+    /// The payload mass's index in the filter state, when it is a state.
+    pub fn payload_index(&self, nx: usize) -> Option<usize> {
+        self.payload.map(|_| nx + self.disturbance.len())
     }
 
     pub fn is_empty(&self) -> bool {
@@ -309,6 +343,7 @@ impl AugmentationConfig {
         self.disturbance
             .iter()
             .map(|(_, s)| s * s * dt)
+            .chain(self.payload.iter().map(|p| p.random_walk.powi(2) * dt))
             .chain(
                 self.sensor_bias
                     .iter()
@@ -324,12 +359,16 @@ impl AugmentationConfig {
             .iter()
             .map(|(c, _)| disturbance_component_name(layout, *c))
             .collect();
+        if self.payload.is_some() {
+            names.push("payload_mass".to_string());
+        }
         for (s, b) in &self.sensor_bias {
             let sensor = sensors.get(*s).copied().unwrap_or("sensor");
             names.extend((0..b.len()).map(|k| format!("{sensor}_bias_{k}")));
         }
         Augmentation {
             disturbance: self.disturbance.iter().map(|(c, _)| *c).collect(),
+            payload: self.payload.is_some(),
             sensor_bias: self
                 .sensor_bias
                 .iter()
@@ -341,7 +380,7 @@ impl AugmentationConfig {
 
     /// Offset of sensor `index`'s bias states in the augmented state, if they are estimated.
     pub fn bias_offset(&self, nx: usize, index: usize) -> Option<(usize, usize)> {
-        let mut at = nx + self.disturbance.len();
+        let mut at = nx + self.disturbance.len() + usize::from(self.payload.is_some());
         for (s, b) in &self.sensor_bias {
             if *s == index {
                 return Some((at, b.len()));
@@ -352,7 +391,8 @@ impl AugmentationConfig {
     }
 }
 
-/// How a filter's state splits, [x (nx); d (estimated disturbance components); sensor biases],
+/// How a filter's state splits, [x (nx); d (estimated disturbance components); payload mass;
+/// sensor biases],
 /// and the measurement model of a sensor at such a state.
 #[derive(Clone, Debug)]
 pub struct FilterLayout {
@@ -367,6 +407,8 @@ pub struct FilterLayout {
     /// [`Self::predict_measurements`]'s components of every column (kept between calls).
     columns_components: Vec<f64>,
     zeros: Vec<f64>,
+    /// Read a negative payload mass as zero (see [`PayloadState`]).
+    project_payload: bool,
 }
 
 impl FilterLayout {
@@ -380,14 +422,40 @@ impl FilterLayout {
             columns_components: Vec::new(),
             // Room for any sensor's biases that are not estimated (read as zero).
             zeros: vec![0.0; 64],
+            project_payload: true,
         }
+    }
+
+    /// The same layout reading a payload mass as it is, negative too: for derivatives at
+    /// m = 0 by central differences (the model is still a vehicle a step of 1e-6 kg below
+    /// zero), which the projection would halve.
+    pub fn unprojected(mut self) -> Self {
+        self.project_payload = false;
+        self
     }
 
     /// States whose sigma points propagate as pure offsets: the position (nothing in the
     /// dynamics depends on it) and the sensor biases (random walks the dynamics never see).
     pub fn passive(&self) -> Vec<usize> {
-        let bias_start = self.nx + self.augmentation.disturbance.len();
+        let bias_start = self.nx
+            + self.augmentation.disturbance.len()
+            + usize::from(self.augmentation.payload.is_some());
         self.layout.position().chain(bias_start..self.n).collect()
+    }
+
+    /// The payload of filter state `z` (its point and estimated mass, a negative one read as
+    /// zero: see [`PayloadState`]), when it is a state.
+    pub fn payload_of(&self, z: &[f64]) -> Option<(PointPayload, f64)> {
+        let p = self.augmentation.payload?;
+        let m = z[self.augmentation.payload_index(self.nx)?];
+        Some((
+            p.point,
+            if self.project_payload {
+                feasible_mass(m)
+            } else {
+                m
+            },
+        ))
     }
 
     /// The disturbance of filter state `z` in component form into `out`.
@@ -426,6 +494,7 @@ impl FilterLayout {
             .map(|i| crate::sensor::MeasurementContext {
                 inputs,
                 disturbance: components[i],
+                payload: self.payload_of(z(i)),
                 bias: match bias_range {
                     Some((at, len)) => &z(i)[at..at + len],
                     None => zeros,
@@ -459,10 +528,20 @@ impl FilterLayout {
         let context = crate::sensor::MeasurementContext {
             inputs,
             disturbance: &components,
+            payload: self.payload_of(z),
             bias,
         };
         sensor.predict(&z[..self.nx], &context, y);
         self.components = components;
+    }
+}
+
+/// A payload mass projected onto m ≥ 0 (see [`PayloadState`]); NaN stays NaN.
+fn feasible_mass(m: f64) -> f64 {
+    if m < 0.0 {
+        0.0
+    } else {
+        m
     }
 }
 
@@ -492,8 +571,9 @@ pub fn paper_process_noise(nx: usize) -> Vec<f64> {
 }
 
 /// The discretized process model: RK4 over one estimator period with the input held, on the
-/// filter's state [x; d; b]: the plant state x moves under the disturbance d (held), the
-/// disturbance and the sensor biases b are random walks (their mean stays).
+/// filter's state [x; d; m; b]: the plant state x moves under the disturbance d and with the
+/// payload mass m (both held), the disturbance, the mass and the sensor biases b are random
+/// walks (their mean stays).
 #[derive(Clone, Debug)]
 pub struct ProcessModel {
     pub model: Model,
@@ -502,6 +582,8 @@ pub struct ProcessModel {
     pub dt: f64,
     /// Estimated disturbance components, in state order after x.
     disturbance: Vec<usize>,
+    /// The point payload and its mass's index in the filter state, when it is a state.
+    payload: Option<(PointPayload, usize)>,
     /// Scratch: the disturbance in component form.
     components: Vec<f64>,
     /// The same in [`LANES`] lanes, for [`Self::propagate_columns`].
@@ -535,6 +617,12 @@ impl ProcessModel {
             rk: Rk4::new(model.layout().nx()),
             dt,
             disturbance: augmentation.disturbance.iter().map(|(c, _)| *c).collect(),
+            payload: augmentation.payload.map(|p| {
+                (
+                    p.point,
+                    model.layout().nx() + augmentation.disturbance.len(),
+                )
+            }),
             components: vec![0.0; model.layout().nq()],
             lanes: Lanes {
                 data: model.data(),
@@ -563,7 +651,26 @@ impl ProcessModel {
         time: f64,
     ) -> Result<(), EstimateError> {
         let nx = self.model.layout().nx();
-        let result = if self.disturbance.is_empty() {
+        let result = if let Some((point, at)) = self.payload {
+            // Projected onto m ≥ 0 (see [`PayloadState`]), and kept so.
+            z[at] = feasible_mass(z[at]);
+            let mass = z[at];
+            let mut components = std::mem::take(&mut self.components);
+            self.disturbance_of(z, &mut components);
+            let disturbance = (!self.disturbance.is_empty()).then_some(&components[..]);
+            let r = self.rk.step_with_payload(
+                &self.model,
+                &mut self.data,
+                &mut z[..nx],
+                inputs,
+                disturbance,
+                &point,
+                mass,
+                self.dt,
+            );
+            self.components = components;
+            r
+        } else if self.disturbance.is_empty() {
             self.rk
                 .step(&self.model, &mut self.data, &mut z[..nx], inputs, self.dt)
         } else {
@@ -599,6 +706,12 @@ impl ProcessModel {
         for (u, v) in self.lanes.inputs.iter_mut().zip(inputs) {
             *u = Batch::splat(*v);
         }
+        if let Some((_, at)) = self.payload {
+            // Projected onto m ≥ 0 as in `propagate`, before the points are packed.
+            for &i in columns {
+                chi[(at, i)] = feasible_mass(chi[(at, i)]);
+            }
+        }
         for chunk in columns.chunks(LANES) {
             // A short last batch repeats its last column in the spare lanes (a state that
             // is known to evaluate, discarded afterwards).
@@ -616,12 +729,17 @@ impl ProcessModel {
                 }
                 Some(lanes.components.as_slice())
             };
+            let payload = self
+                .payload
+                .as_ref()
+                .map(|(point, at)| (point, Batch(std::array::from_fn(|l| chi[(*at, column(l))]))));
             let result = lanes.rk.step_lanes(
                 &self.model,
                 &mut lanes.data,
                 &mut lanes.x,
                 &lanes.inputs,
                 disturbance,
+                payload,
                 self.dt,
             );
             if result.is_ok() {
@@ -800,6 +918,10 @@ pub fn build_estimator(
                 got: bias.len(),
             });
         }
+    }
+    if config.kind == EstimatorKind::Ekf && config.augmentation.payload.is_some() {
+        // Its Φ is differentiated along the plant state and the disturbance only.
+        return Err(EstimateError::NoPayloadState { filter: "EKF" });
     }
     Ok(match config.kind {
         EstimatorKind::Ukf | EstimatorKind::UkfSimplex => {

@@ -12,10 +12,15 @@
 //! With the paper's sensors (position, yaw, joints) a horizontal force is indistinguishable
 //! from a tilt (a constant tilt and the force that balances it produce no motion), so force x
 //! and y are left out; an accelerometer measures the force directly.
+//!
+//! A payload mass state (see [`crate::model::PointPayload`]) is one more column of the
+//! augmented model, ∂f/∂m at m = 0 (exact, by a dual number), kept in every subset: the
+//! selection leaves out the disturbance components it would make indistinguishable (at
+//! hover a payload's weight is a vertical force and the torques its arm gives).
 
 use super::{disturbance_component_name, AugmentationConfig, EstimateError, FilterLayout};
 use crate::control::linearize::{linearize, Controllability};
-use crate::model::Model;
+use crate::model::{Model, PointPayload};
 use crate::sensor::Sensor;
 use nalgebra::DMatrix;
 use serde::Serialize;
@@ -43,7 +48,7 @@ pub enum ObservabilityError {
     Estimate(#[from] EstimateError),
     #[error("rank test: {0}")]
     Rank(#[from] crate::control::riccati::RiccatiError),
-    #[error("the plant state is not observable with these sensors (rank {rank} of {states})")]
+    #[error("the plant state (with the payload mass, if it is a state) is not observable with these sensors (rank {rank} of {states})")]
     PlantUnobservable { rank: usize, states: usize },
 }
 
@@ -80,33 +85,44 @@ fn measurement_jacobian(
 }
 
 /// Selects the observable disturbance components among `candidates` at the equilibrium
-/// (x*, F*), for `sensors` with the sensor biases of `biases` estimated too.
+/// (x*, F*), for `sensors` with the sensor biases of `biases` estimated too, and the mass of
+/// `payload` a state when given.
 pub fn observable_disturbances(
     model: &Model,
     x_star: &[f64],
     f_star: &[f64],
     sensors: &mut [Box<dyn Sensor>],
     biases: &[(usize, Vec<f64>)],
+    payload: Option<PointPayload>,
     candidates: &[usize],
 ) -> Result<DisturbanceObservability, ObservabilityError> {
     let l = model.layout();
     let (nx, nq) = (l.nx(), l.nq());
-    // The full augmentation: every component, then the estimated biases.
+    // The full augmentation: every component, the payload mass, then the estimated biases.
     let full = AugmentationConfig {
         disturbance: (0..nq).map(|c| (c, 0.0)).collect(),
+        payload: payload.map(|point| super::PayloadState {
+            point,
+            random_walk: 0.0,
+        }),
         sensor_bias: biases.to_vec(),
     };
     let nb: usize = biases.iter().map(|(_, b)| b.len()).sum();
-    let mut layout = FilterLayout::new(&l, &full);
+    let np = usize::from(payload.is_some());
+    let mut layout = FilterLayout::new(&l, &full).unprojected();
     let mut z = x_star.to_vec();
-    z.resize(nx + nq + nb, 0.0);
+    z.resize(nx + nq + np + nb, 0.0);
     let c_full = measurement_jacobian(&mut layout, sensors, &z, f_star);
     let lin = linearize(model, x_star, f_star)?;
     let mut bd = DMatrix::zeros(nq, nq);
     model.acceleration_disturbance_jacobian(&x_star[..nq], &mut model.data(), &mut bd)?;
+    let payload_column = match &payload {
+        Some(point) => Some(payload_mass_column(model, x_star, f_star, point)?),
+        None => None,
+    };
     // Column indices of the reduced system for a component subset.
     let observable = |set: &[usize]| -> Result<(usize, usize), ObservabilityError> {
-        let n = nx + set.len() + nb;
+        let n = nx + set.len() + np + nb;
         let mut a = DMatrix::zeros(n, n);
         a.view_mut((0, 0), (nx, nx)).copy_from(&lin.a);
         for (k, &comp) in set.iter().enumerate() {
@@ -114,9 +130,14 @@ pub fn observable_disturbances(
                 a[(nq + r, nx + k)] = bd[(r, comp)];
             }
         }
+        if let Some(column) = &payload_column {
+            for (r, v) in column.iter().enumerate() {
+                a[(nq + r, nx + set.len())] = *v;
+            }
+        }
         let cols: Vec<usize> = (0..nx)
             .chain(set.iter().map(|c| nx + c))
-            .chain(nx + nq..nx + nq + nb)
+            .chain(nx + nq..nx + nq + np + nb)
             .collect();
         let c = DMatrix::from_fn(c_full.nrows(), n, |r, k| c_full[(r, cols[k])]);
         let o = Controllability::of(&a.transpose(), &c.transpose())?;
@@ -149,4 +170,28 @@ pub fn observable_disturbances(
         observable: kept,
         left_out,
     })
+}
+
+/// ∂ξ̈/∂m of a point payload's mass m at m = 0 and (x*, F*), exact (one evaluation with a
+/// dual mass): the payload state's column of the augmented model.
+pub fn payload_mass_column(
+    model: &Model,
+    x_star: &[f64],
+    f_star: &[f64],
+    point: &PointPayload,
+) -> Result<Vec<f64>, crate::model::ModelError> {
+    use num_dual::Dual64;
+    let lift = |v: &[f64]| v.iter().map(|&a| Dual64::from_re(a)).collect::<Vec<_>>();
+    let nq = model.layout().nq();
+    let mut out = vec![Dual64::from_re(0.0); nq];
+    model.accelerations_with_payload(
+        &lift(x_star),
+        &lift(f_star),
+        None,
+        point,
+        Dual64::from_re(0.0).derivative(),
+        &mut model.data(),
+        &mut out,
+    )?;
+    Ok(out.iter().map(|v| v.eps).collect())
 }

@@ -396,6 +396,7 @@ mod tests {
         let mut augmented = paper_config(&model);
         augmented.augmentation = crate::estimate::AugmentationConfig {
             disturbance: (0..model.layout().nq()).map(|c| (c, 1e-3)).collect(),
+            payload: None,
             sensor_bias: vec![(1, vec![1e-4; 3])],
         };
         for cfg in [paper_config(&model), augmented] {

@@ -1,7 +1,7 @@
 //! The estimation sections of an experiment: `[estimator]` (the filter, the paper's sensors,
 //! disturbance states) and `[imu]`.
 
-use super::raw::{RawDisturbanceModel, RawEstimator, RawImu, RawSelection};
+use super::raw::{RawDisturbanceModel, RawEstimator, RawImu, RawPayload, RawSelection};
 use super::{Ctx, ExperimentError};
 use crate::estimate::{
     disturbance_component_name, paper_process_noise, AugmentationConfig, EstimatorConfig,
@@ -55,6 +55,18 @@ pub struct EstimatorSpec {
     /// s: estimation RMSE is taken from here to the end.
     pub rmse_from_time: f64,
     pub disturbance: DisturbanceSpec,
+    /// A point payload whose mass is a filter state (`[estimator.payload]`).
+    pub payload: Option<PayloadSpec>,
+}
+
+/// A payload mass state: the point, the mass's random walk, its initial estimate and prior.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PayloadSpec {
+    pub state: crate::estimate::PayloadState,
+    /// kg.
+    pub initial_mass: f64,
+    /// kg.
+    pub initial_std: f64,
 }
 
 /// The IMU of an experiment.
@@ -136,11 +148,12 @@ pub(super) fn estimator_spec(
     ctx: &Ctx,
     e: &RawEstimator,
     imu: Option<&RawImu>,
-    layout: &StateLayout,
+    vehicle: &crate::vehicle::Vehicle,
     control_dt: f64,
     engine_dt: f64,
     duration: f64,
 ) -> Result<EstimatorSpec, ExperimentError> {
+    let layout = &StateLayout::new(vehicle.n_joints());
     let nx = layout.nx();
     let ny = pose_channels(layout).len();
     let default_rate = imu.map_or(1.0 / control_dt, |i| i.rate);
@@ -197,9 +210,15 @@ pub(super) fn estimator_spec(
             format!("{rmse_from_time} s is outside the run"),
         ));
     }
+    let kind = e.kind.unwrap_or(EstimatorKind::Ukf);
+    let payload = e
+        .payload
+        .as_ref()
+        .map(|p| payload_spec(ctx, p, vehicle, kind))
+        .transpose()?;
     Ok(EstimatorSpec {
         config: EstimatorConfig {
-            kind: e.kind.unwrap_or(EstimatorKind::Ukf),
+            kind,
             sqrt: e.sqrt.unwrap_or(SqrtMethod::Cholesky),
             alpha,
             beta,
@@ -218,6 +237,54 @@ pub(super) fn estimator_spec(
         initial_variance,
         rmse_from_time,
         disturbance: disturbance_spec(ctx, e, layout)?,
+        payload,
+    })
+}
+
+/// `[estimator.payload]`: the link (by its URDF name) and the point in its frame (m), the
+/// mass's initial estimate (kg, default 0: the model's vehicle), prior standard deviation
+/// (kg) and random walk (kg/√s). No defaults for the prior and the walk: how much payload
+/// to expect, and how fast it may change, is the experiment's to say.
+fn payload_spec(
+    ctx: &Ctx,
+    p: &RawPayload,
+    vehicle: &crate::vehicle::Vehicle,
+    kind: EstimatorKind,
+) -> Result<PayloadSpec, ExperimentError> {
+    let key = |k: &str| format!("estimator.payload.{k}");
+    if kind == EstimatorKind::Ekf {
+        return Err(ctx.invalid(
+            "estimator.payload",
+            "the EKF has no payload state; use kind = \"ukf\", \"ukf_simplex\" or \"sr_ukf\"",
+        ));
+    }
+    let body = vehicle
+        .bodies
+        .iter()
+        .position(|b| b.name == p.link)
+        .ok_or_else(|| {
+            let names: Vec<&str> = vehicle.bodies.iter().map(|b| b.name.as_str()).collect();
+            ctx.invalid(
+                &key("link"),
+                format!(
+                    "no link \"{}\" in the model's vehicle (links: {})",
+                    p.link,
+                    names.join(", ")
+                ),
+            )
+        })?;
+    let offset = ctx.vec3(&key("offset"), &p.offset)?;
+    let initial_mass = ctx.non_negative(&key("initial_mass"), p.initial_mass.unwrap_or(0.0))?;
+    Ok(PayloadSpec {
+        state: crate::estimate::PayloadState {
+            point: crate::model::PointPayload {
+                body,
+                offset: nalgebra::Vector3::from(offset),
+            },
+            random_walk: ctx.non_negative(&key("random_walk"), p.random_walk)?,
+        },
+        initial_mass,
+        initial_std: ctx.positive(&key("initial_std"), p.initial_std)?,
     })
 }
 

@@ -11,7 +11,7 @@ mod plant;
 mod raw;
 mod sections;
 
-pub use estimation::{DisturbanceSelection, DisturbanceSpec, EstimatorSpec, ImuSetup};
+pub use estimation::{DisturbanceSelection, DisturbanceSpec, EstimatorSpec, ImuSetup, PayloadSpec};
 pub use plant::DEFAULT_THRUST_COEFFICIENT;
 
 use crate::control::lqr::{ControllerKind, DesignDomain, LqrWeights};
@@ -344,7 +344,7 @@ pub fn parse_experiment_for(
     let controller = sections::controller(&ctx, &raw.controller, &layout, sim.control_dt)?;
     let criteria = sections::criteria(&ctx, &raw.criteria, duration)?;
     let (estimator, imu, feedback) =
-        estimation_sections(&ctx, &raw, &layout, &sim, controller.offset_free)?;
+        estimation_sections(&ctx, &raw, &model_vehicle, &sim, controller.offset_free)?;
     let disturbances = sections::disturbances(&ctx, &raw.disturbance, duration)?;
     let sensor_names: Vec<&str> = match (&estimator, &imu) {
         (None, _) => Vec::new(),
@@ -409,7 +409,7 @@ pub fn parse_experiment_for(
 fn estimation_sections(
     ctx: &Ctx,
     raw: &RawExperiment,
-    layout: &StateLayout,
+    vehicle: &Vehicle,
     sim: &sections::Simulation,
     offset_free: bool,
 ) -> Result<(Option<EstimatorSpec>, Option<ImuSetup>, Feedback), ExperimentError> {
@@ -422,7 +422,7 @@ fn estimation_sections(
                 ctx,
                 e,
                 raw.imu.as_ref(),
-                layout,
+                vehicle,
                 sim.control_dt,
                 engine_dt,
                 duration,

@@ -62,6 +62,18 @@ pub struct RawEstimator {
     pub measurement_rate: Option<f64>,
     pub disturbance: Option<RawSelection>,
     pub disturbance_model: Option<RawDisturbanceModel>,
+    pub payload: Option<RawPayload>,
+}
+
+/// `[estimator.payload]`: a point payload whose mass the filter estimates.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPayload {
+    pub link: String,
+    pub offset: Vec<f64>,
+    pub initial_mass: Option<f64>,
+    pub initial_std: f64,
+    pub random_walk: f64,
 }
 
 #[derive(Debug, Default, Deserialize)]

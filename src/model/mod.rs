@@ -39,6 +39,8 @@ use std::ops::Range;
 pub enum ModelError {
     #[error("the mass matrix B(ξ) is not positive definite at pivot {pivot} (θ = {theta:.6} rad; the ZYX Euler angles are singular at θ = ±π/2)")]
     SingularMassMatrix { pivot: usize, theta: f64 },
+    #[error("the point payload is carried by body {body}, but the model has {bodies} bodies (0 the base)")]
+    PayloadBody { body: usize, bodies: usize },
     #[error("{what} has length {got}, expected {expected}")]
     Dimension {
         what: &'static str,
@@ -87,6 +89,23 @@ pub struct PlantedDefects {
     pub no_coriolis: bool,
     /// The potential with the printed sign of eqs. (23)–(25) (gravity pulling up).
     pub printed_potential_sign: bool,
+}
+
+/// A point mass rigidly carried by one body: a grasped payload, whose mass the caller gives
+/// at each evaluation ([`Model::accelerations_with_payload`]) so that it can be an estimated
+/// state. A point mass m at p = o_k + R_k r on body k adds the kinetic energy ½ m |J_p ξ̇|²
+/// and the potential m g e₃ᵀ p, hence (derived as the bodies' terms are, with no rotational
+/// inertia of its own):
+/// B += m J_pᵀ J_p, C ξ̇ += m J_pᵀ J̇_p ξ̇, g += m g J_pᵀ e₃, with J_p = J_v,c + J_ω × (p − c_k)
+/// from body k's CoM Jacobians and J̇_p ξ̇ = a_c + α × (p − c_k) + ω × (ω × (p − c_k)) at ξ̈ = 0.
+/// Its translation columns are the identity, so B keeps its block form with the translation
+/// block (m_total + m) 1₃ and the same structured solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointPayload {
+    /// The carrying body: 0 the base, k the k-th link (the body after joint k).
+    pub body: usize,
+    /// The payload's position in that body's frame (m).
+    pub offset: Vector3<f64>,
 }
 
 /// The body count the model's evaluation is compiled for with its sizes known (the base and
@@ -141,6 +160,8 @@ pub struct ModelData<T: Real> {
     pub mass_matrix: DMatrix<T>,
     /// Schur complement of the translation block of B (scratch of the acceleration solve).
     schur: DMatrix<T>,
+    /// Columns of J_p of a point payload ([`PointPayload`]; scratch).
+    payload_jv: Vec<Vector3<T>>,
 }
 
 impl Model {
@@ -255,6 +276,7 @@ impl Model {
             jv_origin,
             mass_matrix: DMatrix::zeros(nq, nq),
             schur: DMatrix::zeros(nr, nr),
+            payload_jv: vec![z3; nq],
         }
     }
 
@@ -662,7 +684,7 @@ impl Model {
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.accelerations_with(x, inputs, None, d, xi_ddot)
+        self.accelerations_with(x, inputs, None, None, d, xi_ddot)
     }
 
     /// ξ̈ = B⁻¹ (u + u_d − C ξ̇ − g) with the generalized force u_d of a disturbance in
@@ -676,7 +698,43 @@ impl Model {
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.accelerations_with(x, inputs, Some(disturbance), d, xi_ddot)
+        self.accelerations_with(x, inputs, Some(disturbance), None, d, xi_ddot)
+    }
+
+    /// ẋ = f(x, F[, d]) of the vehicle carrying the point `payload` of mass `mass`
+    /// ([`Self::accelerations_with_payload`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn derivative_with_payload<T: Real>(
+        &self,
+        x: &[T],
+        inputs: &[T],
+        disturbance: Option<&[T]>,
+        payload: &PointPayload,
+        mass: T,
+        d: &mut ModelData<T>,
+        x_dot: &mut [T],
+    ) -> Result<(), ModelError> {
+        self.derivative_with(x, inputs, disturbance, Some((payload, mass)), d, x_dot)
+    }
+
+    /// ξ̈ of the vehicle carrying the point `payload` of mass `mass` (kg, a scalar so that it
+    /// can be an estimated state; see [`PointPayload`]), with an optional disturbance in
+    /// component form. At `mass` = 0 this is [`Self::accelerations`] (or
+    /// [`Self::accelerations_disturbed`]) to the bit.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn accelerations_with_payload<T: Real>(
+        &self,
+        x: &[T],
+        inputs: &[T],
+        disturbance: Option<&[T]>,
+        payload: &PointPayload,
+        mass: T,
+        d: &mut ModelData<T>,
+        xi_ddot: &mut [T],
+    ) -> Result<(), ModelError> {
+        self.accelerations_with(x, inputs, disturbance, Some((payload, mass)), d, xi_ddot)
     }
 
     #[inline(always)]
@@ -685,11 +743,20 @@ impl Model {
         x: &[T],
         inputs: &[T],
         disturbance: Option<&[T]>,
+        payload: Option<(&PointPayload, T)>,
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
         let nq = self.layout.nq();
         self.check_lengths(x.len(), inputs.len())?;
+        if let Some((point, _)) = payload {
+            if point.body >= self.bodies.len() {
+                return Err(ModelError::PayloadBody {
+                    body: point.body,
+                    bodies: self.bodies.len(),
+                });
+            }
+        }
         if let Some(dist) = disturbance {
             if dist.len() != nq {
                 return Err(ModelError::Dimension {
@@ -710,11 +777,86 @@ impl Model {
         if let Some(dist) = disturbance {
             self.add_disturbance(d, dist, xi_ddot);
         }
-        self.solve_mass_matrix(d, xi_ddot)
+        let inv_m = match payload {
+            None => c(1.0 / self.total_mass),
+            Some((point, mass)) => {
+                self.add_point_mass(d, point, mass, !self.defects.no_coriolis, xi_ddot);
+                T::one() / (c::<T>(self.total_mass) + mass)
+            }
+        };
+        self.solve_mass_matrix_with(d, inv_m, xi_ddot)
             .map_err(|pivot| ModelError::SingularMassMatrix {
                 pivot,
                 theta: xi[self.layout.pitch()].real_part(),
             })
+    }
+
+    /// Adds a point mass `mass` at `point` ([`PointPayload`], whose body the caller checked)
+    /// after [`Self::assemble_mass_matrix`]: m J_pᵀ J_p into B, and −m J_pᵀ (J̇_p ξ̇ + g e₃)
+    /// into `out` (the right-hand side u − C ξ̇ − g), the velocity term only `with_velocity`.
+    #[inline(always)]
+    fn add_point_mass<T: Real>(
+        &self,
+        d: &mut ModelData<T>,
+        point: &PointPayload,
+        mass: T,
+        with_velocity: bool,
+        out: &mut [T],
+    ) {
+        let l = self.layout;
+        let nq = l.nq();
+        let k = point.body;
+        // Columns the body moves with: the translations, the attitude and joints 0 .. k.
+        let (position, moving) = (l.position(), l.rotational().start..l.joint(k));
+        let ModelData {
+            rot,
+            omega,
+            alpha_bias,
+            a_com_bias,
+            jv,
+            jw,
+            mass_matrix,
+            payload_jv,
+            ..
+        } = d;
+        // p − c_k = R_k (r − c_k,local), from the body's own CoM.
+        let arm = mat_vec(&rot[k], &lift(&(point.offset - self.bodies[k].com)));
+        for i in moving.clone() {
+            payload_jv[i] = jv[k * nq + i] + cross(&jw[k * nq + i], &arm);
+        }
+        let bm = mass_matrix.as_mut_slice();
+        let at = |i: usize, j: usize| i + nq * j;
+        for i in position.clone() {
+            bm[at(i, i)] += mass;
+        }
+        for j in moving.clone() {
+            let v = payload_jv[j] * mass;
+            for (axis, i) in position.clone().enumerate() {
+                bm[at(i, j)] += v[axis];
+                bm[at(j, i)] += v[axis];
+            }
+            for i in moving.start..=j {
+                let b = v.dot(&payload_jv[i]);
+                bm[at(i, j)] += b;
+                if i != j {
+                    bm[at(j, i)] += b;
+                }
+            }
+        }
+        let w = omega[k];
+        let acceleration = if with_velocity {
+            a_com_bias[k] + cross(&alpha_bias[k], &arm) + cross(&w, &cross(&w, &arm))
+        } else {
+            Vector3::zeros()
+        };
+        let force =
+            (acceleration + Vector3::new(T::zero(), T::zero(), c(self.signed_gravity()))) * mass;
+        for (o, f) in out[position].iter_mut().zip(force.iter()) {
+            *o -= *f;
+        }
+        for i in moving {
+            out[i] -= payload_jv[i].dot(&force);
+        }
     }
 
     /// Adds the generalized force of a disturbance into `out` (after kinematics at ξ). The
@@ -807,10 +949,21 @@ impl Model {
     /// fixed-size form factors B once for all of them, each solved as it is alone.
     #[inline(always)]
     fn solve_mass_matrix<T: Real>(&self, d: &mut ModelData<T>, b: &mut [T]) -> Result<(), usize> {
+        self.solve_mass_matrix_with(d, c(1.0 / self.total_mass), b)
+    }
+
+    /// [`Self::solve_mass_matrix`] with the translation block's inverse mass `inv_m` given
+    /// (1 / (m_total + m) with a point payload of mass m).
+    #[inline(always)]
+    fn solve_mass_matrix_with<T: Real>(
+        &self,
+        d: &mut ModelData<T>,
+        inv_m: T,
+        b: &mut [T],
+    ) -> Result<(), usize> {
         // Translation block: the position rows; the rest: the rotational coordinates.
         let (position, rotational) = (self.layout.position(), self.layout.rotational());
         let (r0, nr) = (rotational.start, rotational.len());
-        let inv_m: T = c(1.0 / self.total_mass);
         // The fixed-size form for up to four joints (bit-identical to the loop below).
         debug_assert_eq!((position.start, position.end, r0), (0, 3, 3));
         match nr {
@@ -878,18 +1031,7 @@ impl Model {
         d: &mut ModelData<T>,
         x_dot: &mut [T],
     ) -> Result<(), ModelError> {
-        let nq = self.layout.nq();
-        if x_dot.len() != 2 * nq {
-            return Err(ModelError::Dimension {
-                what: "state derivative",
-                got: x_dot.len(),
-                expected: 2 * nq,
-            });
-        }
-        self.check_lengths(x.len(), inputs.len())?;
-        let (top, bottom) = x_dot.split_at_mut(nq);
-        top.copy_from_slice(&x[nq..]);
-        self.accelerations(x, inputs, d, bottom)
+        self.derivative_with(x, inputs, None, None, d, x_dot)
     }
 
     /// ẋ = f(x, F, d): [`Self::derivative`] with a disturbance in component form.
@@ -899,6 +1041,20 @@ impl Model {
         x: &[T],
         inputs: &[T],
         disturbance: &[T],
+        d: &mut ModelData<T>,
+        x_dot: &mut [T],
+    ) -> Result<(), ModelError> {
+        self.derivative_with(x, inputs, Some(disturbance), None, d, x_dot)
+    }
+
+    /// ẋ = [ξ̇; ξ̈] with the optional disturbance and payload of [`Self::accelerations_with`].
+    #[inline(always)]
+    fn derivative_with<T: Real>(
+        &self,
+        x: &[T],
+        inputs: &[T],
+        disturbance: Option<&[T]>,
+        payload: Option<(&PointPayload, T)>,
         d: &mut ModelData<T>,
         x_dot: &mut [T],
     ) -> Result<(), ModelError> {
@@ -913,7 +1069,7 @@ impl Model {
         self.check_lengths(x.len(), inputs.len())?;
         let (top, bottom) = x_dot.split_at_mut(nq);
         top.copy_from_slice(&x[nq..]);
-        self.accelerations_disturbed(x, inputs, disturbance, d, bottom)
+        self.accelerations_with(x, inputs, disturbance, payload, d, bottom)
     }
 
     fn check_lengths(&self, nx: usize, nu: usize) -> Result<(), ModelError> {

@@ -33,7 +33,7 @@
 use super::{Channel, MeasurementContext, NoiseSource, PlantSample, Sensor};
 use crate::avx::avx_dispatch;
 use crate::batch::{Batch, LANES};
-use crate::model::{Model, ModelData};
+use crate::model::{Model, ModelData, PointPayload};
 use crate::rotation::{euler_rate_matrix, rotation_zyx};
 use crate::state::StateLayout;
 use nalgebra::{Matrix3, Vector3};
@@ -222,6 +222,22 @@ avx_dispatch! {
     }
 }
 
+avx_dispatch! {
+    /// [`accelerations_lanes`] of the vehicle carrying a point payload, one mass per lane.
+    fn payload_accelerations_lanes(
+        model: &Model,
+        x: &[Batch<LANES>],
+        u: &[Batch<LANES>],
+        dist: &[Batch<LANES>],
+        payload: (&PointPayload, Batch<LANES>),
+        data: &mut ModelData<Batch<LANES>>,
+        acc: &mut [Batch<LANES>],
+    ) -> Result<(), crate::model::ModelError> {
+        let (point, mass) = payload;
+        model.accelerations_with_payload(x, u, Some(dist), point, mass, data, acc)
+    }
+}
+
 /// Lane l of every entry of `out` from `sources[l]`.
 fn pack(out: &mut [Batch<LANES>], sources: [&[f64]; LANES]) {
     for (r, v) in out.iter_mut().enumerate() {
@@ -298,11 +314,16 @@ fn tie(xs: &[&[f64]], contexts: &[MeasurementContext], layout: &StateLayout, i: 
         && bits(&x[..p.start], &x0[..p.start])
         && bits(&x[p.end..], &x0[p.end..])
         && bits(c.inputs, c0.inputs)
-        && c.disturbance.len() == c0.disturbance.len();
+        && c.disturbance.len() == c0.disturbance.len()
+        && c.payload.map(|(_, m)| m.to_bits()) == c0.payload.map(|(_, m)| m.to_bits());
     if !tied {
         Tie::Own
     } else if bits(&x[p.clone()], &x0[p]) && bits(c.disturbance, c0.disturbance) {
         Tie::Same
+    } else if c.payload.is_some() {
+        // The disturbance Jacobian of the shift is the bare model's: with a payload the
+        // state is evaluated on its own.
+        Tie::Own
     } else {
         Tie::Shifted
     }
@@ -394,16 +415,25 @@ impl Sensor for Imu {
     }
     fn predict(&mut self, x: &[f64], context: &MeasurementContext, y: &mut [f64]) {
         let layout = StateLayout::from_nq(x.len() / 2);
-        let ok = self
-            .model
-            .accelerations_disturbed(
+        let ok = match &context.payload {
+            None => self.model.accelerations_disturbed(
                 x,
                 context.inputs,
                 context.disturbance,
                 &mut self.data,
                 &mut self.xi_ddot,
-            )
-            .is_ok();
+            ),
+            Some((point, mass)) => self.model.accelerations_with_payload(
+                x,
+                context.inputs,
+                Some(context.disturbance),
+                point,
+                *mass,
+                &mut self.data,
+                &mut self.xi_ddot,
+            ),
+        }
+        .is_ok();
         let a: [f64; 3] = if ok {
             // ξ̈ of the position coordinates: the acceleration of the base origin.
             self.xi_ddot[layout.position()]
@@ -441,9 +471,21 @@ impl Sensor for Imu {
             pack(x, std::array::from_fn(|l| xs[lane(l)]));
             pack(u, std::array::from_fn(|l| contexts[lane(l)].inputs));
             pack(dist, std::array::from_fn(|l| contexts[lane(l)].disturbance));
+            let payload = contexts[0].payload.map(|(point, _)| {
+                let mass = Batch(std::array::from_fn(|l| {
+                    contexts[lane(l)].payload.map_or(0.0, |(_, m)| m)
+                }));
+                (point, mass)
+            });
             // A batch that fails is predicted one by one below (NaN readings for exactly
             // the failing states).
-            if accelerations_lanes(&self.model, x, u, dist, data, acc).is_ok() {
+            let evaluated = match &payload {
+                None => accelerations_lanes(&self.model, x, u, dist, data, acc),
+                Some((point, mass)) => {
+                    payload_accelerations_lanes(&self.model, x, u, dist, (point, *mass), data, acc)
+                }
+            };
+            if evaluated.is_ok() {
                 for (l, &i) in chunk.iter().enumerate() {
                     let acceleration =
                         std::array::from_fn(|k| acc[layout.position().start + k].0[l]);

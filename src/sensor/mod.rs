@@ -97,6 +97,8 @@ pub struct MeasurementContext<'a> {
     /// Estimated disturbance in component form [force (world, 3), torque (body, 3), joint
     /// torques (n)]: zeros when the estimator has none.
     pub disturbance: &'a [f64],
+    /// A point payload and its estimated mass (kg), when the filter has a payload state.
+    pub payload: Option<(crate::model::PointPayload, f64)>,
     /// The sensor's own states (e.g. IMU biases) as estimated, zeros when not estimated
     /// (length [`Sensor::bias_states`]).
     pub bias: &'a [f64],

@@ -300,7 +300,8 @@ fn augmented_units(
         let channels = sensors.get(s).map_or(&[][..], |s| s.channels());
         (0..n).map(move |k| channels.get(k).map_or("", |c| c.unit))
     });
-    disturbance.chain(biases).collect()
+    let payload = aug.payload.then_some("kg");
+    disturbance.chain(payload).chain(biases).collect()
 }
 
 /// The estimator's running state inside the loop.

@@ -89,3 +89,27 @@ pub fn tempdir() -> std::io::Result<TempDir> {
     std::fs::create_dir_all(&path)?;
     Ok(TempDir(path))
 }
+
+/// Each of `cases` (text found in `experiments/<file>`, what it becomes, the key the error
+/// must name) edited into a copy of the experiment (its `../urdf/` paths made absolute) and
+/// run: exit 2, with the key and the file named on stderr.
+pub fn assert_edits_exit_2_naming_the_key(file: &str, cases: &[(&str, &str, &str)]) {
+    let text = std::fs::read_to_string(manifest("experiments").join(file)).unwrap();
+    let dir = tempdir().unwrap();
+    for (from, to, key) in cases {
+        assert!(text.contains(from), "{from}");
+        let path = dir.path().join("bad.toml");
+        let edited = text
+            .replacen(from, to, 1)
+            .replace("../urdf/", &format!("{}/", manifest("urdf").display()));
+        std::fs::write(&path, edited).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_muav-validate"))
+            .args(["run", "--experiment"])
+            .arg(&path)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{to}: {err}");
+        assert!(err.contains(key) && err.contains("bad.toml"), "{to}: {err}");
+    }
+}
