@@ -1,6 +1,6 @@
 //! Fixed-step integrators over the analytic model's ẋ = f(x, F).
 
-use crate::model::{Model, ModelData, ModelError, PointPayload};
+use crate::model::{Forcing, Model, ModelData, ModelError};
 use crate::scalar::{c, Real};
 
 /// Classical fourth-order Runge–Kutta, with its stage buffers (no allocation per step):
@@ -44,41 +44,21 @@ impl<T: Real> Rk4<T> {
         disturbance: &[T],
         dt: f64,
     ) -> Result<(), ModelError> {
-        self.step_with(
-            model,
-            data,
-            x,
-            [inputs, inputs, inputs],
-            Some(disturbance),
-            None,
-            dt,
-        )
+        self.step_forced(model, data, x, inputs, Forcing::disturbed(disturbance), dt)
     }
 
-    /// One step of the vehicle carrying the point `payload` of mass `mass` (see
-    /// [`Model::accelerations_with_payload`]), with the inputs and an optional disturbance
-    /// held constant over it.
-    #[allow(clippy::too_many_arguments)]
-    pub fn step_with_payload(
+    /// One step under `forcing` (a disturbance, a payload carried, both or neither; see
+    /// [`Model::accelerations_forced`]), held constant over it with the inputs.
+    pub fn step_forced(
         &mut self,
         model: &Model,
         data: &mut ModelData<T>,
         x: &mut [T],
         inputs: &[T],
-        disturbance: Option<&[T]>,
-        payload: &PointPayload,
-        mass: T,
+        forcing: Forcing<'_, T>,
         dt: f64,
     ) -> Result<(), ModelError> {
-        self.step_with(
-            model,
-            data,
-            x,
-            [inputs, inputs, inputs],
-            disturbance,
-            Some((payload, mass)),
-            dt,
-        )
+        self.step_with(model, data, x, [inputs, inputs, inputs], forcing, dt)
     }
 
     /// One step with stage inputs `[F(t), F(t + dt/2), F(t + dt)]`.
@@ -90,12 +70,11 @@ impl<T: Real> Rk4<T> {
         inputs: [&[T]; 3],
         dt: f64,
     ) -> Result<(), ModelError> {
-        self.step_with(model, data, x, inputs, None, None, dt)
+        self.step_with(model, data, x, inputs, Forcing::NONE, dt)
     }
 
     // Always inlined, with the model's evaluation, so that a caller compiled for wider vector
     // instructions ([`Rk4::step_lanes`]) compiles all of it for them.
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn step_with(
         &mut self,
@@ -103,8 +82,7 @@ impl<T: Real> Rk4<T> {
         data: &mut ModelData<T>,
         x: &mut [T],
         inputs: [&[T]; 3],
-        disturbance: Option<&[T]>,
-        payload: Option<(&PointPayload, T)>,
+        forcing: Forcing<'_, T>,
         dt: f64,
     ) -> Result<(), ModelError> {
         // The f64 expressions x + 0.5 dt k and x + dt/6 (k₁ + 2k₂ + 2k₃ + k₄), operation for
@@ -112,68 +90,23 @@ impl<T: Real> Rk4<T> {
         let (half_dt, full_dt, sixth_dt, two): (T, T, T, T) =
             (c(0.5 * dt), c(dt), c(dt / 6.0), c(2.0));
         let [k1, k2, k3, k4] = &mut self.k;
-        derivative(model, x, inputs[0], disturbance, payload, data, k1)?;
+        model.derivative_forced(x, inputs[0], forcing, data, k1)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k1.iter()) {
             *s = *xi + half_dt * *ki;
         }
-        derivative(
-            model,
-            &self.stage,
-            inputs[1],
-            disturbance,
-            payload,
-            data,
-            k2,
-        )?;
+        model.derivative_forced(&self.stage, inputs[1], forcing, data, k2)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k2.iter()) {
             *s = *xi + half_dt * *ki;
         }
-        derivative(
-            model,
-            &self.stage,
-            inputs[1],
-            disturbance,
-            payload,
-            data,
-            k3,
-        )?;
+        model.derivative_forced(&self.stage, inputs[1], forcing, data, k3)?;
         for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k3.iter()) {
             *s = *xi + full_dt * *ki;
         }
-        derivative(
-            model,
-            &self.stage,
-            inputs[2],
-            disturbance,
-            payload,
-            data,
-            k4,
-        )?;
+        model.derivative_forced(&self.stage, inputs[2], forcing, data, k4)?;
         for (i, xi) in x.iter_mut().enumerate() {
             *xi += sixth_dt * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
         }
         Ok(())
-    }
-}
-
-/// ẋ = f(x, F[, d][, payload]) (always inlined, like [`Rk4::step_with`]; a closure could
-/// not be).
-#[inline(always)]
-fn derivative<T: Real>(
-    model: &Model,
-    x: &[T],
-    u: &[T],
-    disturbance: Option<&[T]>,
-    payload: Option<(&PointPayload, T)>,
-    data: &mut ModelData<T>,
-    out: &mut [T],
-) -> Result<(), ModelError> {
-    match (disturbance, payload) {
-        (None, None) => model.derivative(x, u, data, out),
-        (Some(dist), None) => model.derivative_disturbed(x, u, dist, data, out),
-        (_, Some((point, mass))) => {
-            model.derivative_with_payload(x, u, disturbance, point, mass, data, out)
-        }
     }
 }
 
@@ -184,41 +117,35 @@ impl<T: Real> Rk4<T> {
     /// processor has it: four f64 lanes in one register instead of two. The arithmetic is
     /// IEEE lane by lane either way (no fused multiply-add: Rust does not contract), so the
     /// results are the same to the bit.
-    #[allow(clippy::too_many_arguments)]
     pub fn step_lanes(
         &mut self,
         model: &Model,
         data: &mut ModelData<T>,
         x: &mut [T],
         inputs: &[T],
-        disturbance: Option<&[T]>,
-        payload: Option<(&PointPayload, T)>,
+        forcing: Forcing<'_, T>,
         dt: f64,
     ) -> Result<(), ModelError> {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx") {
             // SAFETY: the processor has AVX (checked just above).
-            return unsafe {
-                self.step_lanes_avx(model, data, x, inputs, disturbance, payload, dt)
-            };
+            return unsafe { self.step_lanes_avx(model, data, x, inputs, forcing, dt) };
         }
-        self.step_with(model, data, x, [inputs; 3], disturbance, payload, dt)
+        self.step_with(model, data, x, [inputs; 3], forcing, dt)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    #[allow(clippy::too_many_arguments)]
     fn step_lanes_avx(
         &mut self,
         model: &Model,
         data: &mut ModelData<T>,
         x: &mut [T],
         inputs: &[T],
-        disturbance: Option<&[T]>,
-        payload: Option<(&PointPayload, T)>,
+        forcing: Forcing<'_, T>,
         dt: f64,
     ) -> Result<(), ModelError> {
-        self.step_with(model, data, x, [inputs; 3], disturbance, payload, dt)
+        self.step_with(model, data, x, [inputs; 3], forcing, dt)
     }
 }
 

@@ -3,13 +3,18 @@
 //! mass is the bare model to the bit, the mass's exact derivative (dual numbers) is the one
 //! the observability selection and the LQG prediction take; a filter with the mass as a
 //! state weighs the payload of `experiments/estimated_payload.toml` and reads no payload
-//! where there is none; bad payload settings exit 2 naming the key.
+//! where there is none; a payload state at the base's CoM leaves the vertical-force
+//! disturbance out of the selection (the two are one column); bad payload settings exit 2
+//! naming the key.
 
 mod common;
 
+use muav_validate::estimate::observability::DisturbanceObservability;
+use muav_validate::estimate::AugmentationConfig;
+use muav_validate::experiment::DisturbanceSelection;
 use muav_validate::experiment::Feedback;
-use muav_validate::model::{Model, ModelData, ModelError, PointPayload};
-use muav_validate::run::run_experiment;
+use muav_validate::model::{Forcing, Model, ModelData, ModelError, PointPayload};
+use muav_validate::run::{file_augmentation, file_sensors, run_experiment, RunError};
 use muav_validate::vehicle::load_urdf;
 use nalgebra::Vector3;
 use num_dual::Dual64;
@@ -64,8 +69,14 @@ fn with_payload(
     let (x, u, d) = case;
     let mut data = m.data::<f64>();
     let mut out = vec![0.0; 8];
-    m.accelerations_with_payload(x, u, Some(d), point, mass, &mut data, &mut out)
-        .unwrap();
+    m.accelerations_forced(
+        x,
+        u,
+        Forcing::disturbed(d).with_payload(point, mass),
+        &mut data,
+        &mut out,
+    )
+    .unwrap();
     out
 }
 
@@ -146,8 +157,14 @@ fn a_massless_payload_is_the_bare_model_to_the_bit() {
             .unwrap();
         assert_eq!(with_payload(&m, &tip(), 0.0, &case), bare);
         m.accelerations(x, u, &mut data, &mut bare).unwrap();
-        m.accelerations_with_payload(x, u, None, &tip(), 0.0, &mut data, &mut none)
-            .unwrap();
+        m.accelerations_forced(
+            x,
+            u,
+            Forcing::NONE.with_payload(&tip(), 0.0),
+            &mut data,
+            &mut none,
+        )
+        .unwrap();
         assert_eq!(none, bare);
     }
 }
@@ -166,8 +183,14 @@ fn the_payload_mass_derivative_by_dual_numbers_matches_central_differences() {
         let (x, u, d) = (lift(&case.0), lift(&case.1), lift(&case.2));
         let mut out = vec![Dual64::from_re(0.0); 8];
         let mass = Dual64::from_re(PAYLOAD_MASS).derivative();
-        m.accelerations_with_payload(&x, &u, Some(&d), &tip(), mass, &mut data, &mut out)
-            .unwrap();
+        m.accelerations_forced(
+            &x,
+            &u,
+            Forcing::disturbed(&d).with_payload(&tip(), mass),
+            &mut data,
+            &mut out,
+        )
+        .unwrap();
         let h = 1e-4;
         let plus = with_payload(&m, &tip(), PAYLOAD_MASS + h, &case);
         let minus = with_payload(&m, &tip(), PAYLOAD_MASS - h, &case);
@@ -198,7 +221,13 @@ fn a_payload_on_a_body_the_model_lacks_is_an_error_not_a_panic() {
     let mut out = vec![0.0; 8];
     let point = PointPayload { body: 3, ..tip() };
     assert_eq!(
-        m.accelerations_with_payload(&x, &u, None, &point, 0.5, &mut data, &mut out),
+        m.accelerations_forced(
+            &x,
+            &u,
+            Forcing::NONE.with_payload(&point, 0.5),
+            &mut data,
+            &mut out
+        ),
         Err(ModelError::PayloadBody { body: 3, bodies: 3 })
     );
 }
@@ -292,4 +321,62 @@ fn bad_payload_settings_exit_2_naming_the_key() {
         ("link = \"link_2\"", "link = \"link_2\"\nmass = 0.5", "mass"),
     ];
     common::assert_edits_exit_2_naming_the_key("estimated_payload.toml", &cases);
+}
+
+/// The observability selection with a payload state (`run::file_augmentation`), on
+/// `estimated_payload.toml` with its payload moved to `body` at `offset` and the disturbance
+/// selection replaced.
+fn augmentation_with_payload_at(
+    body: usize,
+    offset: Vector3<f64>,
+    selection: DisturbanceSelection,
+) -> Result<(AugmentationConfig, Option<DisturbanceObservability>), RunError> {
+    let mut exp = common::experiment("estimated_payload.toml");
+    let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
+    let spec = exp.estimator.as_mut().unwrap();
+    let payload = spec.payload.as_mut().unwrap();
+    payload.state.point = PointPayload { body, offset };
+    spec.disturbance.selection = selection;
+    let mut sensors = file_sensors(&exp, &model).unwrap();
+    file_augmentation(&exp, &model, &mut sensors)
+}
+
+/// A payload at the base's CoM weighs on the vehicle exactly as a vertical force on the base
+/// does (its generalized force m g J_pᵀ e₃ is m g on the Z row alone), so its mass state and a
+/// `force_z` disturbance state cannot be told apart: the selection leaves `force_z` out, and a
+/// list that names it is refused. At the tip of link_2 the same mass also loads the joints, and
+/// `force_z` is kept beside it (the side a selection that ignored the payload's column would
+/// fall on at the base too).
+#[test]
+fn a_payload_state_at_the_base_com_leaves_the_vertical_force_out() {
+    let force_z =
+        muav_validate::run::preferred_disturbance_order(&model("urdf/muav.urdf").layout())[0];
+    let (aug, observability) =
+        augmentation_with_payload_at(0, Vector3::zeros(), DisturbanceSelection::Observable)
+            .unwrap();
+    let o = observability.unwrap();
+    assert!(o.left_out_names.contains(&"force_z".to_string()), "{o:?}");
+    assert!(!o.observable.contains(&force_z), "{o:?}");
+    assert!(aug.payload.is_some());
+    assert!(aug.disturbance.iter().all(|(c, _)| *c != force_z));
+
+    let refused = augmentation_with_payload_at(
+        0,
+        Vector3::zeros(),
+        DisturbanceSelection::Listed(vec![force_z]),
+    );
+    let message = match refused {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("force_z listed beside a payload state at the base's CoM was accepted"),
+    };
+    assert!(
+        message.contains("force_z") && message.contains("estimator.disturbance"),
+        "{message}"
+    );
+
+    let (aug, observability) =
+        augmentation_with_payload_at(2, tip().offset, DisturbanceSelection::Listed(vec![force_z]))
+            .unwrap();
+    assert_eq!(observability.unwrap().observable, vec![force_z]);
+    assert_eq!(aug.disturbance.len(), 1);
 }

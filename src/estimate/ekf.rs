@@ -9,7 +9,7 @@ use super::{
     UpdateInfo,
 };
 use crate::integrate::Rk4;
-use crate::model::{Model, ModelData, ModelError};
+use crate::model::{Forcing, Model, ModelData, ModelError};
 use crate::scalar::Real;
 use crate::tangent::Tangent;
 use nalgebra::{DMatrix, DVector};
@@ -62,9 +62,12 @@ impl<T: Real> TangentStep<T> {
     /// One RK4 step of `self.x` (the value and the tangents together), compiled for AVX when
     /// the processor has it.
     fn step(&mut self, model: &Model, dt: f64) -> Result<(), ModelError> {
-        let dist = self.disturbed.then_some(&self.dist[..]);
+        let forcing = Forcing {
+            disturbance: self.disturbed.then_some(&self.dist[..]),
+            payload: None,
+        };
         self.rk
-            .step_lanes(model, &mut self.data, &mut self.x, &self.u, dist, None, dt)
+            .step_lanes(model, &mut self.data, &mut self.x, &self.u, forcing, dt)
     }
 }
 

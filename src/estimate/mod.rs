@@ -42,7 +42,7 @@ pub mod ukf;
 
 use crate::batch::Batch;
 use crate::integrate::Rk4;
-use crate::model::{Model, ModelData, ModelError, PointPayload};
+use crate::model::{Forcing, Model, ModelData, ModelError, PointPayload};
 use crate::sensor::Sensor;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
@@ -657,15 +657,16 @@ impl ProcessModel {
             let mass = z[at];
             let mut components = std::mem::take(&mut self.components);
             self.disturbance_of(z, &mut components);
-            let disturbance = (!self.disturbance.is_empty()).then_some(&components[..]);
-            let r = self.rk.step_with_payload(
+            let forcing = Forcing {
+                disturbance: (!self.disturbance.is_empty()).then_some(&components[..]),
+                payload: Some((&point, mass)),
+            };
+            let r = self.rk.step_forced(
                 &self.model,
                 &mut self.data,
                 &mut z[..nx],
                 inputs,
-                disturbance,
-                &point,
-                mass,
+                forcing,
                 self.dt,
             );
             self.components = components;
@@ -738,8 +739,10 @@ impl ProcessModel {
                 &mut lanes.data,
                 &mut lanes.x,
                 &lanes.inputs,
-                disturbance,
-                payload,
+                Forcing {
+                    disturbance,
+                    payload,
+                },
                 self.dt,
             );
             if result.is_ok() {

@@ -184,12 +184,10 @@ pub fn payload_mass_column(
     let lift = |v: &[f64]| v.iter().map(|&a| Dual64::from_re(a)).collect::<Vec<_>>();
     let nq = model.layout().nq();
     let mut out = vec![Dual64::from_re(0.0); nq];
-    model.accelerations_with_payload(
+    model.accelerations_forced(
         &lift(x_star),
         &lift(f_star),
-        None,
-        point,
-        Dual64::from_re(0.0).derivative(),
+        crate::model::Forcing::NONE.with_payload(point, Dual64::from_re(0.0).derivative()),
         &mut model.data(),
         &mut out,
     )?;

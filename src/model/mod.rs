@@ -92,7 +92,7 @@ pub struct PlantedDefects {
 }
 
 /// A point mass rigidly carried by one body: a grasped payload, whose mass the caller gives
-/// at each evaluation ([`Model::accelerations_with_payload`]) so that it can be an estimated
+/// at each evaluation ([`Model::accelerations_forced`]) so that it can be an estimated
 /// state. A point mass m at p = o_k + R_k r on body k adds the kinetic energy ½ m |J_p ξ̇|²
 /// and the potential m g e₃ᵀ p, hence (derived as the bodies' terms are, with no rotational
 /// inertia of its own):
@@ -106,6 +106,50 @@ pub struct PointPayload {
     pub body: usize,
     /// The payload's position in that body's frame (m).
     pub offset: Vector3<f64>,
+}
+
+/// What acts on the vehicle beside its inputs: a generalized-force disturbance in component
+/// form (see [`Model::add_disturbance`]) and a point payload with its mass, each optional.
+///
+/// ```
+/// use muav_validate::model::{Forcing, PointPayload};
+/// use nalgebra::Vector3;
+/// let tip = PointPayload { body: 2, offset: Vector3::new(0.0, 0.0, -0.2) };
+/// let d = [0.0; 8];
+/// let f = Forcing::disturbed(&d[..]).with_payload(&tip, 0.5);
+/// assert!(f.disturbance.is_some() && f.payload.is_some());
+/// assert!(Forcing::<f64>::NONE.payload.is_none());
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct Forcing<'a, T> {
+    /// The generalized-force disturbance, nq values.
+    pub disturbance: Option<&'a [T]>,
+    /// The carried point and its mass (kg).
+    pub payload: Option<(&'a PointPayload, T)>,
+}
+
+impl<'a, T> Forcing<'a, T> {
+    /// Neither: the inputs alone.
+    pub const NONE: Self = Self {
+        disturbance: None,
+        payload: None,
+    };
+
+    /// A disturbance in component form.
+    pub fn disturbed(disturbance: &'a [T]) -> Self {
+        Self {
+            disturbance: Some(disturbance),
+            payload: None,
+        }
+    }
+
+    /// The same forcing with the point payload `point` of mass `mass` carried too.
+    pub fn with_payload(self, point: &'a PointPayload, mass: T) -> Self {
+        Self {
+            payload: Some((point, mass)),
+            ..self
+        }
+    }
 }
 
 /// The body count the model's evaluation is compiled for with its sizes known (the base and
@@ -684,7 +728,7 @@ impl Model {
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.accelerations_with(x, inputs, None, None, d, xi_ddot)
+        self.accelerations_with(x, inputs, Forcing::NONE, d, xi_ddot)
     }
 
     /// ξ̈ = B⁻¹ (u + u_d − C ξ̇ − g) with the generalized force u_d of a disturbance in
@@ -698,43 +742,38 @@ impl Model {
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.accelerations_with(x, inputs, Some(disturbance), None, d, xi_ddot)
+        self.accelerations_with(x, inputs, Forcing::disturbed(disturbance), d, xi_ddot)
     }
 
-    /// ẋ = f(x, F[, d]) of the vehicle carrying the point `payload` of mass `mass`
-    /// ([`Self::accelerations_with_payload`]).
-    #[allow(clippy::too_many_arguments)]
+    /// ẋ = f(x, F) under `forcing`: a disturbance, a payload, both or neither
+    /// ([`Self::accelerations_forced`]).
     #[inline(always)]
-    pub fn derivative_with_payload<T: Real>(
+    pub fn derivative_forced<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
-        disturbance: Option<&[T]>,
-        payload: &PointPayload,
-        mass: T,
+        forcing: Forcing<'_, T>,
         d: &mut ModelData<T>,
         x_dot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.derivative_with(x, inputs, disturbance, Some((payload, mass)), d, x_dot)
+        self.derivative_with(x, inputs, forcing, d, x_dot)
     }
 
-    /// ξ̈ of the vehicle carrying the point `payload` of mass `mass` (kg, a scalar so that it
-    /// can be an estimated state; see [`PointPayload`]), with an optional disturbance in
-    /// component form. At `mass` = 0 this is [`Self::accelerations`] (or
-    /// [`Self::accelerations_disturbed`]) to the bit.
-    #[allow(clippy::too_many_arguments)]
+    /// ξ̈ under `forcing` ([`Forcing`]): with a disturbance in component form, and of the
+    /// vehicle carrying a point payload of the given mass (kg, a scalar so that it can be an
+    /// estimated state; see [`PointPayload`]). [`Forcing::NONE`] is [`Self::accelerations`],
+    /// a payload of zero mass [`Self::accelerations`] (or [`Self::accelerations_disturbed`])
+    /// to the bit.
     #[inline(always)]
-    pub fn accelerations_with_payload<T: Real>(
+    pub fn accelerations_forced<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
-        disturbance: Option<&[T]>,
-        payload: &PointPayload,
-        mass: T,
+        forcing: Forcing<'_, T>,
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.accelerations_with(x, inputs, disturbance, Some((payload, mass)), d, xi_ddot)
+        self.accelerations_with(x, inputs, forcing, d, xi_ddot)
     }
 
     #[inline(always)]
@@ -742,8 +781,10 @@ impl Model {
         &self,
         x: &[T],
         inputs: &[T],
-        disturbance: Option<&[T]>,
-        payload: Option<(&PointPayload, T)>,
+        Forcing {
+            disturbance,
+            payload,
+        }: Forcing<'_, T>,
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
@@ -1031,7 +1072,7 @@ impl Model {
         d: &mut ModelData<T>,
         x_dot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.derivative_with(x, inputs, None, None, d, x_dot)
+        self.derivative_with(x, inputs, Forcing::NONE, d, x_dot)
     }
 
     /// ẋ = f(x, F, d): [`Self::derivative`] with a disturbance in component form.
@@ -1044,17 +1085,16 @@ impl Model {
         d: &mut ModelData<T>,
         x_dot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.derivative_with(x, inputs, Some(disturbance), None, d, x_dot)
+        self.derivative_with(x, inputs, Forcing::disturbed(disturbance), d, x_dot)
     }
 
-    /// ẋ = [ξ̇; ξ̈] with the optional disturbance and payload of [`Self::accelerations_with`].
+    /// ẋ = [ξ̇; ξ̈] under the forcing of [`Self::accelerations_with`].
     #[inline(always)]
     fn derivative_with<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
-        disturbance: Option<&[T]>,
-        payload: Option<(&PointPayload, T)>,
+        forcing: Forcing<'_, T>,
         d: &mut ModelData<T>,
         x_dot: &mut [T],
     ) -> Result<(), ModelError> {
@@ -1069,7 +1109,7 @@ impl Model {
         self.check_lengths(x.len(), inputs.len())?;
         let (top, bottom) = x_dot.split_at_mut(nq);
         top.copy_from_slice(&x[nq..]);
-        self.accelerations_with(x, inputs, disturbance, payload, d, bottom)
+        self.accelerations_with(x, inputs, forcing, d, bottom)
     }
 
     fn check_lengths(&self, nx: usize, nu: usize) -> Result<(), ModelError> {

@@ -33,7 +33,7 @@
 use super::{Channel, MeasurementContext, NoiseSource, PlantSample, Sensor};
 use crate::avx::avx_dispatch;
 use crate::batch::{Batch, LANES};
-use crate::model::{Model, ModelData, PointPayload};
+use crate::model::{Forcing, Model, ModelData, PointPayload};
 use crate::rotation::{euler_rate_matrix, rotation_zyx};
 use crate::state::StateLayout;
 use nalgebra::{Matrix3, Vector3};
@@ -234,7 +234,7 @@ avx_dispatch! {
         acc: &mut [Batch<LANES>],
     ) -> Result<(), crate::model::ModelError> {
         let (point, mass) = payload;
-        model.accelerations_with_payload(x, u, Some(dist), point, mass, data, acc)
+        model.accelerations_forced(x, u, Forcing::disturbed(dist).with_payload(point, mass), data, acc)
     }
 }
 
@@ -423,12 +423,10 @@ impl Sensor for Imu {
                 &mut self.data,
                 &mut self.xi_ddot,
             ),
-            Some((point, mass)) => self.model.accelerations_with_payload(
+            Some((point, mass)) => self.model.accelerations_forced(
                 x,
                 context.inputs,
-                Some(context.disturbance),
-                point,
-                *mass,
+                Forcing::disturbed(context.disturbance).with_payload(point, *mass),
                 &mut self.data,
                 &mut self.xi_ddot,
             ),
