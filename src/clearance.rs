@@ -41,7 +41,18 @@ struct BodyShape {
     /// Shape pose in the body frame (URDF cylinders and capsules along Z; parry's along Y).
     local: Isometry3<f64>,
     primitive: Primitive,
+    /// The shape's bounding sphere in its own frame: centre (m) and radius (m).
+    sphere: (Vector3<f64>, f64),
 }
+
+/// A pair of shapes is skipped when the gap between their bounding spheres exceeds the
+/// closest distance found so far by more than this, relative to 1 m plus that distance. The
+/// gap is a lower bound on the pair's distance (exact to rounding, ~1e-15 m), and parry's GJK
+/// stops once its bounds agree to √(10 ε) ≈ 4.7e-8 of the distance, so a skipped pair's
+/// distance, as GJK would report it, is above the closest one by at least 1e-6 − 5e-8 of it:
+/// it could not have been the minimum, and the clearance is the exhaustive one to the bit
+/// (`tests::skipping_far_pairs_gives_the_exhaustive_clearance_to_the_bit`).
+const SKIP_MARGIN: f64 = 1e-6;
 
 /// The collision shapes of a vehicle, ready for distance queries.
 pub struct ClearanceModel {
@@ -96,10 +107,13 @@ impl ClearanceModel {
                     ),
                     Geometry::Sphere { radius } => (Primitive::Ball(Ball::new(*radius)), s.origin),
                 };
+                let sphere = primitive.shape().compute_local_bounding_sphere();
+                let c = sphere.center();
                 shapes.push(BodyShape {
                     body,
                     local,
                     primitive,
+                    sphere: (Vector3::new(c.x, c.y, c.z), sphere.radius()),
                 });
             }
         }
@@ -116,23 +130,44 @@ impl ClearanceModel {
 
     /// Clearances at state x.
     pub fn at(&self, x: &[f64]) -> Clearance {
+        self.at_with(x, 1.0)
+    }
+
+    /// [`Self::at`] with the bounding spheres' radii scaled by `radius_scale` (1: their true
+    /// size; below 1 a planted defect, whose pruning can skip the closest pair).
+    fn at_with(&self, x: &[f64], radius_scale: f64) -> Clearance {
         let bodies = world_poses(&self.vehicle, x);
-        let placed: Vec<Pose> = self
+        let placed: Vec<Isometry3<f64>> = self
             .shapes
             .iter()
-            .map(|s| pose(&(bodies[s.body] * s.local)))
+            .map(|s| bodies[s.body] * s.local)
             .collect();
-        let mut arm_to_base = f64::INFINITY;
+        // Every arm-to-base pair with the gap between its bounding spheres, nearest first: the
+        // nearest pairs set the minimum early, and a pair whose gap exceeds it cannot be the
+        // closest (see [`SKIP_MARGIN`]).
+        let centre = |i: usize| placed[i] * nalgebra::Point3::from(self.shapes[i].sphere.0);
+        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
         for (i, a) in self.shapes.iter().enumerate().filter(|(_, s)| s.body > 0) {
             for (j, b) in self.shapes.iter().enumerate().filter(|(_, s)| s.body == 0) {
-                if let Ok(d) = parry3d_f64::query::distance(
-                    &placed[i],
-                    a.primitive.shape(),
-                    &placed[j],
-                    b.primitive.shape(),
-                ) {
-                    arm_to_base = arm_to_base.min(d.distance.max(0.0));
-                }
+                let gap = (centre(i) - centre(j)).norm() - radius_scale * (a.sphere.1 + b.sphere.1);
+                pairs.push((gap, i, j));
+            }
+        }
+        pairs.sort_by(|p, q| p.0.total_cmp(&q.0));
+        let mut arm_to_base = f64::INFINITY;
+        for &(gap, i, j) in &pairs {
+            // Not `break`: a NaN gap (a non-finite pose) sorts last and is never skipped, so
+            // such a pair gives the exhaustive loop's result too.
+            if gap > arm_to_base + SKIP_MARGIN * (1.0 + arm_to_base) {
+                continue;
+            }
+            if let Ok(d) = parry3d_f64::query::distance(
+                &pose(&placed[i]),
+                self.shapes[i].primitive.shape(),
+                &pose(&placed[j]),
+                self.shapes[j].primitive.shape(),
+            ) {
+                arm_to_base = arm_to_base.min(d.distance.max(0.0));
             }
         }
         let ground = self
@@ -142,7 +177,7 @@ impl ClearanceModel {
             .map(|(s, p)| {
                 s.primitive
                     .support()
-                    .support_point(p, DVec3::new(0.0, 0.0, -1.0))
+                    .support_point(&pose(p), DVec3::new(0.0, 0.0, -1.0))
                     .z
             })
             .fold(f64::INFINITY, f64::min);
@@ -197,5 +232,93 @@ mod tests {
                 .arm_to_base
                 > 0.01
         );
+    }
+
+    /// The arm-to-base clearance by every pair, without skipping any.
+    fn exhaustive_arm_to_base(m: &ClearanceModel, x: &[f64]) -> f64 {
+        let bodies = world_poses(&m.vehicle, x);
+        let placed: Vec<Pose> = m
+            .shapes
+            .iter()
+            .map(|s| pose(&(bodies[s.body] * s.local)))
+            .collect();
+        let mut arm_to_base = f64::INFINITY;
+        for (i, a) in m.shapes.iter().enumerate().filter(|(_, s)| s.body > 0) {
+            for (j, b) in m.shapes.iter().enumerate().filter(|(_, s)| s.body == 0) {
+                if let Ok(d) = parry3d_f64::query::distance(
+                    &placed[i],
+                    a.primitive.shape(),
+                    &placed[j],
+                    b.primitive.shape(),
+                ) {
+                    arm_to_base = arm_to_base.min(d.distance.max(0.0));
+                }
+            }
+        }
+        arm_to_base
+    }
+
+    /// Seeded states over the whole joint range (the arm through the hub and the rotor disks
+    /// included) and tilted attitudes, plus states within a millimetre of contact.
+    fn random_states() -> Vec<Vec<f64>> {
+        let mut u = crate::test_rng::xorshift_uniform(0x5eed_c1ea);
+        let l = StateLayout::new(2);
+        let mut states = Vec::new();
+        for k in 0..2000 {
+            let mut x = vec![0.0; l.nx()];
+            x[l.position()].copy_from_slice(&[u(), u(), 2.0 + u()]);
+            x[l.roll()] = 0.5 * u();
+            x[l.pitch()] = 0.5 * u();
+            x[l.yaw()] = 3.0 * u();
+            // Every fourth state sweeps the shoulder near the 120° at which link 2 meets rotor
+            // 3's disk, so that some clearances are a fraction of a millimetre.
+            x[l.joint(0)] = if k % 4 == 0 {
+                (112.0 + 6.0 * u()).to_radians()
+            } else {
+                std::f64::consts::PI * u()
+            };
+            x[l.joint(1)] = std::f64::consts::PI * u();
+            states.push(x);
+        }
+        states
+    }
+
+    /// Skipping the pairs whose bounding spheres are farther apart than the closest pair so
+    /// far gives the exhaustive clearance to the bit, touching states (0) included; and it
+    /// does skip (otherwise this would test nothing).
+    #[test]
+    fn skipping_far_pairs_gives_the_exhaustive_clearance_to_the_bit() {
+        let m = model();
+        let pairs = m.shapes.iter().filter(|s| s.body > 0).count()
+            * m.shapes.iter().filter(|s| s.body == 0).count();
+        assert!(pairs >= 4, "{pairs} pairs");
+        let (mut touching, mut close) = (0, 0);
+        for x in random_states() {
+            let exhaustive = exhaustive_arm_to_base(&m, &x);
+            let c = m.at(&x).arm_to_base;
+            assert_eq!(
+                c.to_bits(),
+                exhaustive.to_bits(),
+                "{x:?}: {c} vs {exhaustive}"
+            );
+            touching += usize::from(c == 0.0);
+            close += usize::from(c > 0.0 && c < 1e-3);
+        }
+        assert!(
+            touching > 10 && close > 5,
+            "{touching} touching, {close} within 1 mm"
+        );
+    }
+
+    /// The comparison above can fail: spheres shrunk to a third of their size skip pairs that
+    /// can be the closest, and some clearances come out too large.
+    #[test]
+    fn undersized_bounding_spheres_skip_the_closest_pair() {
+        let m = model();
+        let wrong = random_states()
+            .iter()
+            .filter(|x| m.at_with(x, 1.0 / 3.0).arm_to_base > exhaustive_arm_to_base(&m, x))
+            .count();
+        assert!(wrong > 10, "{wrong} states");
     }
 }
