@@ -131,7 +131,7 @@ impl<T: Real> Rk4<T> {
             // SAFETY: the processor has AVX (checked just above).
             return unsafe { self.step_lanes_avx(model, data, x, inputs, forcing, dt) };
         }
-        self.step_with(model, data, x, [inputs; 3], forcing, dt)
+        self.step_forced(model, data, x, inputs, forcing, dt)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -145,6 +145,8 @@ impl<T: Real> Rk4<T> {
         forcing: Forcing<'_, T>,
         dt: f64,
     ) -> Result<(), ModelError> {
+        // `step_with` itself, not `step_forced`: only an always-inlined body is compiled
+        // here with AVX.
         self.step_with(model, data, x, [inputs; 3], forcing, dt)
     }
 }

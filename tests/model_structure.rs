@@ -1,6 +1,8 @@
 //! Structural properties of the analytic model that hold for any correct Euler–Lagrange model,
 //! checked at seeded random states, plus two algorithms cross-checked against each other.
 
+mod common;
+
 use muav_validate::integrate::Rk4;
 use muav_validate::model::christoffel::{coriolis_matrix, mass_matrix_rate};
 use muav_validate::model::jacobian::Jacobians;
@@ -217,15 +219,7 @@ fn ad_jacobians_match_central_differences() {
     let mut jac = Jacobians::new(&m);
     for _ in 0..10 {
         let x = random_state(&mut rng, 8);
-        let u: Vec<f64> = (0..6)
-            .map(|i| {
-                if i < 4 {
-                    rng.random_range(5.0..15.0)
-                } else {
-                    rng.random_range(-0.5..0.5)
-                }
-            })
-            .collect();
+        let u = common::random_hover_inputs(&mut rng);
         jac.evaluate(&m, &x, &u).unwrap();
         let h = 1e-5;
         let f = |x: &[f64], u: &[f64], data: &mut muav_validate::model::ModelData<f64>| {

@@ -40,22 +40,14 @@ fn tip() -> PointPayload {
 /// A random state away from the Euler singularity, inputs about hover, and a disturbance.
 fn random_case(rng: &mut StdRng) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let nq = 8;
+    // Pitch (coordinate 4) within ±1.2 rad, everything else within ±2.
     let x: Vec<f64> = (0..2 * nq)
         .map(|i| match i {
             4 => rng.random_range(-1.2..1.2),
-            i if i < nq => rng.random_range(-2.0..2.0),
             _ => rng.random_range(-2.0..2.0),
         })
         .collect();
-    let u: Vec<f64> = (0..6)
-        .map(|i| {
-            if i < 4 {
-                rng.random_range(5.0..15.0)
-            } else {
-                rng.random_range(-0.5..0.5)
-            }
-        })
-        .collect();
+    let u = common::random_hover_inputs(rng);
     let d: Vec<f64> = (0..nq).map(|_| rng.random_range(-1.0..1.0)).collect();
     (x, u, d)
 }

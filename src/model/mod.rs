@@ -728,7 +728,7 @@ impl Model {
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.accelerations_with(x, inputs, Forcing::NONE, d, xi_ddot)
+        self.accelerations_forced(x, inputs, Forcing::NONE, d, xi_ddot)
     }
 
     /// ξ̈ = B⁻¹ (u + u_d − C ξ̇ − g) with the generalized force u_d of a disturbance in
@@ -742,21 +742,7 @@ impl Model {
         d: &mut ModelData<T>,
         xi_ddot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.accelerations_with(x, inputs, Forcing::disturbed(disturbance), d, xi_ddot)
-    }
-
-    /// ẋ = f(x, F) under `forcing`: a disturbance, a payload, both or neither
-    /// ([`Self::accelerations_forced`]).
-    #[inline(always)]
-    pub fn derivative_forced<T: Real>(
-        &self,
-        x: &[T],
-        inputs: &[T],
-        forcing: Forcing<'_, T>,
-        d: &mut ModelData<T>,
-        x_dot: &mut [T],
-    ) -> Result<(), ModelError> {
-        self.derivative_with(x, inputs, forcing, d, x_dot)
+        self.accelerations_forced(x, inputs, Forcing::disturbed(disturbance), d, xi_ddot)
     }
 
     /// ξ̈ under `forcing` ([`Forcing`]): with a disturbance in component form, and of the
@@ -766,18 +752,6 @@ impl Model {
     /// to the bit.
     #[inline(always)]
     pub fn accelerations_forced<T: Real>(
-        &self,
-        x: &[T],
-        inputs: &[T],
-        forcing: Forcing<'_, T>,
-        d: &mut ModelData<T>,
-        xi_ddot: &mut [T],
-    ) -> Result<(), ModelError> {
-        self.accelerations_with(x, inputs, forcing, d, xi_ddot)
-    }
-
-    #[inline(always)]
-    fn accelerations_with<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
@@ -1072,7 +1046,7 @@ impl Model {
         d: &mut ModelData<T>,
         x_dot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.derivative_with(x, inputs, Forcing::NONE, d, x_dot)
+        self.derivative_forced(x, inputs, Forcing::NONE, d, x_dot)
     }
 
     /// ẋ = f(x, F, d): [`Self::derivative`] with a disturbance in component form.
@@ -1085,12 +1059,13 @@ impl Model {
         d: &mut ModelData<T>,
         x_dot: &mut [T],
     ) -> Result<(), ModelError> {
-        self.derivative_with(x, inputs, Forcing::disturbed(disturbance), d, x_dot)
+        self.derivative_forced(x, inputs, Forcing::disturbed(disturbance), d, x_dot)
     }
 
-    /// ẋ = [ξ̇; ξ̈] under the forcing of [`Self::accelerations_with`].
+    /// ẋ = f(x, F) = [ξ̇; ξ̈] under `forcing`: a disturbance, a payload, both or neither
+    /// ([`Self::accelerations_forced`]).
     #[inline(always)]
-    fn derivative_with<T: Real>(
+    pub fn derivative_forced<T: Real>(
         &self,
         x: &[T],
         inputs: &[T],
@@ -1109,7 +1084,7 @@ impl Model {
         self.check_lengths(x.len(), inputs.len())?;
         let (top, bottom) = x_dot.split_at_mut(nq);
         top.copy_from_slice(&x[nq..]);
-        self.accelerations_with(x, inputs, forcing, d, bottom)
+        self.accelerations_forced(x, inputs, forcing, d, bottom)
     }
 
     fn check_lengths(&self, nx: usize, nu: usize) -> Result<(), ModelError> {

@@ -4,6 +4,20 @@
 use muav_validate::experiment::{load_experiment, Experiment};
 use std::path::{Path, PathBuf};
 
+/// Inputs about hover for the paper's vehicle: four thrusts in [5, 15) N, then two joint
+/// torques in [−0.5, 0.5) N·m, drawn in that order.
+pub fn random_hover_inputs(rng: &mut impl rand::Rng) -> Vec<f64> {
+    (0..6)
+        .map(|i| {
+            if i < 4 {
+                rng.random_range(5.0..15.0)
+            } else {
+                rng.random_range(-0.5..0.5)
+            }
+        })
+        .collect()
+}
+
 /// A path inside the crate.
 pub fn manifest(relative: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(relative)
