@@ -34,6 +34,7 @@
 
 pub mod ekf;
 pub mod gain;
+pub mod joseph;
 pub mod moments;
 pub mod observability;
 pub mod sigma;
@@ -592,6 +593,7 @@ pub struct ProcessModel {
 
 pub use crate::batch::LANES;
 pub use gain::kalman_gain;
+pub use joseph::joseph_covariance;
 
 /// Scratch of the batched propagation: model data, integrator, state, inputs and
 /// disturbance, each in [`LANES`] lanes.
@@ -836,28 +838,6 @@ pub fn linear_update(
         return Err(EstimateError::NonFinite { time });
     }
     Ok(UpdateInfo { nis, channels: m })
-}
-
-/// Joseph form P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ for the selection H of `rows`
-/// ((measurement row, state index) pairs), symmetrized.
-pub fn joseph_covariance(
-    p: &DMatrix<f64>,
-    k: &DMatrix<f64>,
-    rows: &[(usize, usize)],
-    r_diag: &[f64],
-) -> DMatrix<f64> {
-    let n = p.nrows();
-    let mut ikh = DMatrix::<f64>::identity(n, n);
-    for (c, &(_, i)) in rows.iter().enumerate() {
-        for row in 0..n {
-            ikh[(row, i)] -= k[(row, c)];
-        }
-    }
-    let mut kr = k.clone();
-    for (c, &(r, _)) in rows.iter().enumerate() {
-        kr.column_mut(c).scale_mut(r_diag[r]);
-    }
-    symmetrize(&ikh * p * ikh.transpose() + &kr * k.transpose())
 }
 
 /// (P + Pᵀ)/2, in place: entries (r, c) and (c, r) both become (P(r, c) + P(c, r)) · 0.5
