@@ -6,8 +6,8 @@
 //! - A (I − K H)ᵀ + K R Kᵀ = A + Σ_c (r_c K[:, c] − A[:, i_c]) K[:, c]ᵀ, with the columns
 //!   A[:, i_c] taken before the sum.
 //!
-//! That is 2 n² m products (n states, m channels) instead of the 2 n³ + n² m of the dense
-//! form, the same quantity to rounding (a duplicated channel is a second term of each sum,
+//! That is 2 n² m + n m products (n states, m channels) instead of the 2 n³ + n² m + n m of
+//! the dense form, the same quantity to rounding (a duplicated channel is a second term of each sum,
 //! as it is a second row of H). The loops are plain IEEE arithmetic (no fused multiply-add;
 //! Rust does not contract), so the bits are the same on every processor, which a general
 //! matrix product, whose kernel is chosen at run time, does not give.
@@ -35,6 +35,10 @@ pub fn joseph_covariance(
 ) -> DMatrix<f64> {
     let mut out = p.clone();
     let n = p.nrows();
+    debug_assert!(
+        p.is_square() && k.shape() == (n, rows.len()),
+        "P n × n, K n × m"
+    );
     if n == 0 || rows.is_empty() {
         return symmetrize(out);
     }
@@ -171,12 +175,14 @@ mod tests {
     #[test]
     fn the_structured_update_is_the_dense_formula() {
         let mut uniform = crate::test_rng::xorshift_uniform(0x9e37_79b9_7f4a_7c15u64);
-        let cases: [(usize, Vec<(usize, usize)>); 5] = [
+        let cases: [(usize, Vec<(usize, usize)>); 7] = [
             (16, vec![(0, 0), (1, 1), (2, 2), (3, 5), (4, 6), (5, 7)]),
             (24, vec![(0, 0), (1, 1), (2, 2), (3, 5), (4, 6), (5, 7)]),
+            (17, vec![(0, 0), (1, 1), (2, 2), (3, 5), (4, 6), (5, 7)]),
             (16, vec![(0, 2), (1, 2), (2, 7)]),
             (8, vec![]),
             (5, vec![(3, 4), (0, 1), (1, 0)]),
+            (7, vec![(0, 6), (1, 3)]),
         ];
         for (n, rows) in cases {
             let (p, k, r) = random_case(&mut uniform, n, &rows);
@@ -189,6 +195,60 @@ mod tests {
                 "n = {n}, rows {rows:?}: {worst:e} of {size:e}"
             );
             assert_eq!(got, got.transpose(), "symmetric to the bit");
+        }
+    }
+
+    /// With the optimal gain K = P Hᵀ (H P Hᵀ + R)⁻¹ (the filters' case, where K R − A Hᵀ
+    /// nearly cancels) the update is still the dense formula, and it is P − K H P, the
+    /// simple form, to rounding.
+    #[test]
+    fn with_the_optimal_gain_it_is_the_dense_and_the_simple_form() {
+        let mut uniform = crate::test_rng::xorshift_uniform(0x5851_f42d_4c95_7f2du64);
+        let rows = vec![(0, 0), (1, 1), (2, 2), (3, 5), (4, 6), (5, 7)];
+        let (p, _, r) = random_case(&mut uniform, 16, &rows);
+        let h = DMatrix::from_fn(rows.len(), 16, |c, s| f64::from(u8::from(rows[c].1 == s)));
+        let rm = DMatrix::from_fn(6, 6, |a, b| if a == b { r[rows[a].0] } else { 0.0 });
+        let k = &p * h.transpose() * (&h * &p * h.transpose() + rm).try_inverse().unwrap();
+        let got = joseph_covariance(&p, &k, &rows, &r);
+        let size = p.amax();
+        let dense_gap = (&got - dense(&p, &k, &rows, &r)).amax();
+        assert!(dense_gap <= 1e-13 * size, "{dense_gap:e} of {size:e}");
+        let simple = symmetrize(&p - &k * &h * &p);
+        let simple_gap = (&got - simple).amax();
+        assert!(simple_gap <= 1e-12 * size, "{simple_gap:e} of {size:e}");
+    }
+
+    /// The AVX entry and the kernel as compiled without it give the same bits (IEEE lanes,
+    /// no fused multiply-add either way).
+    #[test]
+    fn the_avx_path_is_the_plain_kernel_to_the_bit() {
+        let mut uniform = crate::test_rng::xorshift_uniform(0x1405_7b7e_f767_814fu64);
+        for (n, rows) in [
+            (16, vec![(0, 0), (1, 1), (2, 2), (3, 5), (4, 6), (5, 7)]),
+            (17, vec![(0, 3), (1, 3)]),
+        ] {
+            let (p, k, r) = random_case(&mut uniform, n, &rows);
+            let mut scratch = vec![0.0; (n + 1) * rows.len()];
+            let mut dispatched = p.clone();
+            joseph_in_place(
+                dispatched.as_mut_slice(),
+                n,
+                k.as_slice(),
+                &rows,
+                &r,
+                &mut scratch,
+            );
+            let mut plain = p.clone();
+            joseph_kernel(
+                plain.as_mut_slice(),
+                n,
+                k.as_slice(),
+                &rows,
+                &r,
+                &mut scratch,
+            );
+            let bits = |m: &DMatrix<f64>| m.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&dispatched), bits(&plain), "n = {n}");
         }
     }
 
