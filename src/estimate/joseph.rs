@@ -18,40 +18,40 @@ use nalgebra::DMatrix;
 
 /// Joseph form P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ for the selection H of `rows`
 /// ((measurement row, state index) pairs, R = diag(`r_diag`) indexed by measurement row),
-/// symmetrized.
+/// symmetrized. P⁻ is taken by value and updated in its own buffer (the caller replaces
+/// its estimate's P with the result; no copy).
 ///
 /// ```
 /// use muav_validate::estimate::joseph_covariance;
 /// use nalgebra::DMatrix;
 /// // One state measured with variance 1 from a prior of variance 1: the gain 1/2 halves it.
-/// let p = joseph_covariance(&DMatrix::from_element(1, 1, 1.0), &DMatrix::from_element(1, 1, 0.5), &[(0, 0)], &[1.0]);
+/// let p = joseph_covariance(DMatrix::from_element(1, 1, 1.0), &DMatrix::from_element(1, 1, 0.5), &[(0, 0)], &[1.0]);
 /// assert_eq!(p[(0, 0)], 0.5);
 /// ```
 pub fn joseph_covariance(
-    p: &DMatrix<f64>,
+    mut p: DMatrix<f64>,
     k: &DMatrix<f64>,
     rows: &[(usize, usize)],
     r_diag: &[f64],
 ) -> DMatrix<f64> {
-    let mut out = p.clone();
     let n = p.nrows();
     debug_assert!(
         p.is_square() && k.shape() == (n, rows.len()),
         "P n × n, K n × m"
     );
     if n == 0 || rows.is_empty() {
-        return symmetrize(out);
+        return symmetrize(p);
     }
     let mut scratch = vec![0.0; (n + 1) * rows.len()];
     joseph_in_place(
-        out.as_mut_slice(),
+        p.as_mut_slice(),
         n,
         k.as_slice(),
         rows,
         r_diag,
         &mut scratch,
     );
-    symmetrize(out)
+    symmetrize(p)
 }
 
 avx_dispatch! {
@@ -186,7 +186,7 @@ mod tests {
         ];
         for (n, rows) in cases {
             let (p, k, r) = random_case(&mut uniform, n, &rows);
-            let got = joseph_covariance(&p, &k, &rows, &r);
+            let got = joseph_covariance(p.clone(), &k, &rows, &r);
             let want = dense(&p, &k, &rows, &r);
             let size = want.amax();
             let worst = (&got - &want).amax();
@@ -209,7 +209,7 @@ mod tests {
         let h = DMatrix::from_fn(rows.len(), 16, |c, s| f64::from(u8::from(rows[c].1 == s)));
         let rm = DMatrix::from_fn(6, 6, |a, b| if a == b { r[rows[a].0] } else { 0.0 });
         let k = &p * h.transpose() * (&h * &p * h.transpose() + rm).try_inverse().unwrap();
-        let got = joseph_covariance(&p, &k, &rows, &r);
+        let got = joseph_covariance(p.clone(), &k, &rows, &r);
         let size = p.amax();
         let dense_gap = (&got - dense(&p, &k, &rows, &r)).amax();
         assert!(dense_gap <= 1e-13 * size, "{dense_gap:e} of {size:e}");
@@ -261,11 +261,11 @@ mod tests {
         let (p, k, r) = random_case(&mut uniform, 16, &rows);
         let want = dense(&p, &k, &rows, &r);
         let tolerance = 1e-13 * want.amax();
-        let no_noise = joseph_covariance(&p, &k, &rows, &vec![0.0; r.len()]);
+        let no_noise = joseph_covariance(p.clone(), &k, &rows, &vec![0.0; r.len()]);
         assert!((&no_noise - &want).amax() > 1e3 * tolerance);
         let mut shifted = rows.clone();
         shifted[3].1 = 4;
-        let wrong_index = joseph_covariance(&p, &k, &shifted, &r);
+        let wrong_index = joseph_covariance(p.clone(), &k, &shifted, &r);
         assert!((&wrong_index - &want).amax() > 1e3 * tolerance);
     }
 }

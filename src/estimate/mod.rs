@@ -833,7 +833,8 @@ pub fn linear_update(
     let nu = DVector::from_fn(m, |c, _| y[rows[c].0] - estimate.x[rows[c].1]);
     let (k, nis) = kalman_gain(py, &pht, &nu, time)?;
     estimate.x += &k * &nu;
-    estimate.p = joseph_covariance(&estimate.p, &k, rows, r_diag);
+    let prior = std::mem::replace(&mut estimate.p, DMatrix::zeros(0, 0));
+    estimate.p = joseph_covariance(prior, &k, rows, r_diag);
     if estimate.x.iter().any(|v| !v.is_finite()) {
         return Err(EstimateError::NonFinite { time });
     }
