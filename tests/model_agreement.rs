@@ -5,9 +5,7 @@ use muav_validate::agreement::per_term::{
     acceleration_discrepancy, mass_matrix_discrepancy, ACCELERATION_TOLERANCE,
     MASS_MATRIX_TOLERANCE,
 };
-use muav_validate::agreement::{
-    engine_ladder, judge_model, profiles::standard_profiles, LadderConfig, Verdict,
-};
+use muav_validate::agreement::{engine_runs, judge_model, LadderConfig, Verdict};
 use muav_validate::model::Model;
 use muav_validate::vehicle::{load_urdf, Vehicle};
 use std::path::Path;
@@ -50,9 +48,8 @@ fn correct_model_agrees_with_the_engine() {
     let v = load("urdf/muav.urdf");
     let model = Model::new(&v, 9.81);
     let cfg = LadderConfig::default();
-    let profiles = standard_profiles(&v, &model).unwrap();
-    let ladder = engine_ladder(&v, &profiles, &cfg).unwrap();
-    let report = judge_model(&model, &profiles, &ladder, &cfg).unwrap();
+    let runs = engine_runs(&v, &model, &cfg).unwrap();
+    let report = judge_model(&model, &runs, &cfg);
     for p in &report.profiles {
         for c in &p.channels {
             if c.discrepancy[0] > c.tolerance {
@@ -83,17 +80,11 @@ fn correct_model_agrees_for_one_and_three_joints() {
         let v = load(file);
         let model = Model::new(&v, 9.81);
         let cfg = LadderConfig::default();
-        let profiles = standard_profiles(&v, &model).unwrap();
-        let ladder = engine_ladder(&v, &profiles, &cfg).unwrap();
-        let report = judge_model(&model, &profiles, &ladder, &cfg).unwrap();
-        let worst = report
-            .profiles
-            .iter()
-            .flat_map(|p| p.channels.iter())
-            .map(|c| c.extrapolated.abs() / c.tolerance)
-            .fold(0.0, f64::max);
+        let runs = engine_runs(&v, &model, &cfg).unwrap();
+        let report = judge_model(&model, &runs, &cfg);
+        let worst = report.largest_bound_ratio();
         println!(
-            "{file}: verdict {:?}, worst |D0|/tol {worst:.3e}",
+            "{file}: verdict {:?}, worst (D0 + E)/tol {worst:.3e}",
             report.verdict
         );
         for p in &report.profiles {

@@ -1,6 +1,6 @@
 //! Model-mismatch regression tests: each planted defect must turn the agreement verdict to
-//! "mismatch", with an extrapolated discrepancy at least 10× its tolerance on some channel.
-//! They prove that the agreement checks can fail.
+//! "mismatch", with an extrapolated discrepancy at least 10× its tolerance plus the
+//! extrapolation's own error on some channel. They prove that the agreement checks can fail.
 
 use muav_validate::agreement::defects::PlantedDefect;
 use muav_validate::agreement::per_term::{
@@ -8,8 +8,7 @@ use muav_validate::agreement::per_term::{
     MASS_MATRIX_TOLERANCE,
 };
 use muav_validate::agreement::{
-    engine_ladder, judge_model, profiles::standard_profiles, AgreementReport, LadderConfig,
-    Trajectory, Verdict,
+    engine_runs, judge_model, AgreementReport, EngineRuns, LadderConfig, Verdict,
 };
 use muav_validate::model::Model;
 use muav_validate::vehicle::{load_urdf, Vehicle};
@@ -24,47 +23,32 @@ fn vehicle() -> &'static Vehicle {
 }
 
 /// The engine runs are the same for every defect: computed once.
-fn ladder() -> &'static (
-    Vec<muav_validate::agreement::profiles::InputProfile>,
-    Vec<Vec<Trajectory>>,
-) {
-    static L: OnceLock<(
-        Vec<muav_validate::agreement::profiles::InputProfile>,
-        Vec<Vec<Trajectory>>,
-    )> = OnceLock::new();
+fn runs() -> &'static EngineRuns {
+    static L: OnceLock<EngineRuns> = OnceLock::new();
     L.get_or_init(|| {
         let v = vehicle();
-        let profiles = standard_profiles(v, &Model::new(v, 9.81)).unwrap();
-        let ladder = engine_ladder(v, &profiles, &LadderConfig::default()).unwrap();
-        (profiles, ladder)
+        engine_runs(v, &Model::new(v, 9.81), &LadderConfig::default()).unwrap()
     })
 }
 
 fn report(defect: PlantedDefect) -> AgreementReport {
-    let (profiles, ladder) = ladder();
     judge_model(
         &defect.model(vehicle(), 9.81),
-        profiles,
-        ladder,
+        runs(),
         &LadderConfig::default(),
     )
-    .unwrap()
 }
 
-/// Largest |D₀| / tolerance over every channel (infinite when the model run failed).
+/// Largest D₀ / (tolerance + E) over every channel (infinite when the model run failed).
 fn detection_ratio(r: &AgreementReport) -> f64 {
-    r.profiles
-        .iter()
-        .flat_map(|p| p.channels.iter())
-        .map(|c| c.extrapolated.abs() / c.tolerance)
-        .fold(0.0, f64::max)
+    r.largest_detection_ratio()
 }
 
 fn caught(defect: PlantedDefect) {
     let r = report(defect);
     let ratio = detection_ratio(&r);
     println!(
-        "{:?}: verdict {:?}, {} channels mismatched, max |D0|/tol = {ratio:.3e}",
+        "{:?}: verdict {:?}, {} channels mismatched, max D0/(tol + E) = {ratio:.3e}",
         defect,
         r.verdict,
         r.mismatched_channels.len()
@@ -72,7 +56,7 @@ fn caught(defect: PlantedDefect) {
     assert_eq!(r.verdict, Verdict::Mismatch, "{defect:?} went unnoticed");
     assert!(
         ratio >= 10.0,
-        "{defect:?}: extrapolated discrepancy only {ratio:.2}× the tolerance"
+        "{defect:?}: extrapolated discrepancy only {ratio:.2}× the tolerance plus its error"
     );
 }
 
@@ -149,13 +133,12 @@ fn every_planted_defect_is_caught_on_a_three_joint_arm() {
     let v =
         load_urdf(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/arm_3dof.urdf")).unwrap();
     let cfg = LadderConfig::default();
-    let profiles = standard_profiles(&v, &Model::new(&v, 9.81)).unwrap();
-    let ladder = engine_ladder(&v, &profiles, &cfg).unwrap();
+    let runs = engine_runs(&v, &Model::new(&v, 9.81), &cfg).unwrap();
     for defect in PlantedDefect::ALL {
-        let r = judge_model(&defect.model(&v, 9.81), &profiles, &ladder, &cfg).unwrap();
+        let r = judge_model(&defect.model(&v, 9.81), &runs, &cfg);
         let ratio = detection_ratio(&r);
         println!(
-            "arm_3dof {defect:?}: verdict {:?}, max |D0|/tol = {ratio:.3e}",
+            "arm_3dof {defect:?}: verdict {:?}, max D0/(tol + E) = {ratio:.3e}",
             r.verdict
         );
         assert_eq!(

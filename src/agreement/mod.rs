@@ -232,15 +232,38 @@ pub struct ChannelAgreement {
     pub unit: String,
     /// max_t |x_engine − x_model| at each engine step.
     pub discrepancy: Vec<f64>,
-    /// Fitted convergence order (slope of log D against log dt); None below the noise floor.
+    /// Fitted convergence order of `discrepancy` (slope of log D against log dt), a
+    /// diagnostic: about one where the model is right and the discrepancy is resolved; None
+    /// below the noise floor.
     pub order: Option<f64>,
-    /// Discrepancy extrapolated to dt → 0 (intercept of D = D₀ + C dt).
+    /// D₀ = max_t |x*(t) − x_model(t)|: the discrepancy of the engine's converged
+    /// trajectory x*, extrapolated to dt → 0 at every sample ([`EngineLimit`]).
     pub extrapolated: f64,
+    /// E: the extrapolation's own error on this channel ([`EngineLimit::error`]).
+    pub extrapolation_error: f64,
     pub tolerance: f64,
     /// Fitted order of the engine's own successive differences max_t |x(dt_k) − x(dt_k+1)|
     /// (None below the noise floor): about one for a trajectory the engine resolves.
     pub engine_self_order: Option<f64>,
     pub verdict: Verdict,
+}
+
+impl ChannelAgreement {
+    /// D₀ / (tolerance + E): how far beyond what a correct model can leave the discrepancy
+    /// lies (a defect must be caught at ≥ 10); infinite where the model run failed.
+    pub fn detection_ratio(&self) -> f64 {
+        if self.extrapolated.is_infinite() {
+            f64::INFINITY
+        } else {
+            self.extrapolated / (self.tolerance + self.extrapolation_error)
+        }
+    }
+
+    /// (D₀ + E) / tolerance: the discrepancy's upper bound against the tolerance (below one
+    /// for a channel that agrees).
+    pub fn bound_ratio(&self) -> f64 {
+        (self.extrapolated + self.extrapolation_error) / self.tolerance
+    }
 }
 
 /// One profile.
@@ -252,6 +275,8 @@ pub struct ProfileAgreement {
     /// Why the profile is inconclusive, if it is.
     pub inconclusive: Option<String>,
     pub engine_steps: Vec<f64>,
+    /// How the profile was conditioned for this vehicle ([`profiles::Conditioning`]).
+    pub conditioning: Option<profiles::Conditioning>,
     pub channels: Vec<ChannelAgreement>,
     pub verdict: Verdict,
 }
@@ -269,10 +294,10 @@ pub struct AgreementReport {
 /// Tolerances on the extrapolated discrepancy over a 5 s open-loop profile, per unit class.
 ///
 /// Error sources left in D₀ for a correct model: the model's RK4 error (O(dt⁴), < 1e-10 at
-/// 1e-4 s), rounding (< 1e-10), and what the quadratic extrapolation misses of D(dt): the
-/// third-order term and the kinks of a maximum over time, measured at ≲ 1e-4 of the coarsest
-/// discrepancy (≤ 2e-5 on every channel of the standard profiles). The tolerances sit above
-/// that and far below what a 10 % parameter error produces (≥ 1e-3 in position over 5 s).
+/// 1e-4 s), rounding (< 1e-10, amplified at most 6.4-fold by the extrapolation's weights),
+/// and the extrapolation's truncation, which is not left to the tolerance: it is estimated
+/// ([`EngineLimit::error`]) and judged beside it. The tolerances sit far below what a 5 %
+/// parameter error produces (≥ 1e-3 in position over 5 s on the paper's vehicle).
 pub fn tolerance(layout: &StateLayout, channel: usize) -> f64 {
     match (channel < layout.nq(), layout.is_angular(channel)) {
         (true, false) => 2e-5,  // m
@@ -296,18 +321,84 @@ fn fitted_order(dts: &[f64], d: &[f64]) -> f64 {
     sxy / sxx
 }
 
-/// Intercept D₀ of the least-squares fit D = D₀ + C₁ dt + C₂ dt² (a line for two steps).
-/// The quadratic term absorbs the curvature of a first-order sequence, so a correct model
-/// extrapolates to ~0 while a wrong one keeps its floor D₀.
-fn extrapolate(dts: &[f64], d: &[f64]) -> f64 {
-    let terms = if dts.len() >= 3 { 3 } else { 2 };
-    // Scale dt to O(1) for conditioning.
-    let scale = dts.iter().copied().fold(0.0, f64::max);
-    let a = nalgebra::DMatrix::from_fn(dts.len(), terms, |r, c| (dts[r] / scale).powi(c as i32));
-    let b = nalgebra::DVector::from_column_slice(d);
-    match a.clone().svd(true, true).solve(&b, 1e-12) {
-        Ok(coef) => coef[0],
-        Err(_) => f64::NAN,
+/// The value at h = 0 of the polynomial through (h_k, y_k) (Neville's scheme): Richardson
+/// extrapolation of a quantity whose error expands in powers of the step. Needs distinct h.
+fn neville_at_zero(h: &[f64], y: &mut [f64]) -> f64 {
+    let n = h.len();
+    for m in 1..n {
+        for k in 0..n - m {
+            // P_{k..k+m}(0) from P_{k..k+m−1}(0) and P_{k+1..k+m}(0).
+            y[k] = (h[k] * y[k + 1] - h[k + m] * y[k]) / (h[k] - h[k + m]);
+        }
+    }
+    y[0]
+}
+
+/// The engine's trajectory converged to dt → 0, from its ladder: at every sample and channel
+/// the polynomial through all the ladder's values, evaluated at dt = 0 (for four steps halving
+/// from 1 ms, the cubic; the engine integrates to first order, so x(t; dt) = x(t) +
+/// e₁(t) dt + e₂(t) dt² + …, each e_k smooth in t). Extrapolating every sample, rather than a maximum
+/// over time, keeps the expansion valid: a maximum's argument jumps with dt, and the
+/// discrepancy changes sign.
+#[derive(Clone, Debug, Default)]
+pub struct EngineLimit {
+    pub states: Vec<Vec<f64>>,
+    /// Per channel: max_t |x*(t) − x*₋(t)|, where x*₋ is the polynomial of one degree less
+    /// through the finest steps only. It is the standard estimate of the lower-order
+    /// extrapolation's error, so it bounds the higher one's generously while the expansion
+    /// converges; where the engine's motion is not resolved by the ladder (an ill-conditioned
+    /// profile) it is large. Infinite with a single step.
+    pub error: Vec<f64>,
+    /// Per channel: max_t |x(t; dt₀) − x*(t)|, the engine's own discretization error at the
+    /// coarsest step.
+    pub coarsest_error: Vec<f64>,
+}
+
+impl EngineLimit {
+    /// The limit of `engine` (one trajectory per step of `dts`, on a common grid).
+    pub fn of(dts: &[f64], engine: &[Trajectory]) -> Self {
+        let samples = engine.iter().map(|e| e.states.len()).min().unwrap_or(0);
+        let nx = engine
+            .first()
+            .and_then(|e| e.states.first())
+            .map_or(0, Vec::len);
+        let n = dts.len().min(engine.len());
+        let mut out = EngineLimit {
+            states: Vec::with_capacity(samples),
+            error: vec![if n < 2 { f64::INFINITY } else { 0.0 }; nx],
+            coarsest_error: vec![0.0; nx],
+        };
+        let mut y = vec![0.0; n];
+        for s in 0..samples {
+            let mut x = vec![0.0; nx];
+            for (i, xi) in x.iter_mut().enumerate() {
+                for (k, yk) in y.iter_mut().enumerate() {
+                    *yk = engine[k].states[s][i];
+                }
+                *xi = if n == 0 {
+                    f64::NAN
+                } else {
+                    neville_at_zero(&dts[..n], &mut y)
+                };
+                if n >= 2 {
+                    for (k, yk) in y.iter_mut().enumerate().skip(1) {
+                        *yk = engine[k].states[s][i];
+                    }
+                    let lower = neville_at_zero(&dts[1..n], &mut y[1..]);
+                    out.error[i] = out.error[i].max((*xi - lower).abs());
+                }
+                if n > 0 {
+                    let coarse = (engine[0].states[s][i] - *xi).abs();
+                    out.coarsest_error[i] = out.coarsest_error[i].max(coarse);
+                }
+                // A non-finite limit is no estimate at all.
+                if !xi.is_finite() {
+                    out.error[i] = f64::INFINITY;
+                }
+            }
+            out.states.push(x);
+        }
+        out
     }
 }
 
@@ -342,10 +433,25 @@ fn self_order(dts: &[f64], engine: &[Trajectory], i: usize) -> Option<f64> {
 /// the trajectory by O(1), gives ~0).
 const SELF_ORDER_MIN: f64 = 0.6;
 
+/// The verdict of one channel from D₀, its estimated error E and the tolerance: the true
+/// discrepancy lies within D₀ ± E, so it is within the tolerance when D₀ + E is (Agree),
+/// beyond it when D₀ − E is (Mismatch), and otherwise undecided (Inconclusive).
+fn channel_verdict(d0: f64, error: f64, tolerance: f64) -> Verdict {
+    if !(d0.is_finite()) {
+        Verdict::Mismatch
+    } else if d0 + error <= tolerance {
+        Verdict::Agree
+    } else if d0 - error > tolerance {
+        Verdict::Mismatch
+    } else {
+        Verdict::Inconclusive
+    }
+}
+
 /// Judges one profile: engine trajectories (one per step of `dts`) against the model's.
-/// A channel that does not agree while the engine's own ladder does not converge is
-/// inconclusive, not a mismatch: the comparison cannot tell model error from the engine's
-/// unresolved motion.
+/// A channel is a mismatch only when its extrapolated discrepancy exceeds the tolerance by
+/// more than the extrapolation's own error, and only while the engine's own ladder
+/// converges; otherwise an undecided channel is inconclusive, with the reason.
 pub fn judge(
     profile: &str,
     layout: &StateLayout,
@@ -354,51 +460,54 @@ pub fn judge(
     model: &Trajectory,
 ) -> ProfileAgreement {
     let nx = layout.nx();
+    let limit = EngineLimit::of(dts, engine);
     let mut channels = Vec::with_capacity(nx);
     for i in 0..nx {
         let discrepancy: Vec<f64> = engine.iter().map(|e| max_difference(e, model, i)).collect();
         let tol = tolerance(layout, i);
         let excited = discrepancy.iter().all(|d| *d > NOISE_FLOOR);
         let order = excited.then(|| fitted_order(dts, &discrepancy));
-        let extrapolated = if excited {
-            extrapolate(dts, &discrepancy)
+        let extrapolated = limit
+            .states
+            .iter()
+            .zip(&model.states)
+            .map(|(x, y)| (x[i] - y[i]).abs())
+            .fold(
+                0.0,
+                |m: f64, d| if d.is_nan() { f64::NAN } else { m.max(d) },
+            );
+        let extrapolated = if discrepancy.iter().all(|d| d.is_finite()) {
+            extrapolated
         } else {
-            discrepancy.iter().copied().fold(0.0, f64::max)
+            f64::INFINITY
         };
-        // Agreement: the discrepancy converges at the engine's first order and extrapolates
-        // below the tolerance. Order bounds 0.8–1.25 admit the curvature of a first-order
-        // sequence and reject a floor (order → 0) or a faster-than-possible decay.
-        // The order is only meaningful where the discrepancy is resolved, i.e. larger than
-        // the tolerance at the coarsest step; below that the engine already matches within
-        // tolerance and only D₀ is judged.
-        let resolved = discrepancy.first().is_some_and(|d| *d > tol);
-        let order_ok = !resolved || order.is_some_and(|p| (0.8..=1.25).contains(&p));
-        let finite = discrepancy.iter().all(|d| d.is_finite());
-        let engine_self_order = self_order(dts, engine, i);
-        let verdict = if finite && order_ok && extrapolated.abs() < tol {
-            Verdict::Agree
-        } else if engine_self_order.is_some_and(|p| p < SELF_ORDER_MIN) {
-            Verdict::Inconclusive
-        } else {
-            Verdict::Mismatch
-        };
+        let error = limit.error.get(i).copied().unwrap_or(f64::INFINITY);
         channels.push(ChannelAgreement {
             channel: layout.channel_name(i),
             unit: layout.channel_unit(i).to_string(),
             discrepancy,
             order,
             extrapolated,
+            extrapolation_error: error,
             tolerance: tol,
-            engine_self_order,
-            verdict,
+            engine_self_order: self_order(dts, engine, i),
+            verdict: channel_verdict(extrapolated, error, tol),
         });
     }
     // The engine's own ladder not converging on any channel means the profile's motion is not
     // resolved at these steps: none of its disagreements can be blamed on the model.
-    if channels
+    let unresolved: Vec<String> = channels
         .iter()
-        .any(|c| c.engine_self_order.is_some_and(|p| p < SELF_ORDER_MIN))
-    {
+        .filter(|c| c.engine_self_order.is_some_and(|p| p < SELF_ORDER_MIN))
+        .map(|c| {
+            format!(
+                "{} (order {:.2})",
+                c.channel,
+                c.engine_self_order.unwrap_or(0.0)
+            )
+        })
+        .collect();
+    if !unresolved.is_empty() {
         for c in channels.iter_mut() {
             if c.verdict == Verdict::Mismatch {
                 c.verdict = Verdict::Inconclusive;
@@ -407,21 +516,27 @@ pub fn judge(
     }
     let verdict = Verdict::combine(channels.iter().map(|c| c.verdict));
     let inconclusive = (verdict == Verdict::Inconclusive).then(|| {
-        let worst = channels
+        if !unresolved.is_empty() {
+            return format!(
+                "the engine's own trajectories do not converge with its step on {}: the \
+                 profile's motion is too sensitive to compare at these steps",
+                unresolved.join(", ")
+            );
+        }
+        let undecided: Vec<String> = channels
             .iter()
-            .filter(|c| c.engine_self_order.is_some_and(|p| p < SELF_ORDER_MIN))
+            .filter(|c| c.verdict == Verdict::Inconclusive)
             .map(|c| {
                 format!(
-                    "{} (order {:.2})",
-                    c.channel,
-                    c.engine_self_order.unwrap_or(0.0)
+                    "{} (D₀ {:.2e} ± {:.2e} against {:.0e})",
+                    c.channel, c.extrapolated, c.extrapolation_error, c.tolerance
                 )
             })
-            .collect::<Vec<_>>()
-            .join(", ");
+            .collect();
         format!(
-            "the engine's own trajectories do not converge with its step on {worst}: the \
-             profile's motion is too sensitive to compare at these steps"
+            "the extrapolation's own error is too large to tell the discrepancy from the \
+             tolerance on {}",
+            undecided.join(", ")
         )
     });
     ProfileAgreement {
@@ -429,6 +544,7 @@ pub fn judge(
         failure: None,
         inconclusive,
         engine_steps: dts.to_vec(),
+        conditioning: None,
         channels,
         verdict,
     }
@@ -448,6 +564,7 @@ fn failed_profile(
             discrepancy: vec![f64::INFINITY; dts.len()],
             order: None,
             extrapolated: f64::INFINITY,
+            extrapolation_error: f64::INFINITY,
             tolerance: tolerance(layout, i),
             engine_self_order: None,
             verdict: Verdict::Mismatch,
@@ -458,6 +575,7 @@ fn failed_profile(
         failure: Some(reason),
         inconclusive: None,
         engine_steps: dts.to_vec(),
+        conditioning: None,
         channels,
         verdict: Verdict::Mismatch,
     }
@@ -480,27 +598,132 @@ pub fn engine_ladder(
         .collect()
 }
 
-/// Judges `model` against precomputed engine runs.
-pub fn judge_model(
-    model: &Model,
-    profiles: &[InputProfile],
-    ladder: &[Vec<Trajectory>],
+/// The profiles a vehicle is judged on, each with its engine ladder and how it was
+/// conditioned: computed once, reusable for every model of the vehicle.
+#[derive(Clone, Debug)]
+pub struct EngineRuns {
+    pub profiles: Vec<InputProfile>,
+    /// Per profile, one trajectory per engine step.
+    pub ladders: Vec<Vec<Trajectory>>,
+    pub conditioning: Vec<profiles::Conditioning>,
+}
+
+/// Why the ladder of profile `p` cannot be compared: a run that leaves the bounds, or an
+/// extrapolation error beyond [`profiles::bounds::ERROR_FRACTION`] of a tolerance.
+fn conditioning_problem(
+    vehicle: &Vehicle,
+    layout: &StateLayout,
+    p: &InputProfile,
+    dts: &[f64],
+    ladder: &[Trajectory],
+) -> Option<String> {
+    for (dt, run) in dts.iter().zip(ladder) {
+        if let Some(why) = profiles::leaves_bounds(vehicle, layout, p, run) {
+            return Some(format!("at dt = {dt:.3e} s: {why}"));
+        }
+    }
+    let limit = EngineLimit::of(dts, ladder);
+    let fraction = profiles::bounds::ERROR_FRACTION;
+    let (worst, ratio) = (0..layout.nx())
+        .map(|i| (i, limit.error[i] / tolerance(layout, i)))
+        .fold(
+            (0, 0.0),
+            |a, b| if b.1 > a.1 || b.1.is_nan() { b } else { a },
+        );
+    (ratio.is_nan() || ratio > fraction).then(|| {
+        format!(
+            "the extrapolation's own error on {} is {:.2e} {}, {:.2}× the tolerance (bound {fraction}×)",
+            layout.channel_name(worst),
+            limit.error[worst],
+            layout.channel_unit(worst),
+            ratio
+        )
+    })
+}
+
+/// The standard profiles for `vehicle`, each flown on the engine at every ladder step before
+/// it is used, and redesigned (a level up: smaller and better stabilised,
+/// [`profiles::ProfileLevel`]) while its flight leaves a bound or its ladder's extrapolation
+/// error is large against the tolerance ([`conditioning_problem`]), up to
+/// [`profiles::MAX_LEVEL`]. The profiles are designed on `reference`, the model built from
+/// the engine's vehicle (so a model under test does not shape what it is judged on).
+pub fn engine_runs(
+    vehicle: &Vehicle,
+    reference: &Model,
     cfg: &LadderConfig,
-) -> Result<AgreementReport, AgreementError> {
+) -> Result<EngineRuns, CheckError> {
+    let layout = reference.layout();
+    let mut runs = EngineRuns {
+        profiles: Vec::new(),
+        ladders: Vec::new(),
+        conditioning: Vec::new(),
+    };
+    for which in 0..profiles::PROFILE_COUNT {
+        let mut refused = Vec::new();
+        let mut level = 0;
+        loop {
+            let at = profiles::ProfileLevel::new(level);
+            let p = profiles::profile(vehicle, reference, which, at)?;
+            let ladder: Result<Vec<Trajectory>, AgreementError> = cfg
+                .engine_steps
+                .iter()
+                .map(|&dt| simulate_engine(vehicle, &p, dt, cfg))
+                .collect();
+            let problem = match &ladder {
+                Ok(l) => conditioning_problem(vehicle, &layout, &p, &cfg.engine_steps, l),
+                Err(e) => Some(e.to_string()),
+            };
+            let last = level >= profiles::MAX_LEVEL;
+            match (problem, last) {
+                (Some(why), false) => {
+                    refused.push(format!("level {level}: {why}"));
+                    level += 1;
+                }
+                (problem, _) => {
+                    let conditioned = problem.is_none();
+                    if let Some(why) = problem {
+                        refused.push(format!("level {level}: {why}"));
+                    }
+                    runs.profiles.push(p);
+                    runs.ladders.push(ladder?);
+                    runs.conditioning.push(profiles::Conditioning {
+                        level: at,
+                        refused,
+                        conditioned,
+                    });
+                    break;
+                }
+            }
+        }
+    }
+    Ok(runs)
+}
+
+/// Judges `model` against precomputed engine runs, returning the model's trajectories too.
+fn judge_runs(
+    model: &Model,
+    runs: &EngineRuns,
+    cfg: &LadderConfig,
+) -> (AgreementReport, Vec<Trajectory>) {
     let layout = model.layout();
     let mut results = Vec::new();
-    for (p, engine) in profiles.iter().zip(ladder) {
-        match simulate_model(model, p, cfg) {
-            Ok(m) => results.push(judge(&p.name, &layout, &cfg.engine_steps, engine, &m)),
+    let mut trajectories = Vec::new();
+    for (k, (p, engine)) in runs.profiles.iter().zip(&runs.ladders).enumerate() {
+        let mut judged = match simulate_model(model, p, cfg) {
+            Ok(m) => {
+                let j = judge(&p.name, &layout, &cfg.engine_steps, engine, &m);
+                trajectories.push(m);
+                j
+            }
             // A model that cannot even be integrated along the engine's inputs (it diverges
             // or reaches a singular mass matrix) does not describe the engine.
-            Err(e) => results.push(failed_profile(
-                &p.name,
-                &layout,
-                &cfg.engine_steps,
-                e.to_string(),
-            )),
-        }
+            Err(e) => {
+                trajectories.push(Trajectory::default());
+                failed_profile(&p.name, &layout, &cfg.engine_steps, e.to_string())
+            }
+        };
+        judged.conditioning = runs.conditioning.get(k).cloned();
+        results.push(judged);
     }
     let mismatched_channels: Vec<String> = results
         .iter()
@@ -511,12 +734,38 @@ pub fn judge_model(
                 .map(move |c| format!("{}/{}", p.profile, c.channel))
         })
         .collect();
-    Ok(AgreementReport {
+    let report = AgreementReport {
         verdict: Verdict::combine(results.iter().map(|p| p.verdict)),
         model_step: cfg.model_step,
         profiles: results,
         mismatched_channels,
-    })
+    };
+    (report, trajectories)
+}
+
+impl AgreementReport {
+    fn channels(&self) -> impl Iterator<Item = &ChannelAgreement> {
+        self.profiles.iter().flat_map(|p| p.channels.iter())
+    }
+
+    /// The largest [`ChannelAgreement::detection_ratio`] over every channel.
+    pub fn largest_detection_ratio(&self) -> f64 {
+        self.channels()
+            .map(ChannelAgreement::detection_ratio)
+            .fold(0.0, f64::max)
+    }
+
+    /// The largest [`ChannelAgreement::bound_ratio`] over every channel.
+    pub fn largest_bound_ratio(&self) -> f64 {
+        self.channels()
+            .map(ChannelAgreement::bound_ratio)
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Judges `model` against precomputed engine runs ([`engine_runs`]).
+pub fn judge_model(model: &Model, runs: &EngineRuns, cfg: &LadderConfig) -> AgreementReport {
+    judge_runs(model, runs, cfg).0
 }
 
 /// Per-term results.
@@ -551,6 +800,19 @@ pub fn check_agreement(
     model: &Model,
     cfg: &LadderConfig,
 ) -> Result<AgreementCheck, CheckError> {
+    let reference = Model::new(vehicle, cfg.gravity);
+    let runs = engine_runs(vehicle, &reference, cfg)?;
+    check_against(vehicle, model, &runs, cfg)
+}
+
+/// [`check_agreement`] against engine runs already flown for `vehicle` ([`engine_runs`]), so
+/// that several models of one vehicle share them.
+pub fn check_against(
+    vehicle: &Vehicle,
+    model: &Model,
+    runs: &EngineRuns,
+    cfg: &LadderConfig,
+) -> Result<AgreementCheck, CheckError> {
     use per_term::*;
     let (mm_states, acc_states) = (100, 30);
     let mm = mass_matrix_discrepancy(vehicle, model, mm_states, 11)?;
@@ -568,16 +830,17 @@ pub fn check_agreement(
             Verdict::Mismatch
         },
     };
-    let reference = Model::new(vehicle, cfg.gravity);
-    let profiles = profiles::standard_profiles(vehicle, &reference)?;
-    let ladder = engine_ladder(vehicle, &profiles, cfg)?;
-    let trajectories = judge_model(model, &profiles, &ladder, cfg)?;
-    let mut runs = Vec::new();
-    for (p, engine) in profiles.into_iter().zip(ladder) {
-        let model_run = simulate_model(model, &p, cfg).unwrap_or_default();
-        let finest = engine.into_iter().last().unwrap_or_default();
-        runs.push((p, finest, model_run));
-    }
+    let (trajectories, model_runs) = judge_runs(model, runs, cfg);
+    let runs = runs
+        .profiles
+        .iter()
+        .zip(&runs.ladders)
+        .zip(model_runs)
+        .map(|((p, ladder), model_run)| {
+            let finest = ladder.last().cloned().unwrap_or_default();
+            (p.clone(), finest, model_run)
+        })
+        .collect();
     let verdict = Verdict::combine([per_term.verdict, trajectories.verdict]);
     Ok(AgreementCheck {
         verdict,

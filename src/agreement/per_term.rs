@@ -7,16 +7,28 @@ use crate::state::StateLayout;
 use crate::vehicle::Vehicle;
 use rand::{rngs::StdRng, Rng, SeedableRng};
 
-/// A seeded random state away from the Euler singularity (|θ| ≤ 1.2 rad), positions within
-/// ±2 m of (5, 5, 5), angles within ±3 rad, rates within ±2.
-pub fn random_state(rng: &mut StdRng, nq: usize) -> Vec<f64> {
-    let l = StateLayout::from_nq(nq);
+/// A seeded random state of `vehicle` away from the Euler singularity (|θ| ≤ 1.2 rad),
+/// positions within ±2 m of (5, 5, 5), roll and yaw within ±3 rad, each joint within its
+/// limits less 0.01 rad (±3 rad for a continuous one: the engine's stops are not what is
+/// checked here), rates within ±2.
+pub fn random_state(rng: &mut StdRng, vehicle: &Vehicle) -> Vec<f64> {
+    let l = StateLayout::new(vehicle.n_joints());
+    let nq = l.nq();
+    let joint_range = |i: usize| {
+        let j = l.joints().position(|k| k == i)?;
+        let lim = &vehicle.joints[j].limits;
+        (lim.upper - lim.lower)
+            .is_finite()
+            .then_some((lim.lower + 0.01, lim.upper - 0.01))
+    };
     (0..l.nx())
         .map(|i| {
             if l.position().contains(&i) {
                 5.0 + rng.random_range(-2.0..2.0)
             } else if i == l.pitch() {
                 rng.random_range(-1.2..1.2)
+            } else if let Some((lo, hi)) = joint_range(i) {
+                rng.random_range(lo..hi)
             } else if i < nq {
                 rng.random_range(-3.0..3.0)
             } else {
@@ -33,13 +45,12 @@ pub fn mass_matrix_discrepancy(
     count: usize,
     seed: u64,
 ) -> Result<f64, PlantError> {
-    let nq = model.layout().nq();
     let mut plant = EnginePlant::new(vehicle, PlantConfig::default())?;
     let mut data = model.data::<f64>();
     let mut rng = StdRng::seed_from_u64(seed);
     let mut worst = 0.0f64;
     for _ in 0..count {
-        let x = random_state(&mut rng, nq);
+        let x = random_state(&mut rng, vehicle);
         let b_model = model.mass_matrix(&x[model.layout().coordinates()], &mut data);
         let b_engine = plant.mass_matrix_in_paper_coordinates(&x)?;
         worst = worst.max((&b_model - &b_engine).norm() / b_model.norm());
@@ -81,7 +92,7 @@ pub fn acceleration_discrepancy(
     };
     let mut worst = 0.0f64;
     for _ in 0..count {
-        let x = random_state(&mut rng, nq);
+        let x = random_state(&mut rng, vehicle);
         let u: Vec<f64> = (0..nu)
             .map(|i| {
                 if i < layout.joint_input(0) {

@@ -26,6 +26,7 @@ use crate::model::Model;
 use crate::vehicle::Vehicle;
 use nalgebra::{DMatrix, DVector};
 use nalgebra::{Vector3, Vector4};
+use serde::Serialize;
 use std::f64::consts::TAU;
 
 /// What is added to the trim inputs over time.
@@ -142,6 +143,49 @@ pub enum ProfileError {
     Riccati(#[from] RiccatiError),
 }
 
+/// How hard a profile drives the vehicle: level 0 is the standard profile; each level above
+/// halves every excitation amplitude and quadruples the stabilizing feedback's state
+/// weights (and doubles the joints' damping ratio, up to critical), so a vehicle whose
+/// standard profile leaves the bounds or is not resolved by the ladder is flown smaller and
+/// better stabilised ([`Conditioning`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ProfileLevel {
+    pub level: usize,
+    /// × the standard amplitudes: 2^−level.
+    pub amplitude_scale: f64,
+    /// × the standard state weights: 4^level.
+    pub feedback_scale: f64,
+    /// The joints' damping ratio: 0.3 · 2^level, at most 1.
+    pub damping_ratio: f64,
+}
+
+impl ProfileLevel {
+    pub fn new(level: usize) -> Self {
+        let l = level.min(30) as i32;
+        Self {
+            level,
+            amplitude_scale: 0.5f64.powi(l),
+            feedback_scale: 4f64.powi(l),
+            damping_ratio: (0.3 * 2f64.powi(l)).min(1.0),
+        }
+    }
+}
+
+/// The highest level tried before a profile is judged as it is.
+pub const MAX_LEVEL: usize = 4;
+
+/// How a profile was made to fit the vehicle: the level flown and why each lower one was
+/// refused (it left a bound, or the ladder did not resolve it to the tolerance).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Conditioning {
+    pub level: ProfileLevel,
+    /// One reason per refused level, lowest first.
+    pub refused: Vec<String>,
+    /// Whether the level flown met every bound and the extrapolation-error bound (false only
+    /// when even [`MAX_LEVEL`] did not).
+    pub conditioned: bool,
+}
+
 /// State weights of the stabilizing feedback, per unit of the state (Bryson): the base's
 /// tilt and position held, yaw and the joints nearly free.
 fn feedback_weights(model: &Model) -> Vec<f64> {
@@ -161,36 +205,46 @@ fn feedback_weights(model: &Model) -> Vec<f64> {
         .collect()
 }
 
-/// The stabilizing feedback of a profile starting at (x*, F*): the rotor rows of a
-/// discrete LQR at [`FEEDBACK_STEP`] with [`feedback_weights`] (the joint torques priced out).
+/// The stabilizing feedback of a profile starting at (x*, F*): a discrete LQR at
+/// [`FEEDBACK_STEP`] with [`feedback_weights`] (scaled by the level) over every input, the
+/// joint torques priced at a tenth of each joint's effort, plus damping on each joint.
+///
+/// With the joints' state weights this small, the joint rows do almost nothing to a stable
+/// joint mode (an expensive-control LQR leaves stable poles where they are) but stabilize an
+/// unstable one (it mirrors them): a link held up against gravity, or a wrist whose axis the
+/// arm's pose has turned nearly vertical, which rotor feedback alone tumbles.
 fn stabilizing_feedback(
     model: &Model,
+    vehicle: &Vehicle,
     x_star: &[f64],
     f_star: &[f64],
+    level: ProfileLevel,
 ) -> Result<DMatrix<f64>, ProfileError> {
     let layout = model.layout();
     let (nu, rotors) = (layout.nu(), crate::vehicle::ROTORS);
     let lin = linearize(model, x_star, f_star)?;
     let d = discretize(&lin.a, &lin.b, FEEDBACK_STEP)?;
-    let q = DMatrix::from_diagonal(&DVector::from_vec(feedback_weights(model)));
-    let r = DMatrix::from_diagonal(&DVector::from_fn(
-        nu,
-        |i, _| {
-            if i < rotors {
-                1.0
-            } else {
-                1e6
-            }
-        },
+    let q = DMatrix::from_diagonal(&DVector::from_vec(
+        feedback_weights(model)
+            .into_iter()
+            .map(|w| w * level.feedback_scale)
+            .collect(),
     ));
-    let k = solve_dare(&d.a, &d.b, &q, &r)?.k;
-    let mut feedback = DMatrix::zeros(nu, layout.nx());
-    feedback.rows_mut(0, rotors).copy_from(&k.rows(0, rotors));
+    let effort: Vec<f64> = vehicle.joints.iter().map(|j| j.limits.effort).collect();
+    let r = DMatrix::from_diagonal(&DVector::from_fn(nu, |i, _| {
+        if i < rotors {
+            1.0
+        } else {
+            (0.1 * effort[i - rotors]).powi(-2)
+        }
+    }));
+    let mut feedback = solve_dare(&d.a, &d.b, &q, &r)?.k;
     let mut data = model.data::<f64>();
     let b = model.mass_matrix(&x_star[..layout.nq()], &mut data);
     for (j, (q, rate)) in layout.joints().zip(layout.joint_rates()).enumerate() {
         let (f0, f1) = BANDS[j % BANDS.len()];
-        feedback[(rotors + j, rate)] = 2.0 * 0.3 * b[(q, q)] * TAU * 0.5 * (f0 + f1);
+        feedback[(rotors + j, rate)] +=
+            2.0 * level.damping_ratio * b[(q, q)] * TAU * 0.5 * (f0 + f1);
     }
     Ok(feedback)
 }
@@ -218,99 +272,199 @@ fn unit_pattern(c: [f64; 4]) -> [f64; 4] {
     }
 }
 
-/// The three standard profiles, generated for `vehicle` on its reference `model` (see the
-/// module documentation).
-pub fn standard_profiles(
+/// The three profiles' names, excitations, yaw and joint poses (before clamping).
+const KINDS: [(&str, Excitation, f64, [f64; 2]); 3] = [
+    (
+        "thrust_perturbation",
+        Excitation::ThrustPerturbation,
+        0.3,
+        [0.4, 0.6],
+    ),
+    ("arm_chirp", Excitation::ArmChirp, 0.0, [0.5, -0.5]),
+    (
+        "yaw_manoeuvre",
+        Excitation::YawManoeuvre,
+        -0.2,
+        [0.3, std::f64::consts::FRAC_PI_2],
+    ),
+];
+
+/// The number of standard profiles.
+pub const PROFILE_COUNT: usize = KINDS.len();
+
+/// Standard profile `which` (0 thrust, 1 arm chirp, 2 yaw) for `vehicle` at `level`.
+pub fn profile(
     vehicle: &Vehicle,
     model: &Model,
-) -> Result<Vec<InputProfile>, ProfileError> {
+    which: usize,
+    level: ProfileLevel,
+) -> Result<InputProfile, ProfileError> {
+    let (name, excitation, psi, values) = KINDS[which % KINDS.len()];
     let limits = InputLimits::from_vehicle(vehicle);
     let hover = vehicle.hover_thrust_per_rotor(model.gravity());
     // Each joint's pose, kept a tenth of its range inside its limits.
-    let pose = |values: &[f64]| -> Vec<f64> {
-        vehicle
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(j, joint)| {
-                let (lo, hi) = (joint.limits.lower, joint.limits.upper);
-                let margin = 0.1 * (hi - lo);
-                values[j % values.len()].clamp(lo + margin, hi - margin)
-            })
-            .collect()
-    };
+    let q: Vec<f64> = vehicle
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| {
+            let (lo, hi) = (joint.limits.lower, joint.limits.upper);
+            let margin = 0.1 * (hi - lo);
+            values[j % values.len()].clamp(lo + margin, hi - margin)
+        })
+        .collect();
     let first_axis = vehicle
         .joints
         .first()
         .map(|j| j.origin.rotation * j.axis)
         .unwrap_or_else(Vector3::z);
-    let couple_first_joint = couple(model, first_axis);
-    let couple_yaw = unit_pattern(couple(model, Vector3::z()));
-    let couple_roll = unit_pattern(couple(model, Vector3::x()));
-    let make = |name: &str,
-                excitation,
-                p: [f64; 3],
-                psi: f64,
-                q: Vec<f64>|
-     -> Result<InputProfile, ProfileError> {
-        let trim = static_trim(model, &limits, p, psi, &q)?;
-        // Joint inertias at the pose (the mass matrix's joint diagonal).
-        let layout = model.layout();
-        let mut d = model.data::<f64>();
-        let b = model.mass_matrix(&trim.state[..layout.nq()], &mut d);
-        let joint_amplitudes = vehicle
-            .joints
-            .iter()
-            .enumerate()
-            .map(|(j, joint)| {
-                let (f0, f1) = BANDS[j % BANDS.len()];
-                let w = TAU * 0.5 * (f0 + f1);
-                let row = layout.joints().nth(j).unwrap_or(0);
-                (b[(row, row)] * SWING * w * w).min(0.5 * joint.limits.effort)
-            })
-            .collect();
-        let feedback = stabilizing_feedback(model, &trim.state, &trim.inputs)?;
-        Ok(InputProfile {
-            name: name.into(),
-            excitation,
-            initial_state: trim.state,
-            trim_inputs: trim.inputs,
-            duration: 5.0,
-            feedback,
-            thrust_amplitude: match excitation {
+    let trim = static_trim(model, &limits, [0.0, 0.0, 2.0], psi, &q)?;
+    // Joint inertias at the pose (the mass matrix's joint diagonal).
+    let layout = model.layout();
+    let mut d = model.data::<f64>();
+    let b = model.mass_matrix(&trim.state[..layout.nq()], &mut d);
+    let scale = level.amplitude_scale;
+    let joint_amplitudes = vehicle
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| {
+            let (f0, f1) = BANDS[j % BANDS.len()];
+            let w = TAU * 0.5 * (f0 + f1);
+            let row = layout.joints().nth(j).unwrap_or(0);
+            scale * (b[(row, row)] * SWING * w * w).min(0.5 * joint.limits.effort)
+        })
+        .collect();
+    let feedback = stabilizing_feedback(model, vehicle, &trim.state, &trim.inputs, level)?;
+    Ok(InputProfile {
+        name: name.into(),
+        excitation,
+        initial_state: trim.state,
+        trim_inputs: trim.inputs,
+        duration: 5.0,
+        feedback,
+        thrust_amplitude: scale
+            * match excitation {
                 Excitation::YawManoeuvre => 0.26 * hover,
                 _ => 0.007 * hover,
             },
-            roll_amplitude: 0.0026 * hover,
-            joint_amplitudes,
-            couple_first_joint,
-            couple_yaw,
-            couple_roll,
-        })
-    };
-    Ok(vec![
-        make(
-            "thrust_perturbation",
-            Excitation::ThrustPerturbation,
-            [0.0, 0.0, 2.0],
-            0.3,
-            pose(&[0.4, 0.6]),
-        )?,
-        make(
-            "arm_chirp",
-            Excitation::ArmChirp,
-            [0.0, 0.0, 2.0],
-            0.0,
-            pose(&[0.0, 0.0]),
-        )?,
-        make(
-            "yaw_manoeuvre",
-            Excitation::YawManoeuvre,
-            [0.0, 0.0, 2.0],
-            -0.2,
-            pose(&[0.3, std::f64::consts::FRAC_PI_2]),
-        )?,
-    ])
+        roll_amplitude: scale * 0.0026 * hover,
+        joint_amplitudes,
+        couple_first_joint: couple(model, first_axis),
+        couple_yaw: unit_pattern(couple(model, Vector3::z())),
+        couple_roll: unit_pattern(couple(model, Vector3::x())),
+    })
+}
+
+/// The three standard profiles (level 0), generated for `vehicle` on its reference `model`
+/// (see the module documentation).
+pub fn standard_profiles(
+    vehicle: &Vehicle,
+    model: &Model,
+) -> Result<Vec<InputProfile>, ProfileError> {
+    (0..KINDS.len())
+        .map(|k| profile(vehicle, model, k, ProfileLevel::new(0)))
+        .collect()
+}
+
+/// Bounds a profile's engine motion must stay within to be compared: far enough from the
+/// trim that every term of the model is exercised, near enough that the motion stays the
+/// gentle manoeuvre the profile is meant to be (a tumbling or spinning vehicle is not
+/// resolved by any step the ladder can afford).
+pub mod bounds {
+    /// m from the start.
+    pub const POSITION: f64 = 0.5;
+    /// rad of roll or pitch.
+    pub const TILT: f64 = 0.35;
+    /// rad of yaw from the start. Nothing in the dynamics depends on the yaw itself
+    /// (gravity is along Z), so a slow yaw drift (the arm's reactions on a base whose yaw
+    /// the feedback leaves nearly free) is harmless; a quarter turn bounds the manoeuvre.
+    pub const YAW: f64 = std::f64::consts::FRAC_PI_2;
+    /// rad/s of any Euler-angle rate.
+    pub const ATTITUDE_RATE: f64 = 3.0;
+    /// The joints stay this fraction of their range inside their limits (the engine stops a
+    /// joint at its limit; the model knows no limits).
+    pub const JOINT_MARGIN: f64 = 0.01;
+    /// The extrapolation's own error on every channel stays below this fraction of the
+    /// channel's tolerance, so that a correct model is called agreeing with room, and a
+    /// defect's discrepancy is judged against little more than the tolerance.
+    pub const ERROR_FRACTION: f64 = 0.1;
+}
+
+/// The first bound `trajectory` (the engine's flight of `p` at one step) leaves, if any.
+pub fn leaves_bounds(
+    vehicle: &Vehicle,
+    layout: &crate::state::StateLayout,
+    p: &InputProfile,
+    trajectory: &super::Trajectory,
+) -> Option<String> {
+    let x0 = &p.initial_state;
+    for (t, x) in trajectory.time.iter().zip(&trajectory.states) {
+        let fail = |what: String| Some(format!("{what} at t = {t:.2} s"));
+        if x.iter().any(|v| !v.is_finite()) {
+            return fail("a non-finite state".into());
+        }
+        let dp = layout
+            .position()
+            .map(|i| (x[i] - x0[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if dp > bounds::POSITION {
+            return fail(format!(
+                "{dp:.3} m from the start (bound {} m)",
+                bounds::POSITION
+            ));
+        }
+        for i in layout.tilt() {
+            if x[i].abs() > bounds::TILT {
+                return fail(format!(
+                    "{} {:.3} rad (bound {} rad)",
+                    layout.channel_name(i),
+                    x[i],
+                    bounds::TILT
+                ));
+            }
+        }
+        let dyaw = (x[layout.yaw()] - x0[layout.yaw()]).abs();
+        if dyaw > bounds::YAW {
+            return fail(format!(
+                "yaw {dyaw:.3} rad from the start (bound {} rad)",
+                bounds::YAW
+            ));
+        }
+        for i in layout.attitude_rate() {
+            if x[i].abs() > bounds::ATTITUDE_RATE {
+                return fail(format!(
+                    "{} {:.3} rad/s (bound {} rad/s)",
+                    layout.channel_name(i),
+                    x[i],
+                    bounds::ATTITUDE_RATE
+                ));
+            }
+        }
+        for (j, joint) in vehicle.joints.iter().enumerate() {
+            let (lo, hi) = (joint.limits.lower, joint.limits.upper);
+            let q = x[layout.joint(j)];
+            if (hi - lo).is_finite() {
+                let margin = bounds::JOINT_MARGIN * (hi - lo);
+                if q < lo + margin || q > hi - margin {
+                    return fail(format!(
+                        "joint '{}' at {q:.3} rad, within {:.0} % of its range of its limits [{lo}, {hi}]",
+                        joint.name,
+                        100.0 * bounds::JOINT_MARGIN
+                    ));
+                }
+            }
+            let rate = x[layout.rate_of(layout.joint(j))].abs();
+            if rate > joint.limits.velocity {
+                return fail(format!(
+                    "joint '{}' at {rate:.3} rad/s, beyond its speed limit {} rad/s",
+                    joint.name, joint.limits.velocity
+                ));
+            }
+        }
+    }
+    None
 }
 
 #[cfg(test)]

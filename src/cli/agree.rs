@@ -126,8 +126,8 @@ pub fn table(check: &AgreementCheck) -> String {
         }
         let _ = write!(
             header,
-            " {:>6} {:>11} {:>8}  verdict",
-            "order", "D(dt→0)", "tol"
+            " {:>6} {:>11} {:>10} {:>8}  verdict",
+            "order", "D(dt→0)", "± E", "tol"
         );
         let _ = writeln!(s, "{header}");
         for c in &prof.channels {
@@ -141,8 +141,8 @@ pub fn table(check: &AgreementCheck) -> String {
                 .unwrap_or_else(|| "-".into());
             let _ = write!(
                 row,
-                " {order:>6} {:>11.3e} {:>8.0e}  {:?}",
-                c.extrapolated, c.tolerance, c.verdict
+                " {order:>6} {:>11.3e} {:>10.2e} {:>8.0e}  {:?}",
+                c.extrapolated, c.extrapolation_error, c.tolerance, c.verdict
             );
             let _ = writeln!(s, "{row}");
         }

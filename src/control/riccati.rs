@@ -1004,12 +1004,19 @@ fn complex_schur(m: &DMatrix<f64>) -> Option<(CMat, CMat)> {
     // two that brings ‖M‖_F into [0.5, 1): no rounding error is introduced.
     let scale = pow2_scale(norm);
     let ms0 = m / scale;
-    for shift in [0.0, 0.1234, -0.2718, 0.577] {
+    // Without exceptional shifts the iteration can also stall on a cluster of defective
+    // eigenvalues (a ZOH model of several coupled double integrators: a cluster at 1 with
+    // Jordan blocks), where the deflation test at eps never passes; a test at a few eps
+    // deflates it, at a backward error still of order eps·‖M‖.
+    let attempts = [EPS, 8.0 * EPS]
+        .into_iter()
+        .flat_map(|eps| [0.0, 0.1234, -0.2718, 0.577].map(|shift| (eps, shift)));
+    for (eps, shift) in attempts {
         let mut ms = ms0.clone();
         for i in 0..n {
             ms[(i, i)] -= shift;
         }
-        let Some(schur) = Schur::try_new(ms, EPS, iter_cap(n)) else {
+        let Some(schur) = Schur::try_new(ms, eps, iter_cap(n)) else {
             continue;
         };
         let (u, mut t) = schur.unpack();

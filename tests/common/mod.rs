@@ -127,3 +127,4 @@ pub fn assert_edits_exit_2_naming_the_key(file: &str, cases: &[(&str, &str, &str
         assert!(err.contains(key) && err.contains("bad.toml"), "{to}: {err}");
     }
 }
+pub mod random_vehicle;
