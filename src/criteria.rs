@@ -15,15 +15,18 @@ pub struct CriterionResult {
     pub passed: bool,
 }
 
-/// The smallest clearances over a run (m; infinite without collision shapes).
+/// The smallest clearances over a run (m; infinite without collision shapes) and the time
+/// its joints spent at their hard stops (s).
 #[derive(Clone, Copy, Debug)]
 pub struct Clearances {
     pub arm: f64,
     pub ground: f64,
+    pub joint_limit_time: f64,
 }
 
 /// Judges every criterion the experiment sets, in a fixed order: the control errors in the
-/// window, saturation, the estimation RMSE (with an estimator), the clearances.
+/// window, saturation, the estimation RMSE (with an estimator), the clearances, and last the
+/// time at the joints' stops (always judged).
 pub fn judge(
     c: &Criteria,
     layout: &StateLayout,
@@ -135,5 +138,12 @@ pub fn judge(
             });
         }
     }
+    out.push(CriterionResult {
+        name: "max_joint_limit_time".into(),
+        limit: c.max_joint_limit_time,
+        value: clearances.joint_limit_time,
+        unit: "s".into(),
+        passed: clearances.joint_limit_time <= c.max_joint_limit_time,
+    });
     out
 }

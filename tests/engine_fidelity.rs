@@ -16,6 +16,16 @@ fn vehicle() -> Vehicle {
     .unwrap()
 }
 
+/// `v` with its joints' stops removed: a torque-free motion conserves energy and momenta only
+/// away from the stops, and these spin the joints through several radians.
+fn without_stops(mut v: Vehicle) -> Vehicle {
+    for j in &mut v.joints {
+        j.limits.lower = f64::NEG_INFINITY;
+        j.limits.upper = f64::INFINITY;
+    }
+    v
+}
+
 /// Kinetic energy, linear momentum and angular momentum about the system CoM.
 fn invariants(links: &[LinkState]) -> (f64, Vector3<f64>, Vector3<f64>) {
     let mass: f64 = links.iter().map(|l| l.mass).sum();
@@ -42,7 +52,7 @@ fn generic_state() -> Vec<f64> {
 
 /// Largest relative drift of (KE, |P|, |H|) over `seconds` of torque-free motion.
 fn torque_free_drift(dt: f64, seconds: f64, keep_default_damping: bool) -> [f64; 3] {
-    let v = vehicle();
+    let v = without_stops(vehicle());
     let config = PlantConfig {
         dt,
         substeps: 1,
@@ -296,8 +306,9 @@ fn other_arm_lengths_hover_and_conserve_energy() {
             .fold(0.0, f64::max);
         assert!(err < 1e-9, "{file}: hover drift {err:.3e}");
 
+        let free_vehicle = without_stops(v.clone());
         let mut free = EnginePlant::new(
-            &v,
+            &free_vehicle,
             PlantConfig {
                 dt: 1e-3,
                 substeps: 1,

@@ -55,8 +55,9 @@ fn the_geometric_example_passes_both_experiments_records_them_and_runs_its_campa
             e.name
         );
     }
-    // The paper case judges its estimator too (the file's UKF runs beside the true-state loop).
-    assert_eq!(summary.experiments[0].criteria.len(), 8);
+    // The paper case judges its estimator too (the file's UKF runs beside the true-state loop),
+    // and the joint-limit time that every run is judged on.
+    assert_eq!(summary.experiments[0].criteria.len(), 9);
 
     let campaign = summary.campaign.as_ref().expect("the campaign ran");
     assert_eq!(

@@ -120,8 +120,8 @@ fn a_user_controller_flies_the_paper_case_with_criteria_metrics_and_a_recording(
     assert!(out.diverged.is_none());
     assert_eq!(
         out.criteria.len(),
-        8,
-        "every criterion of the file is judged"
+        9,
+        "every criterion of the file is judged, and the joint-limit time"
     );
     assert!(out.passed, "{:?}", out.criteria);
     // The shadow run flew the same user controller on the model: both end at the reference.

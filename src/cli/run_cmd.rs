@@ -29,6 +29,8 @@ pub struct RunReport {
     /// m: smallest arm-to-base (rotor disks included) and ground clearance over the run
     pub min_arm_clearance: f64,
     pub min_ground_clearance: f64,
+    /// Every contact of a joint with its hard stop on the engine (the plant vehicle's limits)
+    pub joint_limit_contacts: Vec<crate::plant::LimitContact>,
 }
 
 impl RunReport {
@@ -45,6 +47,7 @@ impl RunReport {
             estimation: outcome.estimation.clone(),
             min_arm_clearance: outcome.min_arm_clearance,
             min_ground_clearance: outcome.min_ground_clearance,
+            joint_limit_contacts: outcome.engine.limit_contacts.clone(),
         }
     }
 
@@ -99,6 +102,20 @@ impl RunReport {
             "  rotor thrust range [{:.3}, {:.3}] N, saturated for {:.2} s",
             m.min_rotor_thrust, m.peak_rotor_thrust, m.saturation_time
         );
+        for c in &self.joint_limit_contacts {
+            let _ = writeln!(
+                s,
+                "  JOINT AT ITS STOP: {} at its {} limit {:.2}° from {:.3} s to {:.3} s ({:.3} s at it), {:.3}° past it at most, hit at {:.3} rad/s",
+                c.name,
+                c.side,
+                c.limit.to_degrees(),
+                c.start,
+                c.end,
+                c.duration,
+                c.overshoot.to_degrees(),
+                c.impact_speed
+            );
+        }
         if !self.engine_vs_model.is_empty() {
             let worst = |names: &[&str]| {
                 self.engine_vs_model

@@ -250,4 +250,5 @@ pub struct RawCriteria {
     pub max_joint_rmse_deg: Option<f64>,
     pub min_arm_clearance: Option<f64>,
     pub min_ground_clearance: Option<f64>,
+    pub max_joint_limit_time: Option<f64>,
 }

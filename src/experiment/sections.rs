@@ -34,7 +34,7 @@ pub(super) fn vehicles(
     ctx: &Ctx,
     raw: &RawExperiment,
     given: Option<&Vehicle>,
-) -> Result<(Vehicle, Vehicle), ExperimentError> {
+) -> Result<(Vehicle, Vehicle, bool), ExperimentError> {
     let dir = ctx.path.parent().unwrap_or(Path::new("."));
     let resolve = |p: &str| -> PathBuf {
         if Path::new(p).is_absolute() {
@@ -74,7 +74,7 @@ pub(super) fn vehicles(
                     ),
                 ));
             }
-            return Ok((v.clone(), v.clone()));
+            return Ok((v.clone(), v.clone(), true));
         }
         Some(v) => v.clone(),
         None => load_urdf(&written).map_err(vehicle_err)?,
@@ -96,7 +96,7 @@ pub(super) fn vehicles(
         }
         None => model_vehicle.clone(),
     };
-    Ok((model_vehicle, plant_vehicle))
+    Ok((model_vehicle, plant_vehicle, false))
 }
 
 /// `[initial]`: the initial state x(0) (SI, rad), rates zero unless given.
@@ -443,6 +443,16 @@ pub(super) fn criteria(
         max_joint_rmse: opt_pos("criteria.max_joint_rmse_deg", cr.max_joint_rmse_deg, DEG)?,
         min_arm_clearance: opt_finite("criteria.min_arm_clearance", cr.min_arm_clearance)?,
         min_ground_clearance: opt_finite("criteria.min_ground_clearance", cr.min_ground_clearance)?,
+        max_joint_limit_time: match cr.max_joint_limit_time {
+            None => 0.0,
+            Some(v) if v.is_finite() && v >= 0.0 => v,
+            Some(v) => {
+                return Err(ctx.invalid(
+                    "criteria.max_joint_limit_time",
+                    format!("{v} must be a finite number of seconds ≥ 0"),
+                ))
+            }
+        },
     })
 }
 

@@ -10,7 +10,10 @@
 //! - user forces are reset before every step (rapier keeps them otherwise);
 //! - mass properties are applied by a zero-length step at construction (before it, rapier's
 //!   Jacobians put every CoM at its link origin);
-//! - joint limits are not enforced by the engine (the harness reports them instead).
+//! - the plant vehicle's joint position limits are the arm's hard stops: rapier's multibody
+//!   joint limits (an inelastic one-sided velocity constraint with its default, effectively
+//!   rigid, position correction), active only once a joint reaches its limit, and every
+//!   contact with a stop is logged ([`LimitContact`]).
 //!
 //! The root rigid body sits at the base centre of mass (rapier integrates a free root's
 //! position with its CoM velocity); [`EnginePlant::state`] converts back to the base frame.
@@ -101,6 +104,42 @@ pub struct LinkState {
     pub angular_velocity: Vector3<f64>,
 }
 
+/// One contact of a joint with its hard stop: from the step it reached its limit to the step
+/// it left it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct LimitContact {
+    /// The joint's index in the arm and its name.
+    pub joint: usize,
+    pub name: String,
+    /// "lower" or "upper".
+    pub side: &'static str,
+    /// rad: the limit.
+    pub limit: f64,
+    /// s: the contact's start (the end of the step that reached the limit) and end (the end
+    /// of the last step at it; the run's end for a contact still held).
+    pub start: f64,
+    pub end: f64,
+    /// rad: the farthest the joint went past its limit.
+    pub overshoot: f64,
+    /// rad/s: the joint's speed towards the stop at the start of the step that reached it.
+    pub impact_speed: f64,
+    /// s: the time spent at the stop (the steps at it).
+    pub duration: f64,
+}
+
+/// Per joint: its limits and the contact under way, if any.
+#[derive(Clone, Debug)]
+struct StopState {
+    name: String,
+    lower: f64,
+    upper: f64,
+    open: Option<LimitContact>,
+}
+
+/// rad: a joint this close to its limit is at its stop (rapier enables the stop's constraint
+/// once the joint is past it and pushes it back to within round-off of it).
+const AT_LIMIT: f64 = 1e-9;
+
 struct RotorForce {
     position: Vector3<f64>,
     axis: Vector3<f64>,
@@ -128,6 +167,11 @@ pub struct EnginePlant {
     external_wrench: (Vector3<f64>, Vector3<f64>),
     /// World-frame acceleration of the base origin over the last step (none before one).
     base_acceleration: Option<Vector3<f64>>,
+    /// The joints' hard stops and the contacts with them so far.
+    stops: Vec<StopState>,
+    contacts: Vec<LimitContact>,
+    /// Scratch: the joints' rates before a step (their impact speeds).
+    rates_before: Vec<f64>,
 }
 
 fn v(x: &Vector3<f64>) -> DVec3 {
@@ -239,10 +283,14 @@ impl EnginePlant {
             let align = align_x_to(&joint.axis);
             let frame1_t = parent_shift + joint.origin.translation.vector;
             let frame1_r = joint.origin.rotation * align;
-            let data = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
                 .local_frame1(pose(&frame1_t, &frame1_r))
-                .local_frame2(pose(&Vector3::zeros(), &align))
-                .build();
+                .local_frame2(pose(&Vector3::zeros(), &align));
+            let (lo, hi) = (joint.limits.lower, joint.limits.upper);
+            if lo.is_finite() && hi.is_finite() {
+                builder = builder.limits(JointAxis::AngX, [lo, hi]);
+            }
+            let data = builder.build();
             world
                 .multibody_joints
                 .insert(bodies[j], bodies[j + 1], data, true)
@@ -284,6 +332,18 @@ impl EnginePlant {
             last_yaw: 0.0,
             external_wrench: (Vector3::zeros(), Vector3::zeros()),
             base_acceleration: None,
+            stops: vehicle
+                .joints
+                .iter()
+                .map(|j| StopState {
+                    name: j.name.clone(),
+                    lower: j.limits.lower,
+                    upper: j.limits.upper,
+                    open: None,
+                })
+                .collect(),
+            contacts: Vec::new(),
+            rates_before: vec![0.0; vehicle.n_joints()],
         };
         {
             let mb = plant.multibody_mut();
@@ -397,6 +457,10 @@ impl EnginePlant {
         self.refresh_kinematics();
         self.last_yaw = x[l.yaw()];
         self.base_acceleration = None;
+        self.contacts.clear();
+        for stop in &mut self.stops {
+            stop.open = None;
+        }
         Ok(())
     }
 
@@ -552,16 +616,95 @@ impl EnginePlant {
             self.world.bodies[parent].add_torque(v(&(-z * tau)), true);
         }
         let v_before = self.base_origin_velocity(&rot);
+        {
+            let mb = self
+                .world
+                .multibody_joints
+                .get_multibody(self.multibody)
+                .expect("the plant's multibody exists for its lifetime");
+            let vel = mb.generalized_velocity();
+            for (r, &dof) in self.rates_before.iter_mut().zip(&self.joint_dofs) {
+                *r = vel[dof];
+            }
+        }
         self.world.step();
         self.time += self.config.dt;
         let mb = self.multibody();
         if mb.generalized_velocity().iter().any(|x| !x.is_finite()) {
             return Err(PlantError::Diverged { time: self.time });
         }
+        self.log_stops();
         let rot_after = self.base_rotation();
         self.base_acceleration =
             Some((self.base_origin_velocity(&rot_after) - v_before) / self.config.dt);
         Ok(())
+    }
+
+    /// Updates the contacts with the joints' stops after a step (no allocation unless a
+    /// contact starts).
+    fn log_stops(&mut self) {
+        let (time, dt) = (self.time, self.config.dt);
+        for j in 0..self.stops.len() {
+            let q = self.joint_angle(j);
+            let stop = &mut self.stops[j];
+            let (side, limit, past) = if q >= stop.upper - AT_LIMIT {
+                ("upper", stop.upper, q - stop.upper)
+            } else if q <= stop.lower + AT_LIMIT {
+                ("lower", stop.lower, stop.lower - q)
+            } else {
+                if let Some(done) = stop.open.take() {
+                    self.contacts.push(done);
+                }
+                continue;
+            };
+            match &mut stop.open {
+                Some(c) if c.side == side => {
+                    c.end = time;
+                    c.duration += dt;
+                    c.overshoot = c.overshoot.max(past);
+                }
+                open => {
+                    if let Some(done) = open.take() {
+                        self.contacts.push(done);
+                    }
+                    let towards = if side == "upper" { 1.0 } else { -1.0 };
+                    *open = Some(LimitContact {
+                        joint: j,
+                        name: stop.name.clone(),
+                        side,
+                        limit,
+                        start: time,
+                        end: time,
+                        overshoot: past.max(0.0),
+                        impact_speed: (towards * self.rates_before[j]).max(0.0),
+                        duration: dt,
+                    });
+                }
+            }
+        }
+    }
+
+    /// Joint `j`'s angle (rad), from the multibody's coordinates.
+    fn joint_angle(&self, j: usize) -> f64 {
+        let id = self
+            .world
+            .multibody_joints
+            .rigid_body_link(self.bodies[j + 1])
+            .map(|l| l.id)
+            .unwrap_or(0);
+        self.multibody()
+            .link(id)
+            .map(|l| l.joint().coords()[3])
+            .unwrap_or(f64::NAN)
+    }
+
+    /// Every contact of a joint with its stop so far, the one under way included (its end
+    /// is the last step at the stop).
+    pub fn limit_contacts(&self) -> Vec<LimitContact> {
+        let mut all = self.contacts.clone();
+        all.extend(self.stops.iter().filter_map(|s| s.open.clone()));
+        all.sort_by(|a, b| a.start.total_cmp(&b.start).then(a.joint.cmp(&b.joint)));
+        all
     }
 
     /// Mass, pose and motion of every link (base first) from the engine's own forward

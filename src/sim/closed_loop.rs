@@ -15,7 +15,7 @@ use crate::experiment::Feedback;
 use crate::integrate::Rk4;
 use crate::model::{Model, ModelData, ModelError};
 use crate::plant::actuated::{ActuatedPlant, ActuatorSample};
-use crate::plant::{EnginePlant, PlantError};
+use crate::plant::{EnginePlant, LimitContact, PlantError};
 use crate::reference::ReferenceSchedule;
 use crate::sensor::full_state::FullState;
 use crate::sensor::{PlantSample, Sensor};
@@ -39,6 +39,10 @@ pub trait LoopPlant {
     fn actuator_sample(&self) -> Option<ActuatorSample> {
         None
     }
+    /// Every contact of a joint with its hard stop so far (plants that have stops).
+    fn limit_contacts(&self) -> Vec<LimitContact> {
+        Vec::new()
+    }
 }
 
 impl LoopPlant for EnginePlant {
@@ -56,6 +60,9 @@ impl LoopPlant for EnginePlant {
     }
     fn dt(&self) -> f64 {
         self.config().dt
+    }
+    fn limit_contacts(&self) -> Vec<LimitContact> {
+        EnginePlant::limit_contacts(self)
     }
 }
 
@@ -77,6 +84,9 @@ impl LoopPlant for ActuatedPlant<'_> {
     }
     fn actuator_sample(&self) -> Option<ActuatorSample> {
         ActuatedPlant::actuator_sample(self)
+    }
+    fn limit_contacts(&self) -> Vec<LimitContact> {
+        self.plant.limit_contacts()
     }
 }
 
@@ -350,6 +360,20 @@ pub fn fly<P: LoopPlant + ?Sized>(
 
 /// [`fly`], handing every sample to `observer` as it is recorded.
 pub fn fly_observed<P: LoopPlant + ?Sized>(
+    plant: &mut P,
+    flight: &mut Flight,
+    layout: StateLayout,
+    duration: f64,
+    options: LoopOptions,
+    observer: &mut dyn SampleObserver,
+) -> Result<Trace, LoopError> {
+    let mut trace = fly_samples(plant, flight, layout, duration, options, observer)?;
+    trace.limit_contacts = plant.limit_contacts();
+    Ok(trace)
+}
+
+/// The loop of [`fly_observed`], sample by sample.
+fn fly_samples<P: LoopPlant + ?Sized>(
     plant: &mut P,
     flight: &mut Flight,
     layout: StateLayout,

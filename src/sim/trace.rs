@@ -116,4 +116,6 @@ pub struct Trace {
     /// The thrust the rotors delivered and the wind, per sample, when the plant models its
     /// actuators and environment (empty otherwise).
     pub actuators: Vec<crate::plant::actuated::ActuatorSample>,
+    /// Every contact of a joint with its hard stop on the plant (empty: none reached).
+    pub limit_contacts: Vec<crate::plant::LimitContact>,
 }
