@@ -71,6 +71,9 @@ pub enum RunError {
     Estimator(#[from] EstimateError),
     #[error("feedback \"estimate\" needs an estimator ([estimator] section in the experiment)")]
     NoEstimator,
+    /// The plant vehicle cannot be held at the initial pose, where its actuators start.
+    #[error("the plant's actuators start at its trim at the initial pose, and there is none: {0}")]
+    InitialTrim(crate::control::trim::TrimError),
     /// A user's component factory failed.
     #[error("{component}: {source}")]
     Component {
@@ -373,6 +376,30 @@ pub fn build_flight(
     })
 }
 
+/// What the plant's actuators deliver at t = 0, the state of its delay line and its rotors'
+/// lag: the plant vehicle's static trim at the initial pose (position, yaw and joint angles,
+/// level and at rest), the input that held the vehicle there before the run began. A vehicle
+/// flying at t = 0 has its actuators there; hover thrust on every rotor and no joint torque
+/// would instead fly the first d seconds of a delayed plant on an input it cannot correct
+/// (at joints (0°, 90°) the paper's trim has unequal thrusts and 0.2 N·m at each joint). Not
+/// the controller's first command: that depends on the estimate's initial error, and a
+/// delay line filled with it would replay a command no controller gave before t = 0.
+pub fn initial_actuation(exp: &Experiment) -> Result<Vec<f64>, RunError> {
+    let plant_model = Model::new(&exp.plant_vehicle, exp.plant.gravity);
+    let l = plant_model.layout();
+    let x = &exp.initial_state;
+    let position = [
+        x[l.position().start],
+        x[l.position().start + 1],
+        x[l.position().start + 2],
+    ];
+    let joints: Vec<f64> = l.joints().map(|i| x[i]).collect();
+    let limits = crate::control::trim::InputLimits::from_vehicle(&exp.plant_vehicle);
+    static_trim(&plant_model, &limits, position, x[l.yaw()], &joints)
+        .map(|t| t.inputs)
+        .map_err(RunError::InitialTrim)
+}
+
 /// Flies `exp` on the engine plant (with its plant-side effects) with `components`, handing
 /// every sample to `observer`: the engine flight of [`run_experiment_with`] without its
 /// judgement. With [`LoopOptions::keep_samples`] off, a flight of any length runs in constant
@@ -389,10 +416,7 @@ pub fn fly_engine(
     let mut flight = build_flight(exp, model, components, feedback)?;
     let mut engine_plant = EnginePlant::new(&exp.plant_vehicle, exp.plant)?;
     engine_plant.set_state(&exp.initial_state)?;
-    // The rotors start delivering the plant's hover thrust (it is flying at t = 0).
-    let hover = exp.plant_vehicle.total_mass() * exp.plant.gravity / crate::vehicle::ROTORS as f64;
-    let mut initial_inputs = vec![0.0; layout.nu()];
-    initial_inputs[..crate::vehicle::ROTORS].fill(hover);
+    let initial_inputs = initial_actuation(exp)?;
     let mut plant = crate::plant::actuated::ActuatedPlant::new(
         &mut engine_plant,
         &exp.plant_vehicle,
@@ -493,6 +517,10 @@ pub fn run_experiment_with(
         Clearances {
             arm: min_arm_clearance,
             ground: min_ground_clearance,
+            joint_limit_time: engine
+                .limit_contacts
+                .iter()
+                .fold(0.0, |t, c| t + c.duration),
         },
     );
     let diverged = engine.diverged.clone();

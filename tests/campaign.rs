@@ -393,7 +393,9 @@ fn a_campaign_without_offsets_is_one_nominal_study_from_the_reference_hover() {
 
 /// A campaign draws plant-side effects like mismatch factors: each trial flies its own rotor
 /// time constant, and the outcomes split where `margins` puts the paper case's limit on
-/// true-state feedback (98–99 ms: converged below 90 ms, failed above 110 ms).
+/// true-state feedback (98–99 ms: converged below 90 ms, failed above 110 ms). Every trial
+/// starts 5–10 cm off the reference: a loop past its margin started exactly at its trim, with
+/// its actuators at the trim too, has nothing to grow from within 20 s.
 #[test]
 fn a_campaign_over_rotor_lag_splits_at_the_margin() {
     let dir = common::tempdir().unwrap();
@@ -405,6 +407,7 @@ fn a_campaign_over_rotor_lag_splits_at_the_margin() {
         20.0,
         criteria,
         "samples = 6\nseed = 3\nbins = 1\ncontrollers = [\"lqr_i\"]\nfeedbacks = [\"truth\"]\n\
+         [campaign.offset]\nposition = [0.1, 0.0, 0.0]\n\
          [campaign.effects]\nrotor_time_constant = [0.0, 0.3]",
     );
     let (exp, spec) = load(&path);

@@ -65,14 +65,14 @@ fn truth_feedback_margins_of_the_paper_case_agree_with_the_linear_loop() {
     }
 }
 
-/// The paper's filter fails its estimation criterion at a quarter of the loop's delay margin,
-/// and the report flags the disagreement and says why.
+/// The paper's filter fails its estimation criterion at half the loop's delay margin (45 ms
+/// against 88.6 ms), and the report flags the disagreement and says why.
 #[test]
 fn the_papers_filter_fails_its_estimation_criterion_long_before_the_delay_margin() {
     let exp = configure(&experiment("paper_case.toml"), Feedback::Estimate, None).unwrap();
     let r = margins(&exp, &[Effect::ActuatorDelay], Some(2)).unwrap();
     let c = &r.comparisons[0];
-    assert!(c.disagrees && c.ratio < 0.5, "{c:?}");
+    assert!(c.disagrees && c.ratio < 0.6, "{c:?}");
     assert!(c.note.contains("estimation error"), "{}", c.note);
     assert!(
         r.measured[0].failed_by[0].contains("rmse"),
@@ -144,4 +144,139 @@ fn margins_bad_input_exits_2() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("estimator"));
+}
+
+/// A delayed plant started at a trim gets no start-up kick: its delay line holds the trim's
+/// input, so over the first d seconds, before the controller's first command arrives, the
+/// vehicle stays where it was (within 1e-6; the engine's own agreement with the model's trim
+/// is 1e-7). Started with hover thrust on every rotor and no joint torque in the line, as
+/// before, the same run moved 0.098 rad in 50 ms.
+#[test]
+fn a_delayed_plant_started_at_its_trim_does_not_move_before_the_first_command() {
+    use muav_validate::control::trim::{static_trim, InputLimits};
+    use muav_validate::run::{initial_actuation, run_experiment_with, FromFile, RunOptions};
+    let mut exp = configure(&experiment("paper_case.toml"), Feedback::Truth, None).unwrap();
+    let model = muav_validate::model::Model::new(&exp.model_vehicle, exp.plant.gravity);
+    let pose = exp.reference.waypoints[0].pose.clone();
+    let trim = static_trim(
+        &model,
+        &InputLimits::from_vehicle(&exp.model_vehicle),
+        pose.position,
+        pose.yaw,
+        &pose.joints,
+    )
+    .unwrap();
+    // The trim at joints (0°, 90°) is far from hover thrust and zero torque.
+    let hover = exp.model_vehicle.total_mass() * exp.plant.gravity / 4.0;
+    exp.initial_state = trim.state.clone();
+    let inputs = initial_actuation(&exp).unwrap();
+    assert!(
+        (inputs[0] - hover).abs() > 0.2 && inputs[5].abs() > 0.1,
+        "{inputs:?}"
+    );
+    exp.duration = 0.1;
+    let layout = model.layout();
+    let moved = |exp: &muav_validate::experiment::Experiment, until: f64| {
+        let options = RunOptions {
+            feedback: Feedback::Truth,
+            shadow: false,
+            clearance: false,
+            consistency: false,
+        };
+        let out = run_experiment_with(exp, &FromFile, options).unwrap();
+        let mut worst = 0.0f64;
+        for (t, x) in out.engine.time.iter().zip(&out.engine.truth) {
+            if *t <= until {
+                for i in layout.attitude().chain(layout.joints()) {
+                    worst = worst.max((x[i] - trim.state[i]).abs());
+                }
+            }
+        }
+        worst
+    };
+    let delay = 0.05;
+    exp.plant_effects.actuator_delay_steps = (delay / exp.plant.dt).round() as usize;
+    let delayed = moved(&exp, delay);
+    assert!(delayed < 1e-6, "moved {delayed} rad in the first {delay} s");
+    // Planted: the same plant with its delay line filled with hover thrust and no joint
+    // torque (the old start), fed the trim for the same 50 steps, is caught by the check.
+    let kick = |line: &[f64]| {
+        use muav_validate::plant::actuated::ActuatedPlant;
+        let mut engine =
+            muav_validate::plant::EnginePlant::new(&exp.plant_vehicle, exp.plant).unwrap();
+        engine.set_state(&trim.state).unwrap();
+        let mut plant = ActuatedPlant::new(
+            &mut engine,
+            &exp.plant_vehicle,
+            &[],
+            &exp.plant_effects,
+            line,
+        );
+        for _ in 0..exp.plant_effects.actuator_delay_steps {
+            plant.step(&trim.inputs).unwrap();
+        }
+        let x = plant.plant.state();
+        layout
+            .attitude()
+            .chain(layout.joints())
+            .map(|i| (x[i] - trim.state[i]).abs())
+            .fold(0.0, f64::max)
+    };
+    let mut hover_line = vec![0.0; inputs.len()];
+    hover_line[..4].fill(hover);
+    let (from_trim, from_hover) = (kick(&inputs), kick(&hover_line));
+    println!("moved over the delay: run {delayed:.2e} rad, plant from the trim {from_trim:.2e}, from hover {from_hover:.3}");
+    assert!(from_trim < 1e-6, "{from_trim}");
+    assert!(
+        from_hover > 1e-2,
+        "the planted start moved only {from_hover} rad"
+    );
+    let undelayed = {
+        let mut e = exp.clone();
+        e.plant_effects.actuator_delay_steps = 0;
+        moved(&e, delay)
+    };
+    assert!(undelayed < 1e-6, "without a delay it moved {undelayed} rad");
+}
+
+/// In stability mode the engine's delay limit is the linearized loop's: a stability flight
+/// (noise-free, nudged off the trim, settled covariance) at 90 % of the linear delay margin
+/// passes and one at 110 % fails, with true-state feedback and with the paper's UKF.
+#[test]
+fn stability_flights_pass_inside_the_linear_delay_margin_and_fail_outside() {
+    use muav_validate::margins::stability::{
+        driven, judge, settled_covariance, stability_experiment, SettledStart,
+    };
+    use muav_validate::run::{run_experiment_with, RunOptions};
+    for feedback in [Feedback::Truth, Feedback::Estimate] {
+        let exp = configure(&experiment("paper_case.toml"), feedback, None).unwrap();
+        let f = linear_feedback(&exp).unwrap();
+        let Limit::At { value: margin } = linear_prediction(&exp, &f).unwrap().delay_margin else {
+            panic!("no linear delay margin")
+        };
+        let stab = stability_experiment(&exp).unwrap();
+        let settled = SettledStart {
+            covariance: settled_covariance(&stab).unwrap(),
+        };
+        let layout = muav_validate::state::StateLayout::new(stab.model_vehicle.n_joints());
+        for (factor, stable) in [(0.9, true), (1.1, false)] {
+            // Whole engine steps, rounded away from the margin.
+            let steps = factor * margin / stab.plant.dt;
+            let steps = if stable { steps.floor() } else { steps.ceil() };
+            let e = Effect::ActuatorDelay.apply(&stab, steps * stab.plant.dt);
+            let options = RunOptions {
+                feedback,
+                shadow: false,
+                clearance: false,
+                consistency: false,
+            };
+            let out = run_experiment_with(&e, &settled, options).unwrap();
+            let verdict = judge(&layout, &out.engine, driven(&e));
+            assert_eq!(
+                verdict.is_none(),
+                stable,
+                "{feedback:?} at {steps} ms (linear margin {margin}): {verdict:?}"
+            );
+        }
+    }
 }

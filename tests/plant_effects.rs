@@ -372,15 +372,9 @@ fn agree_catches_a_plant_with_rotor_lag_or_drag() {
             ..Default::default()
         };
         let check = check_agreement(&v, &model, &cfg).unwrap();
-        let worst = check
-            .trajectories
-            .profiles
-            .iter()
-            .flat_map(|p| p.channels.iter())
-            .map(|c| c.extrapolated.abs() / c.tolerance)
-            .fold(0.0, f64::max);
+        let worst = check.trajectories.largest_detection_ratio();
         println!(
-            "{label}: {:?}, worst |D0| at {worst:.1e}× tolerance, mismatched {:?}",
+            "{label}: {:?}, worst D0 at {worst:.1e}× (tolerance + E), mismatched {:?}",
             check.verdict,
             &check.trajectories.mismatched_channels
                 [..check.trajectories.mismatched_channels.len().min(4)]

@@ -4,7 +4,7 @@
 use super::{print_json, Failure};
 use crate::campaign::EstimatorVariant;
 use crate::experiment::{load_experiment, Feedback};
-use crate::margins::{configure, margins, Bound, Effect, Limit, MarginsReport};
+use crate::margins::{configure, margins_judged, Bound, Effect, Judgement, Limit, MarginsReport};
 use std::fmt::Write;
 use std::path::PathBuf;
 
@@ -16,6 +16,8 @@ pub(super) struct Options {
     /// Empty: every effect.
     pub effects: Vec<Effect>,
     pub threads: Option<usize>,
+    /// Judge stability only ([`crate::margins::stability`]).
+    pub stability: bool,
     pub json: bool,
 }
 
@@ -35,7 +37,12 @@ pub(super) fn run(o: &Options) -> Result<(), Failure> {
     });
     let exp = configure(&exp, feedback, estimator)
         .map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
-    let report = margins(&exp, &effects, o.threads)
+    let judgement = if o.stability {
+        Judgement::Stability
+    } else {
+        Judgement::Criteria
+    };
+    let report = margins_judged(&exp, &effects, o.threads, judgement)
         .map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
     if o.json {
         print_json(&report)
@@ -65,9 +72,16 @@ fn value(v: Option<f64>, unit: &str) -> String {
 /// The report as text.
 pub fn report_text(r: &MarginsReport) -> String {
     let mut s = String::new();
+    let judged = match r.judgement {
+        Judgement::Criteria => format!("the experiment's criteria (from {} s)", r.criteria_from),
+        Judgement::Stability => format!(
+            "stability only ({} s from the first reference, settled start)",
+            crate::margins::stability::DURATION
+        ),
+    };
     let _ = writeln!(
         s,
-        "margins of {} ({}), feedback {:?}{}; the experiment's criteria (from {} s), {} flights",
+        "margins of {} ({}), feedback {:?}{}; {judged}, {} flights",
         r.experiment,
         r.source,
         r.feedback,
@@ -75,7 +89,6 @@ pub fn report_text(r: &MarginsReport) -> String {
             .as_ref()
             .map(|e| format!(" ({e})"))
             .unwrap_or_default(),
-        r.criteria_from,
         r.trials
     );
     let _ = writeln!(s, "  judged by: {}", r.criteria.join(", "));

@@ -181,6 +181,12 @@ enum Command {
         /// Worker threads (default: one per core). Results do not depend on it.
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
         threads: Option<u32>,
+        /// Judge stability only, not the experiment's criteria: every flight starts at rest
+        /// at the first reference (nudged by 1 cm and 0.5°), holds it for 60 s with a settled
+        /// covariance, and passes when it stays bounded, its estimator works and its error
+        /// envelope does not grow.
+        #[arg(long)]
+        stability: bool,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
@@ -332,6 +338,7 @@ where
             estimator,
             effect,
             threads,
+            stability,
             json,
         }) => margins_cmd::run(&margins_cmd::Options {
             experiment,
@@ -339,6 +346,7 @@ where
             estimator,
             effects: effect,
             threads: threads.map(|n| n as usize),
+            stability,
             json,
         }),
         Some(Command::Merge {

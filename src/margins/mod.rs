@@ -15,6 +15,8 @@
 //! rad/s in-plane and 2.32e-4 axial, and body drag 5e-3, 5e-3, 1e-2 N/(m/s)²), and the drag
 //! scale multiplies the experiment's drag (or that reference).
 
+pub mod stability;
+
 use crate::campaign::EstimatorVariant;
 use crate::control::robustness::{
     Actuation, ChannelMargin, ContinuousPlant, LinearFeedback, RobustnessError,
@@ -23,9 +25,10 @@ use crate::experiment::{Experiment, Feedback};
 use crate::model::Model;
 use crate::plant::actuated::RotorDragSpec;
 use crate::plant::effects::{DrydenSpec, RotorDynamics};
-use crate::run::{run_experiment_with, FromFile, RunError, RunOptions};
+use crate::run::{run_experiment_with, Components, FromFile, RunError, RunOptions};
 use rayon::prelude::*;
 use serde::Serialize;
+use stability::FlightFailure;
 
 /// The reference drag wind and turbulence act through when the experiment has none.
 pub const REFERENCE_ROTOR_DRAG: RotorDragSpec = RotorDragSpec {
@@ -230,6 +233,8 @@ pub struct MeasuredMargin {
     pub trials: usize,
     /// What failed at the first failing value: the criteria not met, or the divergence.
     pub failed_by: Vec<String>,
+    /// How the flight at the first failing value failed (none when nothing failed).
+    pub failure: Option<FlightFailure>,
     /// The flights carry the reference drag (the experiment has none).
     pub reference_drag: bool,
     /// The criteria the flights were judged by.
@@ -315,10 +320,22 @@ pub struct Comparison {
     pub note: String,
 }
 
+/// What a margins search judges each flight by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Judgement {
+    /// The experiment's own criteria (its performance bounds), flown as the file says.
+    Criteria,
+    /// Stability only ([`stability`]): bounded, no estimator failure, no growing envelope,
+    /// from a start at the first reference with a settled covariance.
+    Stability,
+}
+
 /// The `margins` report.
 #[derive(Clone, Debug, Serialize)]
 pub struct MarginsReport {
     pub experiment: String,
+    pub judgement: Judgement,
     pub source: String,
     pub feedback: Feedback,
     pub estimator: Option<String>,
@@ -380,11 +397,32 @@ pub fn configure(
     Ok(e)
 }
 
-/// One flight: passed, what failed, and the criteria judged.
-fn fly(exp: &Experiment) -> Result<(bool, Vec<String>, Vec<String>), RunError> {
+/// How the flights of a search are flown and judged: the experiment's criteria, or
+/// stability from a settled start ([`stability`]).
+pub enum Mode {
+    Criteria,
+    Stability(stability::SettledStart),
+}
+
+/// One flight's outcome.
+struct Flown {
+    passed: bool,
+    /// What failed, as text (the criteria not met, or what the run did).
+    failed_by: Vec<String>,
+    failure: Option<FlightFailure>,
+    /// The criteria judged (criteria mode), or the stability judgement's name.
+    judged: Vec<String>,
+}
+
+/// One flight of `exp` in `mode`.
+fn fly(exp: &Experiment, mode: &Mode) -> Result<Flown, RunError> {
+    let components: &dyn Components = match mode {
+        Mode::Criteria => &FromFile,
+        Mode::Stability(settled) => settled,
+    };
     let out = run_experiment_with(
         exp,
-        &FromFile,
+        components,
         RunOptions {
             feedback: exp.feedback,
             shadow: false,
@@ -392,38 +430,79 @@ fn fly(exp: &Experiment) -> Result<(bool, Vec<String>, Vec<String>), RunError> {
             consistency: false,
         },
     )?;
-    let mut failed: Vec<String> = out
+    if let Mode::Stability(_) = mode {
+        let layout = crate::state::StateLayout::new(exp.model_vehicle.n_joints());
+        let verdict = stability::judge(&layout, &out.engine, stability::driven(exp));
+        return Ok(Flown {
+            passed: verdict.is_none(),
+            failed_by: verdict.iter().map(|(_, text)| text.clone()).collect(),
+            failure: verdict.map(|(f, _)| f),
+            judged: vec!["stability (bounded, no estimator failure, no growing envelope)".into()],
+        });
+    }
+    let mut failed_by: Vec<String> = out
         .criteria
         .iter()
         .filter(|c| !c.passed)
         .map(|c| format!("{} ({:.4} > {:.4} {})", c.name, c.value, c.limit, c.unit))
         .collect();
+    let mut failure = FlightFailure::of_trace(&out.engine);
     if let Some(d) = &out.diverged {
-        failed.insert(0, format!("diverged at {:.2} s ({:?})", d.time, d.reason));
+        failed_by.insert(0, format!("diverged at {:.2} s ({:?})", d.time, d.reason));
     }
-    let judged = out.criteria.iter().map(|c| c.name.clone()).collect();
-    Ok((out.passed, failed, judged))
+    if failure.is_none() {
+        if let Some(reason) = out.estimation.as_ref().and_then(|e| e.failure.clone()) {
+            failed_by.insert(0, format!("estimator failed ({reason})"));
+            failure = Some(FlightFailure::Estimator {
+                time: exp.duration,
+                reason,
+            });
+        }
+    }
+    if failure.is_none() && !out.passed {
+        failure = Some(FlightFailure::Criteria);
+    }
+    Ok(Flown {
+        passed: out.passed,
+        failed_by,
+        failure,
+        judged: out.criteria.iter().map(|c| c.name.clone()).collect(),
+    })
 }
 
-/// Bisects one effect (see the module documentation).
+/// Bisects one effect with the experiment's criteria (see the module documentation).
 pub fn measure(exp: &Experiment, effect: Effect) -> Result<MeasuredMargin, RunError> {
+    measure_in(exp, effect, &Mode::Criteria)
+}
+
+/// Bisects one effect, each flight flown and judged in `mode`.
+pub fn measure_in(
+    exp: &Experiment,
+    effect: Effect,
+    mode: &Mode,
+) -> Result<MeasuredMargin, RunError> {
     let mut trials = 0usize;
-    let mut try_value = |v: f64| -> Result<(bool, Vec<String>), RunError> {
+    let mut try_value = |v: f64| -> Result<Flown, RunError> {
         trials += 1;
-        fly(&effect.apply(exp, v)).map(|(ok, failed, _)| (ok, failed))
+        fly(&effect.apply(exp, v), mode)
     };
-    let (ok, failed, judged) = fly(&effect.apply(exp, 0.0))?;
-    let done = |bound, trials: usize, failed_by| MeasuredMargin {
-        effect,
-        unit: effect.unit(),
-        bound,
-        trials: trials + 1,
-        failed_by,
-        reference_drag: effect.uses_reference_drag(exp),
-        judged: judged.clone(),
+    let first = fly(&effect.apply(exp, 0.0), mode)?;
+    let judged = first.judged.clone();
+    let done = |bound, trials: usize, failed: Option<Flown>| {
+        let (failed_by, failure) = failed.map_or((Vec::new(), None), |f| (f.failed_by, f.failure));
+        MeasuredMargin {
+            effect,
+            unit: effect.unit(),
+            bound,
+            trials: trials + 1,
+            failed_by,
+            failure,
+            reference_drag: effect.uses_reference_drag(exp),
+            judged: judged.clone(),
+        }
     };
-    if !ok {
-        return Ok(done(Bound::FailsWithout, 0, failed));
+    if !first.passed {
+        return Ok(done(Bound::FailsWithout, 0, Some(first)));
     }
     let delay = effect == Effect::ActuatorDelay;
     let step = exp.plant.dt;
@@ -436,20 +515,17 @@ pub fn measure(exp: &Experiment, effect: Effect) -> Result<MeasuredMargin, RunEr
     };
     let (start, cap) = effect.range();
     let (mut lo, mut v) = (0.0, snap(start));
-    let mut failing: Option<(f64, Vec<String>)> = None;
-    while failing.is_none() {
-        let (ok, failed) = try_value(v)?;
-        if ok {
-            lo = v;
-            if v >= cap {
-                return Ok(done(Bound::AtLeast { passing: lo }, trials, Vec::new()));
-            }
-            v = snap((2.0 * v).min(cap));
-        } else {
-            failing = Some((v, failed));
+    let (mut hi, mut failed) = loop {
+        let flown = try_value(v)?;
+        if !flown.passed {
+            break (v, flown);
         }
-    }
-    let (mut hi, mut failed_by) = failing.unwrap_or_default();
+        lo = v;
+        if v >= cap {
+            return Ok(done(Bound::AtLeast { passing: lo }, trials, None));
+        }
+        v = snap((2.0 * v).min(cap));
+    };
     loop {
         let mid = if delay {
             let (a, b) = ((lo / step).round(), (hi / step).round());
@@ -467,11 +543,11 @@ pub fn measure(exp: &Experiment, effect: Effect) -> Result<MeasuredMargin, RunEr
                 0.5 * hi
             }
         };
-        let (ok, failed) = try_value(mid)?;
-        if ok {
+        let flown = try_value(mid)?;
+        if flown.passed {
             lo = mid;
         } else {
-            (hi, failed_by) = (mid, failed);
+            (hi, failed) = (mid, flown);
         }
     }
     Ok(done(
@@ -480,7 +556,7 @@ pub fn measure(exp: &Experiment, effect: Effect) -> Result<MeasuredMargin, RunEr
             failing: hi,
         },
         trials,
-        failed_by,
+        Some(failed),
     ))
 }
 
@@ -614,35 +690,60 @@ fn compare(
     let from = exp.criteria.from_time;
     let what = m.effect.name();
     let first = m.failed_by.first().map_or("", String::as_str);
-    let note = if !disagrees {
-        format!(
-            "within {:.0} %: the engine's limit is the linearized loop's stability limit",
-            DISAGREEMENT * 100.0
-        )
-    } else if ratio < 1.0 && first.contains("rmse") {
-        format!(
+    let within = format!(
+        "within {:.0} %: the engine's limit is the linearized loop's stability limit",
+        DISAGREEMENT * 100.0
+    );
+    // What the flight at the failing value did decides the explanation.
+    let note = match &m.failure {
+        _ if !disagrees => within,
+        Some(FlightFailure::Diverged { time, reason }) if ratio < 1.0 => format!(
+            "the flight at the failing value diverged ({reason} at {time:.2} s): the loop on the \
+             engine loses stability at {:.0} % of the linearized loop's limit; the linear \
+             prediction misses what destabilizes it there (the loop's nonlinearity or a start \
+             the linearization does not see)",
+            ratio * 100.0
+        ),
+        Some(FlightFailure::Estimator { time, reason }) if ratio < 1.0 => format!(
+            "the estimator failed at the failing value ({reason} at {time:.2} s): the filter \
+             breaks down at {:.0} % of the linearized loop's stability limit, which assumes a \
+             filter that keeps working",
+            ratio * 100.0
+        ),
+        Some(FlightFailure::Growing { trend }) if ratio < 1.0 => format!(
+            "the error envelope grows at the failing value ({:.1}× from the first quarter to \
+             the last, {:.3}/s): the loop on the engine is unstable at {:.0} % of the \
+             linearized loop's limit",
+            trend.growth,
+            trend.rate,
+            ratio * 100.0
+        ),
+        Some(FlightFailure::Unbounded { what }) if ratio < 1.0 => format!(
+            "the flight at the failing value left its bounds ({what}) at {:.0} % of the \
+             linearized loop's limit",
+            ratio * 100.0
+        ),
+        _ if ratio < 1.0 && first.contains("rmse") => format!(
             "the first failure is the estimation error ({first}): the filter's model has no \
              {what}, so it mispredicts the motion and its estimate drifts while the loop is \
              far from unstable; a stability margin does not bound estimation accuracy, so \
              the linear margin overstates what this configuration tolerates {:.1}-fold",
             1.0 / ratio
-        )
-    } else if ratio < 1.0 {
-        format!(
-            "the control errors leave the criteria while the linearized loop is still \
-             stable (its slowest mode's time constant is {slowest:.2} s at the engine's \
-             limit, {nominal_slowest:.2} s without the {what}; criteria from {from} s): the \
-             criteria bound performance, not stability, so the linear margin overstates \
-             what this configuration tolerates {:.1}-fold",
+        ),
+        _ if ratio < 1.0 => format!(
+            "the control errors leave the criteria while the run stays bounded and the \
+             linearized loop is still stable (its slowest mode's time constant is \
+             {slowest:.2} s at the engine's limit, {nominal_slowest:.2} s without the {what}; \
+             criteria from {from} s): the criteria bound performance, not stability, so the \
+             linear margin overstates what this configuration tolerates {:.1}-fold",
             1.0 / ratio
-        )
-    } else {
-        format!(
+        ),
+        _ => format!(
             "the engine passes beyond the linear stability limit ({:.0} %): the loop's \
              nonlinearity (saturation, a bounded oscillation) keeps the errors inside the \
-             criteria where the linearized loop grows without bound",
+             judgement where the linearized loop grows without bound",
             ratio * 100.0
-        )
+        ),
     };
     Ok(Comparison {
         effect: m.effect,
@@ -658,11 +759,23 @@ fn compare(
 }
 
 /// Measures the margins of `effects` of `exp` (configured by [`configure`]) on `threads`
-/// threads (all cores if `None`), with the linear predictions.
+/// threads (all cores if `None`), with the linear predictions, judged by the experiment's
+/// criteria.
 pub fn margins(
     exp: &Experiment,
     effects: &[Effect],
     threads: Option<usize>,
+) -> Result<MarginsReport, MarginsError> {
+    margins_judged(exp, effects, threads, Judgement::Criteria)
+}
+
+/// [`margins`] judged as `judgement` says: in stability mode every flight is `exp`'s
+/// stability flight ([`stability::stability_experiment`]) from a settled covariance.
+pub fn margins_judged(
+    exp: &Experiment,
+    effects: &[Effect],
+    threads: Option<usize>,
+    judgement: Judgement,
 ) -> Result<MarginsReport, MarginsError> {
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
@@ -671,12 +784,23 @@ pub fn margins(
     let pool = builder
         .build()
         .map_err(|e| MarginsError::Threads(e.to_string()))?;
+    let (flown, mode) = match judgement {
+        Judgement::Criteria => (exp.clone(), Mode::Criteria),
+        Judgement::Stability => {
+            let stab = stability::stability_experiment(exp)?;
+            let covariance = stability::settled_covariance(&stab)?;
+            (
+                stab,
+                Mode::Stability(stability::SettledStart { covariance }),
+            )
+        }
+    };
     let (measured, linear) = pool.install(|| {
         rayon::join(
             || {
                 effects
                     .par_iter()
-                    .map(|&e| measure(exp, e))
+                    .map(|&e| measure_in(&flown, e, &mode))
                     .collect::<Result<Vec<_>, RunError>>()
             },
             || linear_feedback(exp).map(|f| (linear_prediction(exp, &f), f)),
@@ -705,6 +829,7 @@ pub fn margins(
     };
     Ok(MarginsReport {
         experiment: exp.name.clone(),
+        judgement,
         source: exp.source.display().to_string(),
         feedback: exp.feedback,
         estimator: exp
@@ -730,4 +855,113 @@ pub fn margins(
         linear_unavailable,
         comparisons,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::load_experiment;
+
+    /// The paper case with true-state feedback and its linear loop.
+    fn paper() -> (Experiment, LinearFeedback) {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/paper_case.toml");
+        let exp = configure(&load_experiment(&path).unwrap(), Feedback::Truth, None).unwrap();
+        let f = linear_feedback(&exp).unwrap();
+        (exp, f)
+    }
+
+    /// A delay search that failed at 4 ms (the linear margin is 9 ms: ratio 0.44) as `failure`.
+    fn failed_at_4_ms(failure: FlightFailure, failed_by: &str) -> MeasuredMargin {
+        MeasuredMargin {
+            effect: Effect::ActuatorDelay,
+            unit: "s",
+            bound: Bound::Between {
+                passing: 0.003,
+                failing: 0.005,
+            },
+            trials: 5,
+            failed_by: vec![failed_by.into()],
+            failure: Some(failure),
+            reference_drag: false,
+            judged: Vec::new(),
+        }
+    }
+
+    /// The note follows what the flight at the failing value did: planted, each kind of
+    /// failure gets its own explanation, and only a flight that met no criterion but stayed
+    /// bounded is said to be limited by performance.
+    #[test]
+    fn the_note_explains_what_the_failing_flight_did() {
+        let (exp, f) = paper();
+        let predicted = 0.009;
+        let note = |failure, failed_by| {
+            compare(&exp, &f, &failed_at_4_ms(failure, failed_by), predicted)
+                .unwrap()
+                .note
+        };
+        let performance = "bound performance, not stability";
+        let diverged = note(
+            FlightFailure::Diverged {
+                time: 2.04,
+                reason: "tilt beyond 80° (theta)".into(),
+            },
+            "diverged at 2.04 s",
+        );
+        assert!(
+            diverged.contains("diverged (tilt beyond 80° (theta) at 2.04 s)"),
+            "{diverged}"
+        );
+        assert!(!diverged.contains(performance), "{diverged}");
+        let estimator = note(
+            FlightFailure::Estimator {
+                time: 3.0,
+                reason: "covariance not positive definite".into(),
+            },
+            "estimator failed",
+        );
+        assert!(estimator.contains("the estimator failed"), "{estimator}");
+        assert!(!estimator.contains(performance), "{estimator}");
+        let growing = note(
+            FlightFailure::Growing {
+                trend: stability::EnvelopeTrend {
+                    first: 1.0,
+                    last: 3.0,
+                    growth: 3.0,
+                    rate: 0.024,
+                },
+            },
+            "growing envelope",
+        );
+        assert!(growing.contains("envelope grows") && !growing.contains(performance));
+        let unbounded = note(
+            FlightFailure::Unbounded {
+                what: "1.2 m from the reference".into(),
+            },
+            "unbounded",
+        );
+        assert!(unbounded.contains("left its bounds") && !unbounded.contains(performance));
+        let rmse = note(
+            FlightFailure::Criteria,
+            "max_attitude_rmse_deg (1.03 > 1.00 deg)",
+        );
+        assert!(rmse.contains("estimation error"), "{rmse}");
+        let criteria = note(
+            FlightFailure::Criteria,
+            "max_joint_error_deg (1.5 > 1.0 deg)",
+        );
+        assert!(criteria.contains(performance), "{criteria}");
+        // Within 20 % the note says they agree, whatever failed.
+        let mut close = failed_at_4_ms(FlightFailure::Criteria, "max_joint_error_deg");
+        close.bound = Bound::Between {
+            passing: 0.0085,
+            failing: 0.0095,
+        };
+        let agrees = compare(&exp, &f, &close, predicted).unwrap();
+        assert!(
+            !agrees.disagrees && agrees.note.starts_with("within 20 %"),
+            "{}",
+            agrees.note
+        );
+    }
 }
