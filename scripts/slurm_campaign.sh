@@ -1,20 +1,23 @@
 #!/bin/sh
-# A campaign spread over a Slurm array: one shard per task, then merge the shard files.
+# One shard of a campaign per Slurm array task. Submit the array and its merge together with
 #
-#   sbatch scripts/slurm_campaign.sh                      # the 16 shards
-#   sbatch --dependency=afterok:<jobid> --wrap \
-#     "muav-validate merge --experiment experiments/campaigns/paper_case_roa.toml --out results shards/*.json"
+#   scripts/slurm_submit.sh [sbatch options, e.g. --array=1-4 --cpus-per-task=2]
 #
-# Results are identical to a single `muav-validate sweep` of the same file, whatever the number
-# of tasks or the threads per task.
+# or this script alone from the repository's root (`sbatch scripts/slurm_campaign.sh`: logs
+# and shards/<array job id>/ in the root), then the merge (scripts/slurm_merge.sh). Results
+# are identical to a single `muav-validate sweep` of the same file, whatever the number of
+# tasks or the threads per task. EXPERIMENT and MUAV_VALIDATE: see scripts/slurm_common.sh.
 #SBATCH --job-name=muav-roa
 #SBATCH --array=1-16
 #SBATCH --cpus-per-task=8
 #SBATCH --time=00:30:00
-#SBATCH --output=shards/%x-%a.log
+#SBATCH --output=%x-%A_%a.log
 set -eu
-EXPERIMENT=${EXPERIMENT:-experiments/campaigns/paper_case_roa.toml}
-mkdir -p shards
-exec muav-validate sweep --experiment "$EXPERIMENT" \
+cd "${SLURM_SUBMIT_DIR:-.}"
+[ -f scripts/slurm_common.sh ] || { echo "submit from the repository's root ($PWD is not)" >&2; exit 2; }
+. scripts/slurm_common.sh
+out=${SHARD_DIR:-shards/${SLURM_ARRAY_JOB_ID:?not an array task: submit with sbatch}}
+mkdir -p "$out"
+exec "$bin" sweep --experiment "$EXPERIMENT" \
     --shard "${SLURM_ARRAY_TASK_ID}/${SLURM_ARRAY_TASK_COUNT}" \
-    --threads "${SLURM_CPUS_PER_TASK:-1}" --out shards --quiet
+    --threads "${SLURM_CPUS_PER_TASK:-1}" --out "$out" --quiet
