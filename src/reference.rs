@@ -54,6 +54,26 @@ impl ReferenceSchedule {
             .unwrap_or(0)
     }
 
+    /// The times at which a check along the reference looks at it: every waypoint and, inside
+    /// each linear segment, `per_segment` evenly spaced times between its ends; each as
+    /// (waypoint index, sample index within its segment (0 at the waypoint), time).
+    pub fn checkpoints(&self, per_segment: usize) -> Vec<(usize, usize, f64)> {
+        let w = &self.waypoints;
+        let mut out = Vec::new();
+        for (k, wp) in w.iter().enumerate() {
+            match (self.interpolation, w.get(k + 1)) {
+                (Interpolation::Linear, Some(next)) => {
+                    for s in 0..=per_segment {
+                        let f = s as f64 / (per_segment + 1) as f64;
+                        out.push((k, s, wp.time + (next.time - wp.time) * f));
+                    }
+                }
+                _ => out.push((k, 0, wp.time)),
+            }
+        }
+        out
+    }
+
     /// Whether the reference moves at `t` (inside a linear segment).
     pub fn is_moving(&self, t: f64) -> bool {
         self.interpolation == Interpolation::Linear && self.segment(t) + 1 < self.waypoints.len()
