@@ -6,6 +6,7 @@
 //! README and in `experiments/paper_case.toml`.
 
 mod estimation;
+mod fit;
 pub mod generated;
 mod plant;
 mod raw;
@@ -86,6 +87,9 @@ pub struct Criteria {
     pub min_arm_clearance: Option<f64>,
     /// m: the vehicle's lowest point must stay at least this high above Z = 0 all run.
     pub min_ground_clearance: Option<f64>,
+    /// s: bound on the total time the plant's joints spend at their hard stops (always
+    /// judged; zero unless the file says otherwise: a run that reaches a joint limit fails).
+    pub max_joint_limit_time: f64,
 }
 
 impl Criteria {
@@ -153,6 +157,43 @@ pub struct Experiment {
 }
 
 impl Experiment {
+    /// The frozen-pose check of the experiment's controller along its reference
+    /// ([`crate::control::schedule`]).
+    pub fn check_schedule(
+        &self,
+    ) -> Result<crate::control::schedule::ScheduleCheck, crate::control::ControllerError> {
+        let model = crate::model::Model::new(&self.model_vehicle, self.plant.gravity);
+        let controller = self.controller(&model)?;
+        crate::control::schedule::check_schedule(
+            &model,
+            &crate::control::trim::InputLimits::from_vehicle(&self.model_vehicle),
+            &self.reference,
+            controller.designs(),
+            controller.kind(),
+            controller.dt(),
+        )
+    }
+
+    /// The tracking error the experiment's linear design predicts over its duration, from its
+    /// initial state ([`crate::control::schedule::linear_response`]; noise-free: the
+    /// estimator's share is [`crate::prediction::noise_floor`]'s).
+    pub fn linear_response(
+        &self,
+    ) -> Result<crate::control::schedule::LinearResponse, crate::control::ControllerError> {
+        let model = crate::model::Model::new(&self.model_vehicle, self.plant.gravity);
+        let controller = self.controller(&model)?;
+        crate::control::schedule::linear_response(
+            &model,
+            &crate::control::trim::InputLimits::from_vehicle(&self.model_vehicle),
+            &self.reference,
+            controller.designs(),
+            controller.kind(),
+            controller.dt(),
+            &self.initial_state,
+            self.duration,
+        )
+    }
+
     /// The experiment's controller, designed on `model` with the model vehicle's input limits
     /// (what the designer knows; the engine plant clips to its own).
     pub fn controller(
@@ -334,7 +375,7 @@ pub fn parse_experiment_for(
             .replace("  ", " "),
     })?;
     let ctx = Ctx { path };
-    let (model_vehicle, plant_vehicle) = sections::vehicles(&ctx, &raw, vehicle)?;
+    let (model_vehicle, plant_vehicle, substituted) = sections::vehicles(&ctx, &raw, vehicle)?;
     let n = model_vehicle.n_joints();
     let layout = StateLayout::new(n);
     let initial_state = sections::initial_state(&ctx, &raw.initial, &layout)?;
@@ -343,6 +384,33 @@ pub fn parse_experiment_for(
     let reference = sections::reference(&ctx, &raw.reference, n, duration)?;
     let controller = sections::controller(&ctx, &raw.controller, &layout, sim.control_dt)?;
     let criteria = sections::criteria(&ctx, &raw.criteria, duration)?;
+    // Every pose inside the joint limits; on a vehicle the experiment was not written for,
+    // clear of the ground and the base too (else it does not fit: the main command skips it).
+    let waypoints_written = raw.reference.waypoint.is_some();
+    let fits = fit::joint_limits(
+        &model_vehicle,
+        &initial_state,
+        &reference,
+        waypoints_written,
+    )
+    .and_then(|()| match substituted {
+        true => fit::geometry(&plant_vehicle, &reference, &criteria, waypoints_written),
+        false => Ok(()),
+    });
+    if let Err(m) = fits {
+        return Err(match substituted {
+            true => ExperimentError::DoesNotFit {
+                path: path.to_path_buf(),
+                vehicle: format!(
+                    "{} ({})",
+                    model_vehicle.name,
+                    model_vehicle.source.display()
+                ),
+                reason: format!("{}: {}", m.key, m.problem),
+            },
+            false => ctx.invalid(&m.key, m.problem),
+        });
+    }
     let (estimator, imu, feedback) =
         estimation_sections(&ctx, &raw, &model_vehicle, &sim, controller.offset_free)?;
     let disturbances = sections::disturbances(&ctx, &raw.disturbance, duration)?;
