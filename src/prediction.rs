@@ -5,10 +5,12 @@ use crate::control::linearize::{discretize, linearize};
 use crate::control::lqg::{self, LinearLoop, LinearSensor, NoiseFloor};
 use crate::control::lqr::ControllerKind;
 use crate::estimate::{AugmentationConfig, FilterLayout};
+use crate::experiment::generated::{self, Bounds};
 use crate::experiment::Experiment;
 use crate::model::Model;
 use crate::run::{file_augmentation, file_sensors, RunError};
 use crate::sensor::Sensor;
+use crate::state::Group;
 use nalgebra::DMatrix;
 use serde::Serialize;
 
@@ -313,4 +315,110 @@ pub fn noise_floor(exp: &Experiment) -> Result<NoiseFloorReport, RunError> {
         sensors: l.sensors,
         unestimated_bias_time: l.unestimated_bias_time,
     })
+}
+
+/// How far above its linear prediction a generated experiment's figure may fly and still
+/// pass (see [`generated_bounds`]). Measured over predicted on the five vehicles the tests
+/// and CI fly (the paper's arm, 1 and 3 joints, the wrist, the yaw shoulder; 60 figures):
+/// 0.45–1.74, and 2.39 for the 3-joint arm step's attitude, whose three 30° strokes at once
+/// reach past the linear range (the linear prediction leaves out the arm's reaction growing
+/// with the stroke's square). 3 keeps that case 25 % inside and fails a loop whose input
+/// weights are 30× off (1.5–3× over the bounds; `tests/generated_bounds.rs`).
+pub const GENERATED_MARGIN: f64 = 3.0;
+
+/// m and rad: the smallest bound set on a position or an angle. Below it the criteria would
+/// judge the second-order coupling the linear design leaves out: the 1-joint arm's joint in
+/// the hover hold, which the linear loop does not couple to the base's offset at all
+/// (predicted 7.7e-10 rad), flies 2.8e-7 rad. The smallest bound the linear prediction sets
+/// otherwise is 3 µrad (the paper's arm step, attitude), so the floor loosens nothing else.
+pub const GENERATED_FLOOR: f64 = 1e-6;
+
+/// The generated experiments' bounds, each from its own linear design before it flies
+/// ([`crate::experiment::generated`]): a truth-fed experiment's largest errors from the
+/// criteria window's start are the linear response's ([`Experiment::linear_response`]), an
+/// estimate-fed one's RMS figures the LQG noise floor's with the linear response's own RMS
+/// added in quadrature, each times [`GENERATED_MARGIN`] and at least [`GENERATED_FLOOR`].
+pub fn generated_bounds(exp: &Experiment) -> Result<Bounds, RunError> {
+    let layout = crate::state::StateLayout::new(exp.model_vehicle.n_joints());
+    let response = exp.linear_response()?;
+    let from = exp.criteria.from_time;
+    if exp.estimator.is_none() {
+        let f = response.figures(&layout, from);
+        let bound = |v: f64| (GENERATED_MARGIN * v).max(GENERATED_FLOOR);
+        return Ok(Bounds::Largest {
+            position: bound(f.max_position),
+            attitude: bound(f.max_attitude),
+            joint: bound(f.max_joint),
+        });
+    }
+    let floor = noise_floor(exp)?;
+    let window: Vec<&Vec<f64>> = response
+        .time
+        .iter()
+        .zip(&response.error)
+        .filter(|(t, _)| **t >= from - 1e-12)
+        .map(|(_, e)| e)
+        .collect();
+    let n = window.len().max(1) as f64;
+    let worst = |g: Group, of: &dyn Fn(&ChannelFloor) -> f64, transient: bool| {
+        let predicted = layout
+            .group(g)
+            .map(|i| {
+                let t = if transient {
+                    window.iter().map(|e| e[i] * e[i]).sum::<f64>() / n
+                } else {
+                    0.0
+                };
+                (of(&floor.channels[i]).powi(2) + t).sqrt()
+            })
+            .fold(0.0f64, f64::max);
+        (GENERATED_MARGIN * predicted).max(GENERATED_FLOOR)
+    };
+    let control = |c: &ChannelFloor| c.control_rms;
+    let estimation = |c: &ChannelFloor| c.estimation_rms;
+    Ok(Bounds::Rms {
+        position: worst(Group::Position, &control, true),
+        attitude: worst(Group::Attitude, &control, true),
+        joint: worst(Group::Joints, &control, true),
+        position_rmse: worst(Group::Position, &estimation, false),
+        attitude_rmse: worst(Group::Attitude, &estimation, false),
+        joint_rmse: worst(Group::Joints, &estimation, false),
+    })
+}
+
+/// The default experiments generated for `vehicle`, designed ([`generated::designed_set`])
+/// and then bounded from their own linear designs ([`generated_bounds`]).
+pub fn generated_set(vehicle: &crate::vehicle::Vehicle) -> Result<Vec<Experiment>, GeneratedError> {
+    let designed = generated::designed_set(vehicle)?;
+    let mut bounds = Vec::new();
+    for e in &designed.experiments {
+        bounds.push(
+            generated_bounds(e).map_err(|source| GeneratedError::Prediction {
+                experiment: e.name.clone(),
+                source,
+            })?,
+        );
+    }
+    let bounds: [Bounds; 3] = bounds
+        .try_into()
+        .map_err(|_| GeneratedError::Count(designed.experiments.len()))?;
+    Ok(generated::parse_set(
+        vehicle,
+        designed.per_stroke,
+        Some(&bounds),
+    )?)
+}
+
+/// Why the generated set could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum GeneratedError {
+    #[error(transparent)]
+    Experiment(#[from] crate::experiment::ExperimentError),
+    #[error("{experiment}: the linear prediction its bounds are set from: {source}")]
+    Prediction {
+        experiment: String,
+        source: RunError,
+    },
+    #[error("{0} generated experiments where 3 have bounds")]
+    Count(usize),
 }

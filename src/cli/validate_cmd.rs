@@ -4,7 +4,7 @@
 
 use super::{load, print_json, Failure};
 use crate::agreement::{check_agreement, LadderConfig, Verdict};
-use crate::experiment::{generated, load_experiment_for, Experiment, ExperimentError};
+use crate::experiment::{load_experiment_for, Experiment, ExperimentError};
 use crate::hover::{hover_check, record_hover, HoverError};
 use crate::model::Model;
 use crate::run::run_experiment;
@@ -88,7 +88,7 @@ fn experiments_for(
     }
     let generate = !skipped.is_empty() || (flown.is_empty() && !explicit);
     if generate {
-        let set = generated::default_set(vehicle).map_err(|e| {
+        let set = crate::prediction::generated_set(vehicle).map_err(|e| {
             Failure::BadInput(format!("the experiments generated for the vehicle: {e}"))
         })?;
         flown.extend(set);
@@ -202,23 +202,17 @@ pub(super) fn validate(opts: &Options) -> Result<(), Failure> {
     let model = Model::new(&vehicle, STANDARD_GRAVITY);
     let agreement = check_agreement(&vehicle, &model, &LadderConfig::default())
         .map_err(|e| Failure::BadInput(format!("{}: {e}", opts.urdf.display())))?;
-    let worst_d0 = agreement
-        .trajectories
-        .profiles
-        .iter()
-        .flat_map(|p| p.channels.iter())
-        .map(|c| c.extrapolated.abs() / c.tolerance)
-        .fold(0.0, f64::max);
+    let worst_bound = agreement.trajectories.largest_bound_ratio();
     checks.push(CheckLine {
         name: "model agreement".into(),
         passed: agreement.verdict == Verdict::Agree,
         summary: format!(
-            "{:?}: B to {:.1e}, ξ̈ to {:.1e}; {} profiles, worst |D(dt→0)| at {:.2}× its tolerance{}{}",
+            "{:?}: B to {:.1e}, ξ̈ to {:.1e}; {} profiles, worst |D(dt→0)| + E at {:.2e}× its tolerance{}{}",
             agreement.verdict,
             agreement.per_term.mass_matrix_max_relative,
             agreement.per_term.acceleration_max_relative,
             agreement.trajectories.profiles.len(),
-            worst_d0,
+            worst_bound,
             if agreement.trajectories.mismatched_channels.is_empty() {
                 String::new()
             } else {

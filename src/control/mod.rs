@@ -34,6 +34,7 @@ pub mod lqg;
 pub mod lqr;
 pub mod riccati;
 pub mod robustness;
+pub mod schedule;
 pub mod trim;
 
 use crate::control::lqr::DesignError;

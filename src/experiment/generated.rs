@@ -1,8 +1,8 @@
 //! Default experiments generated for a vehicle: what the main command flies when the shipped
 //! experiments do not fit the vehicle passed with `--urdf` (another joint count).
 //!
-//! Three experiments, each with criteria a good LQR-I meets, written as experiment TOML (so
-//! they go through the same validation as a user's file, and a user can print and edit them):
+//! Three experiments, written as experiment TOML (so they go through the same validation as a
+//! user's file, and a user can print and edit them):
 //! - `generated_hover_hold`: from a 0.5 m, 10° yaw offset to a hover at 2 m (truth feedback);
 //! - `generated_arm_step`: hovering, every joint steps to a pose a quarter of its range away
 //!   (at most 30°) and back (truth feedback);
@@ -11,6 +11,20 @@
 //!
 //! Joint poses stay a tenth of each joint's range inside its limits (continuous joints: home
 //! 0, steps of 30°).
+//!
+//! The arm step's gains are scheduled along its strokes, not only at its ends: a gain designed
+//! at one end need not hold the arm at the other (a yaw shoulder 4 cm off the base centre,
+//! flown with the gains of its ends, has a frozen-pose loop of spectral radius 10.6 on the
+//! return stroke: its joint torques ring between their limits and the rotors saturate). Each
+//! stroke carries [`STROKE_WAYPOINTS`] waypoints to start with, doubled until the schedule
+//! holds at every pose along the path ([`crate::control::schedule`]); a vehicle for which no
+//! schedule holds is refused with the check's figures rather than flown.
+//!
+//! The criteria's bounds are not written for any one arm: they are set before the set flies,
+//! from each experiment's own linear design ([`crate::prediction::generated_set`]: the
+//! linear loop's response along the reference for the truth-fed two, the LQG noise floor for
+//! the leg, times a stated margin). So this module writes the set twice: once without bounds
+//! ([`designed_set`], whose controllers the prediction needs), then with them ([`parse_set`]).
 
 use super::{parse_experiment_for, Experiment, ExperimentError};
 use crate::vehicle::Vehicle;
@@ -70,7 +84,71 @@ fn waypoint(s: &mut String, time: f64, position: [f64; 3], joints: &[f64]) {
 /// rotor disks, the vehicle stays 0.5 m above the ground.
 const CLEARANCES: &str = "min_arm_clearance = 0.005\nmin_ground_clearance = 0.5\n";
 
-fn hover_hold(vehicle: &Vehicle, home: &[f64]) -> String {
+/// s: every generated experiment is judged from 12 s (the hover hold 12 s after its offset
+/// start, the arm step 4 s after the arm is back home, the leg 7 s after it arrives).
+pub const FROM_TIME: f64 = 12.0;
+
+/// The bounds of a generated experiment's criteria (SI and radians), set before it flies
+/// from its linear design (see [`crate::prediction::generated_set`]): the largest tracking
+/// errors from [`FROM_TIME`] for a truth-fed experiment, the control and estimation RMS for
+/// an estimate-fed one.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Bounds {
+    Largest {
+        position: f64,
+        attitude: f64,
+        joint: f64,
+    },
+    Rms {
+        position: f64,
+        attitude: f64,
+        joint: f64,
+        position_rmse: f64,
+        attitude_rmse: f64,
+        joint_rmse: f64,
+    },
+}
+
+/// The `[criteria]` table: the window's start, the bounds when they are known (the pass that
+/// designs the controller, before the bounds are derived, writes none), the clearances.
+fn criteria(s: &mut String, bounds: Option<&Bounds>) {
+    let _ = writeln!(s, "[criteria]\nfrom_time = {FROM_TIME:.1}");
+    match bounds {
+        Some(Bounds::Largest {
+            position,
+            attitude,
+            joint,
+        }) => {
+            let _ = writeln!(
+                s,
+                "max_position_error = {position:.3e}\nmax_attitude_error_deg = {:.3e}\nmax_joint_error_deg = {:.3e}",
+                attitude.to_degrees(),
+                joint.to_degrees()
+            );
+        }
+        Some(Bounds::Rms {
+            position,
+            attitude,
+            joint,
+            position_rmse,
+            attitude_rmse,
+            joint_rmse,
+        }) => {
+            let _ = writeln!(
+                s,
+                "max_position_rms = {position:.3e}\nmax_attitude_rms_deg = {:.3e}\nmax_joint_rms_deg = {:.3e}\nmax_position_rmse = {position_rmse:.3e}\nmax_attitude_rmse_deg = {:.3e}\nmax_joint_rmse_deg = {:.3e}",
+                attitude.to_degrees(),
+                joint.to_degrees(),
+                attitude_rmse.to_degrees(),
+                joint_rmse.to_degrees()
+            );
+        }
+        None => {}
+    }
+    s.push_str(CLEARANCES);
+}
+
+fn hover_hold(vehicle: &Vehicle, home: &[f64], bounds: Option<&Bounds>) -> String {
     let mut s = String::new();
     header(
         &mut s,
@@ -91,15 +169,21 @@ fn hover_hold(vehicle: &Vehicle, home: &[f64]) -> String {
     s.push_str(
         "[simulation]\nduration = 15.0\nfeedback = \"truth\"\n\n[controller]\nkind = \"lqr_i\"\n\n",
     );
-    // True-state LQR-I on a plant that is its model settles to round-off (measured 0.31 mm,
-    // 0.033°, 2e-4° at 12 s on 1- and 3-joint arms, the integrators' tail); 5 mm and 0.2°
-    // leave room for a slower vehicle and fail a loop that does not settle within 12 s.
-    s.push_str("[criteria]\nfrom_time = 12.0\nmax_position_error = 0.005\nmax_attitude_error_deg = 0.2\nmax_joint_error_deg = 0.2\n");
-    s.push_str(CLEARANCES);
+    criteria(&mut s, bounds);
     s
 }
 
-fn arm_step(vehicle: &Vehicle, home: &[f64], step: &[f64]) -> String {
+/// Waypoints per stroke of the arm step to start with, and the most it is given.
+pub const STROKE_WAYPOINTS: usize = 4;
+const MAX_STROKE_WAYPOINTS: usize = 64;
+
+fn arm_step(
+    vehicle: &Vehicle,
+    home: &[f64],
+    step: &[f64],
+    per_stroke: usize,
+    bounds: Option<&Bounds>,
+) -> String {
     let mut s = String::new();
     header(
         &mut s,
@@ -114,28 +198,31 @@ fn arm_step(vehicle: &Vehicle, home: &[f64], step: &[f64]) -> String {
     );
     s.push_str("[reference]\ninterpolation = \"linear\"\n\n");
     let p = [0.0, 0.0, 2.0];
-    for (t, q) in [
+    let ends = [
         (0.0, home),
         (1.0, home),
         (3.0, step),
         (6.0, step),
         (8.0, home),
         (14.0, home),
-    ] {
-        waypoint(&mut s, t, p, q);
+    ];
+    for (&(t0, a), &(t1, b)) in ends.iter().zip(&ends[1..]) {
+        let n = if a == b { 1 } else { per_stroke };
+        for k in 0..n {
+            let f = k as f64 / n as f64;
+            let q: Vec<f64> = a.iter().zip(b).map(|(x, y)| x + f * (y - x)).collect();
+            waypoint(&mut s, t0 + f * (t1 - t0), p, &q);
+        }
     }
+    waypoint(&mut s, 14.0, p, home);
     // A quarter of 1/(0.1 N·m)²: the joint loop well inside the 100 Hz sample rate for any
     // link inertia the loader accepts (the shipped arm_swing uses 1/(0.1 N·m)²).
     s.push_str("[simulation]\nduration = 14.0\nfeedback = \"truth\"\n\n[controller]\nkind = \"lqr_i\"\n\n[controller.r]\njoint_torque = 100.0\n\n");
-    // Six seconds after the arm is back home: measured 1.5e-4 m, 2.3e-3°, 2.9e-3° at worst
-    // (3 joints); the bounds are the shipped arm_swing's (1 mm, 0.05°) loosened 2× for arms
-    // the harness has not seen.
-    s.push_str("[criteria]\nfrom_time = 12.0\nmax_position_error = 0.002\nmax_attitude_error_deg = 0.1\nmax_joint_error_deg = 0.1\n");
-    s.push_str(CLEARANCES);
+    criteria(&mut s, bounds);
     s
 }
 
-fn waypoint_leg(vehicle: &Vehicle, home: &[f64]) -> String {
+fn waypoint_leg(vehicle: &Vehicle, home: &[f64], bounds: Option<&Bounds>) -> String {
     let mut s = String::new();
     header(
         &mut s,
@@ -159,43 +246,104 @@ fn waypoint_leg(vehicle: &Vehicle, home: &[f64]) -> String {
     }
     s.push_str("[simulation]\nduration = 16.0\nfeedback = \"estimate\"\n\n[controller]\nkind = \"lqr_i\"\n\n");
     s.push_str("[estimator]\nkind = \"ukf\"\nrate = 100.0\nseed = 1\nrmse_from_time = 2.0\n\n");
-    // The paper's sensors (3.2 cm position noise at 100 Hz, no rate sensor) leave an attitude
-    // control error of 1.2–1.5° RMS on 1- to 3-joint arms (the paper case's own bound is 2°
-    // on the maximum, from 15 s); 2° RMS flags a loop that is worse than that floor.
-    // Position RMS 1.1–1.8 cm and estimation RMSE 7.5–8.3 mm, 0.24–0.26°, 0.05° measured:
-    // the paper case's estimation bounds (2 cm, 1°, 1°) and a 2 cm position RMS hold them.
-    s.push_str("[criteria]\nfrom_time = 12.0\nmax_position_rms = 0.02\nmax_attitude_rms_deg = 2.0\nmax_joint_rms_deg = 1.0\nmax_position_rmse = 0.02\nmax_attitude_rmse_deg = 1.0\nmax_joint_rmse_deg = 1.0\n");
-    s.push_str(CLEARANCES);
+    criteria(&mut s, bounds);
     s
 }
 
-/// The TOML of each generated experiment, by name.
-pub fn default_set_toml(vehicle: &Vehicle) -> Vec<(String, String)> {
+/// The generated experiments' names, in the order their bounds are given.
+pub const NAMES: [&str; 3] = [
+    "generated_hover_hold",
+    "generated_arm_step",
+    "generated_waypoint_leg",
+];
+
+/// The TOML of each generated experiment, by name: the arm step with `per_stroke` waypoints
+/// per stroke, the criteria with `bounds` (one per experiment, in [`NAMES`]' order) or, before
+/// they are derived, none.
+pub fn set_toml(
+    vehicle: &Vehicle,
+    per_stroke: usize,
+    bounds: Option<&[Bounds; 3]>,
+) -> Vec<(String, String)> {
     let (home, step) = joint_poses(vehicle);
+    let b = |i: usize| bounds.map(|b| &b[i]);
     vec![
-        ("generated_hover_hold".into(), hover_hold(vehicle, &home)),
-        ("generated_arm_step".into(), arm_step(vehicle, &home, &step)),
+        (NAMES[0].into(), hover_hold(vehicle, &home, b(0))),
         (
-            "generated_waypoint_leg".into(),
-            waypoint_leg(vehicle, &home),
+            NAMES[1].into(),
+            arm_step(vehicle, &home, &step, per_stroke, b(1)),
         ),
+        (NAMES[2].into(), waypoint_leg(vehicle, &home, b(2))),
     ]
 }
 
-/// The generated experiments, validated for `vehicle`. Their source is named
-/// `<vehicle's directory>/generated/<name>.toml` (not a file on disk).
-pub fn default_set(vehicle: &Vehicle) -> Result<Vec<Experiment>, ExperimentError> {
+/// The generated set as designed for a vehicle: its experiments (criteria without bounds)
+/// and the arm step's waypoints per stroke.
+pub struct DesignedSet {
+    pub experiments: Vec<Experiment>,
+    pub per_stroke: usize,
+}
+
+/// Parses the generated set's TOML for `vehicle`. Its sources are named
+/// `<vehicle's directory>/generated/<name>.toml` (not files on disk).
+pub fn parse_set(
+    vehicle: &Vehicle,
+    per_stroke: usize,
+    bounds: Option<&[Bounds; 3]>,
+) -> Result<Vec<Experiment>, ExperimentError> {
     let dir = vehicle
         .source
         .parent()
         .unwrap_or(std::path::Path::new("."))
         .join("generated");
-    default_set_toml(vehicle)
-        .into_iter()
+    set_toml(vehicle, per_stroke, bounds)
+        .iter()
         .map(|(name, text)| {
-            parse_experiment_for(&text, &dir.join(format!("{name}.toml")), Some(vehicle))
+            parse_experiment_for(text, &dir.join(format!("{name}.toml")), Some(vehicle))
         })
         .collect()
+}
+
+/// The generated experiments designed for `vehicle`: the arm step's gain schedule made dense
+/// enough to hold along its strokes (module documentation), or the check's figures when no
+/// schedule does. Their criteria carry no bounds yet: the bounds follow from these designs
+/// ([`crate::prediction::generated_set`]).
+pub fn designed_set(vehicle: &Vehicle) -> Result<DesignedSet, ExperimentError> {
+    let mut per_stroke = STROKE_WAYPOINTS;
+    loop {
+        let set = parse_set(vehicle, per_stroke, None)?;
+        let mut worst = None;
+        for e in &set {
+            let check = e.check_schedule().map_err(|err| ExperimentError::Invalid {
+                path: e.source.clone(),
+                key: "controller".into(),
+                problem: format!("the gain schedule along the reference: {err}"),
+            })?;
+            if !check.holds() {
+                worst = Some((e, check));
+                break;
+            }
+        }
+        let Some((e, check)) = worst else {
+            return Ok(DesignedSet {
+                experiments: set,
+                per_stroke,
+            });
+        };
+        if per_stroke >= MAX_STROKE_WAYPOINTS || e.name != NAMES[1] {
+            return Err(ExperimentError::Invalid {
+                path: e.source.clone(),
+                key: "controller".into(),
+                problem: format!(
+                    "the gains scheduled at {} waypoints do not hold the vehicle along its motion: the loop frozen at the pose of t = {:.2} s has spectral radius {:.3} (≥ 1)",
+                    e.reference.waypoints.len(),
+                    check.worst_time,
+                    check.worst_radius
+                ),
+            });
+        }
+        per_stroke *= 2;
+    }
 }
 
 #[cfg(test)]
@@ -216,7 +364,7 @@ mod tests {
             ("tests/data/arm_3dof.urdf", 3),
         ] {
             let v = vehicle(file);
-            let set = default_set(&v).unwrap();
+            let set = designed_set(&v).unwrap().experiments;
             assert_eq!(set.len(), 3);
             for e in &set {
                 assert_eq!(e.model_vehicle.n_joints(), n, "{}", e.name);
@@ -224,6 +372,78 @@ mod tests {
                 assert!(e.name.starts_with("generated_"));
             }
         }
+    }
+
+    /// The arm step of one vehicle with `per_stroke` waypoints per stroke, parsed.
+    fn arm_step_with(v: &Vehicle, per_stroke: usize) -> Experiment {
+        let (name, text) = set_toml(v, per_stroke, None).swap_remove(1);
+        parse_experiment_for(&text, Path::new("generated.toml"), Some(v))
+            .unwrap_or_else(|e| panic!("{name}: {e}"))
+    }
+
+    /// The yaw shoulder's arm step flown with the gains of its strokes' ends does not hold
+    /// (the loop frozen on the return stroke is unstable: the flight rang between the torque
+    /// limits); the schedule the generator settles on holds at every pose checked.
+    #[test]
+    fn the_arm_steps_schedule_holds_along_its_strokes() {
+        let v = vehicle("tests/data/muav_yaw_shoulder.urdf");
+        let ends_only = arm_step_with(&v, 1).check_schedule().unwrap();
+        assert!(!ends_only.holds(), "{ends_only:?}");
+        assert!(
+            ends_only.worst_time > 6.0 && ends_only.worst_time < 8.0,
+            "{ends_only:?}"
+        );
+        let set = designed_set(&v).unwrap().experiments;
+        let step = set.iter().find(|e| e.name == "generated_arm_step").unwrap();
+        let check = step.check_schedule().unwrap();
+        assert!(check.holds() && check.poses > ends_only.poses, "{check:?}");
+        for file in [
+            "tests/data/arm_1dof.urdf",
+            "urdf/muav.urdf",
+            "tests/data/arm_3dof.urdf",
+            "tests/data/muav_wrist.urdf",
+        ] {
+            for e in designed_set(&vehicle(file)).unwrap().experiments {
+                let c = e.check_schedule().unwrap();
+                assert!(c.holds(), "{file} {}: {c:?}", e.name);
+            }
+        }
+    }
+
+    /// Planted: the same schedule with its gains detuned (the joint-torque rows tripled, a
+    /// joint loop past what the 100 Hz sampling carries) fails the check.
+    #[test]
+    fn a_detuned_schedule_fails_the_check() {
+        use crate::control::schedule::check_schedule;
+        use crate::control::trim::InputLimits;
+        let v = vehicle("urdf/muav.urdf");
+        let e = arm_step_with(&v, STROKE_WAYPOINTS);
+        let model = crate::model::Model::new(&e.model_vehicle, e.plant.gravity);
+        let limits = InputLimits::from_vehicle(&e.model_vehicle);
+        let controller = e.controller(&model).unwrap();
+        let check = |designs: &[crate::control::lqr::LqrDesign]| {
+            check_schedule(
+                &model,
+                &limits,
+                &e.reference,
+                designs,
+                controller.kind(),
+                controller.dt(),
+            )
+            .unwrap()
+        };
+        let mut designs = controller.designs().to_vec();
+        let as_designed = check(&designs);
+        assert!(as_designed.holds(), "{as_designed:?}");
+        assert_eq!(as_designed, e.check_schedule().unwrap());
+        let first_joint = model.layout().joint_input(0);
+        for d in &mut designs {
+            for r in first_joint..d.k.nrows() {
+                d.k.row_mut(r).scale_mut(3.0);
+            }
+        }
+        let detuned = check(&designs);
+        assert!(!detuned.holds(), "{detuned:?}");
     }
 
     #[test]
