@@ -28,7 +28,7 @@ fn estimators(c: &mut Criterion) {
         .collect();
     let mut sensors = muav_validate::run::file_sensors(&exp, &model).unwrap();
     let u = [11.0, 12.0, 11.5, 12.2, 0.1, 0.2];
-    for (kind, sqrt) in muav_validate::compare::variants() {
+    for (kind, sqrt) in muav_validate::run::compare::variants() {
         let mut cfg = spec.config.clone();
         cfg.kind = kind;
         cfg.sqrt = sqrt;

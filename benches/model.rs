@@ -4,7 +4,7 @@
 //! (`batch::Batch<4>`, see the README's performance section for both figures).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use muav_validate::integrate::Rk4;
+use muav_validate::model::integrate::Rk4;
 use muav_validate::model::jacobian::Jacobians;
 use muav_validate::model::Model;
 use muav_validate::vehicle::load_urdf;

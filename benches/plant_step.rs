@@ -82,13 +82,17 @@ fn flights(c: &mut Criterion) {
     });
     group.finish();
     let paper = load_experiment(&root("experiments/paper_case.toml")).unwrap();
-    let truth = muav_validate::margins::configure(&paper, Feedback::Truth, None).unwrap();
+    let truth = muav_validate::analysis::margins::configure(&paper, Feedback::Truth, None).unwrap();
     let mut group = c.benchmark_group("margins");
     group.sample_size(10);
     group.bench_function("paper_case, truth feedback, every effect", |b| {
         b.iter(|| {
-            muav_validate::margins::margins(&truth, &muav_validate::margins::Effect::ALL, None)
-                .unwrap()
+            muav_validate::analysis::margins::margins(
+                &truth,
+                &muav_validate::analysis::margins::Effect::ALL,
+                None,
+            )
+            .unwrap()
         })
     });
     group.finish();

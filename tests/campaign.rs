@@ -415,7 +415,10 @@ fn a_campaign_over_rotor_lag_splits_at_the_margin() {
     let mut seen = (false, false);
     for t in &trials {
         let (effect, tau) = t.plan.effects[0];
-        assert_eq!(effect, muav_validate::margins::Effect::RotorTimeConstant);
+        assert_eq!(
+            effect,
+            muav_validate::analysis::margins::Effect::RotorTimeConstant
+        );
         assert!((0.0..=0.3).contains(&tau));
         if tau < 0.09 {
             assert_eq!(t.outcome, Outcome::Converged, "τ = {tau}");
@@ -427,7 +430,7 @@ fn a_campaign_over_rotor_lag_splits_at_the_margin() {
     }
     assert!(seen.0 && seen.1, "both sides of the margin sampled");
     let csv = muav_validate::campaign::report::trials_csv(
-        &muav_validate::state::StateLayout::new(2),
+        &muav_validate::vehicle::state::StateLayout::new(2),
         &trials,
     );
     assert!(csv

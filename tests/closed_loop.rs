@@ -3,9 +3,9 @@
 
 use muav_validate::control::lqr::ControllerKind;
 use muav_validate::experiment::{load_experiment, parse_experiment, Experiment, Feedback};
-use muav_validate::metrics::tracking_error;
+use muav_validate::run::metrics::tracking_error;
 use muav_validate::run::run_experiment;
-use muav_validate::state::StateLayout;
+use muav_validate::vehicle::state::StateLayout;
 use std::path::Path;
 
 fn experiment(name: &str) -> Experiment {

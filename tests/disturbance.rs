@@ -5,11 +5,11 @@ mod common;
 
 use common::experiment;
 use muav_validate::experiment::{DisturbanceSelection, Experiment, Feedback};
-use muav_validate::integrate::Rk4;
+use muav_validate::model::integrate::Rk4;
 use muav_validate::model::{Model, ModelData};
 use muav_validate::run::{build_flight, run_experiment, FromFile, RunOutcome};
 use muav_validate::sim::closed_loop::{fly, LoopError, LoopOptions, LoopPlant};
-use muav_validate::state::{Group, StateLayout};
+use muav_validate::vehicle::state::{Group, StateLayout};
 
 /// The analytic model as a plant with a constant generalized-force disturbance (component
 /// form): the disturbance the filters model, exactly.

@@ -257,7 +257,7 @@ fn engine_mass_properties_equal_the_urdf() {
         }
         // URDF reference, rotated into the world by the base attitude.
         let reference = v.composite_mass(&q);
-        let r = muav_validate::rotation::rotation_zyx(x[3], x[4], x[5]);
+        let r = muav_validate::math::rotation::rotation_zyx(x[3], x[4], x[5]);
         let com_ref = r * reference.com;
         let inertia_ref = r * reference.inertia * r.transpose();
         // Rounding only (an eigen-decomposition and an inversion of each inertia in the engine).

@@ -4,12 +4,12 @@
 
 use muav_validate::estimate::{build_estimator, Estimate, EstimatorKind, SqrtMethod};
 use muav_validate::experiment::{load_experiment, Experiment, Feedback};
-use muav_validate::metrics::chi_square_quantile;
 use muav_validate::model::Model;
+use muav_validate::run::metrics::chi_square_quantile;
 use muav_validate::run::{run_experiment, RunOutcome};
 use muav_validate::sensor::pose::{pose_channels, PoseSensor};
 use muav_validate::sensor::{PlantSample, Sensor};
-use muav_validate::state::{Group, StateLayout};
+use muav_validate::vehicle::state::{Group, StateLayout};
 use nalgebra::{DMatrix, DVector};
 use std::path::Path;
 
@@ -77,7 +77,7 @@ fn sensor_noise_is_seeded_and_dropouts_read_nan() {
 /// bounds leave ~30 % margin and still fail a filter that lags or diverges.
 #[test]
 fn every_estimator_tracks_the_paper_case() {
-    for (kind, sqrt) in muav_validate::compare::variants() {
+    for (kind, sqrt) in muav_validate::run::compare::variants() {
         let out = run_experiment(&with(kind, sqrt, 1), Feedback::Truth, false).unwrap();
         let (tr, m) = (
             out.engine.estimation.as_ref().unwrap(),

@@ -5,8 +5,8 @@
 mod common;
 
 use common::manifest;
+use muav_validate::analysis::prediction::{generated_set, GENERATED_MARGIN};
 use muav_validate::experiment::Experiment;
-use muav_validate::prediction::{generated_set, GENERATED_MARGIN};
 use muav_validate::run::run_experiment;
 use muav_validate::vehicle::load_urdf;
 

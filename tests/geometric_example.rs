@@ -9,7 +9,7 @@ mod common;
 mod geometric_controller;
 
 use geometric_controller::{parse_args, run, GeometricGains};
-use muav_validate::rrd::read_recording;
+use muav_validate::output::rrd::read_recording;
 
 #[test]
 fn the_geometric_example_passes_both_experiments_records_them_and_runs_its_campaign() {

@@ -78,7 +78,7 @@ fn check_outputs(dir: &Path) -> (usize, Vec<String>) {
             }
             checked += 1;
             let problem = if name.ends_with(".rrd") {
-                muav_validate::rrd::read_recording(&p)
+                muav_validate::output::rrd::read_recording(&p)
                     .err()
                     .map(|e| e.to_string())
             } else if name.ends_with(".campaign.json") {

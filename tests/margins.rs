@@ -4,10 +4,10 @@
 mod common;
 
 use common::{experiment, manifest};
-use muav_validate::experiment::Feedback;
-use muav_validate::margins::{
+use muav_validate::analysis::margins::{
     configure, linear_feedback, linear_prediction, margins, Bound, Effect, Limit,
 };
+use muav_validate::experiment::Feedback;
 use std::process::Command;
 
 fn bin() -> Command {
@@ -87,7 +87,7 @@ fn the_papers_filter_fails_its_estimation_criterion_long_before_the_delay_margin
 fn a_configuration_failing_without_the_effect_has_no_margin() {
     let mut exp = configure(&experiment("paper_case.toml"), Feedback::Truth, None).unwrap();
     exp.criteria.max_position_error = Some(1e-9);
-    let m = muav_validate::margins::measure(&exp, Effect::JointCoulombFriction).unwrap();
+    let m = muav_validate::analysis::margins::measure(&exp, Effect::JointCoulombFriction).unwrap();
     assert_eq!(m.bound, Bound::FailsWithout);
     assert_eq!(m.trials, 1);
     assert!(m.failed_by[0].contains("max_position_error"), "{m:?}");
@@ -244,7 +244,7 @@ fn a_delayed_plant_started_at_its_trim_does_not_move_before_the_first_command() 
 /// passes and one at 110 % fails, with true-state feedback and with the paper's UKF.
 #[test]
 fn stability_flights_pass_inside_the_linear_delay_margin_and_fail_outside() {
-    use muav_validate::margins::stability::{
+    use muav_validate::analysis::margins::stability::{
         driven, judge, settled_covariance, stability_experiment, SettledStart,
     };
     use muav_validate::run::{run_experiment_with, RunOptions};
@@ -258,7 +258,7 @@ fn stability_flights_pass_inside_the_linear_delay_margin_and_fail_outside() {
         let settled = SettledStart {
             covariance: settled_covariance(&stab).unwrap(),
         };
-        let layout = muav_validate::state::StateLayout::new(stab.model_vehicle.n_joints());
+        let layout = muav_validate::vehicle::state::StateLayout::new(stab.model_vehicle.n_joints());
         for (factor, stable) in [(0.9, true), (1.1, false)] {
             // Whole engine steps, rounded away from the margin.
             let steps = factor * margin / stab.plant.dt;

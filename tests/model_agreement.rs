@@ -1,11 +1,11 @@
 //! Per-term agreement between the analytic model and the engine, and the trajectory
 //! agreement verdict for the correct model. Planted defects are in `planted_defects.rs`.
 
-use muav_validate::agreement::per_term::{
+use muav_validate::analysis::agreement::per_term::{
     acceleration_discrepancy, mass_matrix_discrepancy, ACCELERATION_TOLERANCE,
     MASS_MATRIX_TOLERANCE,
 };
-use muav_validate::agreement::{engine_runs, judge_model, LadderConfig, Verdict};
+use muav_validate::analysis::agreement::{engine_runs, judge_model, LadderConfig, Verdict};
 use muav_validate::model::Model;
 use muav_validate::vehicle::{load_urdf, Vehicle};
 use std::path::Path;

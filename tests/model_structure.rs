@@ -3,11 +3,11 @@
 
 mod common;
 
-use muav_validate::integrate::Rk4;
+use muav_validate::math::rotation::{euler_rate_matrix, rotation_zyx};
 use muav_validate::model::christoffel::{coriolis_matrix, mass_matrix_rate};
+use muav_validate::model::integrate::Rk4;
 use muav_validate::model::jacobian::Jacobians;
 use muav_validate::model::Model;
-use muav_validate::rotation::{euler_rate_matrix, rotation_zyx};
 use muav_validate::vehicle::load_urdf;
 use nalgebra::{DMatrix, Matrix3};
 use num_dual::Dual64;

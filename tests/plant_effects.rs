@@ -5,7 +5,7 @@
 mod common;
 
 use common::manifest;
-use muav_validate::agreement::{check_agreement, LadderConfig, Verdict};
+use muav_validate::analysis::agreement::{check_agreement, LadderConfig, Verdict};
 use muav_validate::control::trim::{static_trim, InputLimits};
 use muav_validate::model::Model;
 use muav_validate::plant::actuated::{ActuatedPlant, PlantEffects, RotorDragSpec};
@@ -13,7 +13,7 @@ use muav_validate::plant::effects::{
     ground_effect_factor, rotor_speed, Dryden, DrydenSpec, RotorDynamics,
 };
 use muav_validate::plant::{EnginePlant, PlantConfig};
-use muav_validate::state::StateLayout;
+use muav_validate::vehicle::state::StateLayout;
 use muav_validate::vehicle::{load_urdf, Vehicle};
 
 fn vehicle() -> Vehicle {
@@ -451,7 +451,7 @@ fn a_sensor_latency_of_k_steps_reads_the_state_of_k_steps_ago() {
     let (pa, pb) = (&a.measurements[0], &b.measurements[0]);
     assert_eq!(pa.sensor, "pose");
     // The pose sensor measures X, Y, Z, ψ and the joints.
-    let layout = muav_validate::state::StateLayout::new(2);
+    let layout = muav_validate::vehicle::state::StateLayout::new(2);
     let rows: Vec<usize> = [0, 1, 2, layout.yaw()]
         .into_iter()
         .chain(layout.joints())

@@ -2,12 +2,12 @@
 //! "mismatch", with an extrapolated discrepancy at least 10× its tolerance plus the
 //! extrapolation's own error on some channel. They prove that the agreement checks can fail.
 
-use muav_validate::agreement::defects::PlantedDefect;
-use muav_validate::agreement::per_term::{
+use muav_validate::analysis::agreement::defects::PlantedDefect;
+use muav_validate::analysis::agreement::per_term::{
     acceleration_discrepancy, mass_matrix_discrepancy, ACCELERATION_TOLERANCE,
     MASS_MATRIX_TOLERANCE,
 };
-use muav_validate::agreement::{
+use muav_validate::analysis::agreement::{
     engine_runs, judge_model, AgreementReport, EngineRuns, LadderConfig, Verdict,
 };
 use muav_validate::model::Model;

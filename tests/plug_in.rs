@@ -14,7 +14,7 @@ use muav_validate::experiment::{Experiment, Feedback};
 use muav_validate::model::Model;
 use muav_validate::run::{file_sensors, run_experiment_with, Components, RunError, RunOptions};
 use muav_validate::sensor::{Channel, MeasurementContext, PlantSample, Sensor};
-use muav_validate::state::StateLayout;
+use muav_validate::vehicle::state::StateLayout;
 use nalgebra::{DMatrix, DVector};
 
 /// Plain discrete LQR at the first reference, as a user would write it from the public
@@ -133,8 +133,8 @@ fn a_user_controller_flies_the_paper_case_with_criteria_metrics_and_a_recording(
         .all(|d| d.max_difference.is_finite()));
     let dir = common::tempdir().unwrap();
     let path = dir.path().join("user.rrd");
-    let written = muav_validate::run_recording::record_run(&exp, &out, &path, 5).unwrap();
-    let contents = muav_validate::rrd::read_recording(&written).unwrap();
+    let written = muav_validate::output::run_recording::record_run(&exp, &out, &path, 5).unwrap();
+    let contents = muav_validate::output::rrd::read_recording(&written).unwrap();
     for entity in [
         "/world/engine/base_link",
         "/plots/position/X/truth",

@@ -76,7 +76,7 @@ fn merged(m: &Model, case: &(Vec<f64>, Vec<f64>, Vec<f64>)) -> Vec<f64> {
     let (x, u, d) = case;
     let mut data = m.data::<f64>();
     let mut out = vec![0.0; 8];
-    m.accelerations_disturbed(x, u, d, &mut data, &mut out)
+    m.accelerations_forced(x, u, Forcing::disturbed(d), &mut data, &mut out)
         .unwrap();
     out
 }
@@ -145,7 +145,7 @@ fn a_massless_payload_is_the_bare_model_to_the_bit() {
         let (x, u, d) = &case;
         let mut data = m.data::<f64>();
         let (mut bare, mut none) = (vec![0.0; 8], vec![0.0; 8]);
-        m.accelerations_disturbed(x, u, d, &mut data, &mut bare)
+        m.accelerations_forced(x, u, Forcing::disturbed(d), &mut data, &mut bare)
             .unwrap();
         assert_eq!(with_payload(&m, &tip(), 0.0, &case), bare);
         m.accelerations(x, u, &mut data, &mut bare).unwrap();

@@ -11,9 +11,9 @@ mod common;
 
 use common::experiment;
 use muav_validate::experiment::{Experiment, Feedback};
-use muav_validate::metrics::tracking_error;
+use muav_validate::run::metrics::tracking_error;
 use muav_validate::run::run_experiment;
-use muav_validate::state::StateLayout;
+use muav_validate::vehicle::state::StateLayout;
 
 /// Measured over predicted RMS that counts as agreement: the 25 %. The comparisons
 /// below average 60-150 s of flight per configuration, some hundreds of the loop's sub-second
@@ -62,7 +62,7 @@ fn measured(exp: &Experiment, seeds: u64, from: f64) -> (Vec<f64>, Vec<f64>) {
 }
 
 fn compare(exp: &Experiment, seeds: u64, from: f64) {
-    let p = muav_validate::prediction::noise_floor(exp).unwrap();
+    let p = muav_validate::analysis::prediction::noise_floor(exp).unwrap();
     let (ctl, est) = measured(exp, seeds, from);
     let layout = StateLayout::new(exp.model_vehicle.n_joints());
     let mut misses = Vec::new();
@@ -114,7 +114,7 @@ fn the_unmodelled_payload_joint_loop_flies_at_its_noise_floor() {
     let ratios = |e: &Experiment, seeds: u64| -> Vec<f64> {
         let mut known = e.clone();
         known.model_vehicle = known.plant_vehicle.clone();
-        let floor = muav_validate::prediction::noise_floor(&known).unwrap();
+        let floor = muav_validate::analysis::prediction::noise_floor(&known).unwrap();
         let (ctl, _) = measured(e, seeds, 5.0);
         layout
             .joints()
@@ -160,7 +160,7 @@ fn the_unmodelled_payload_joint_loop_flies_at_its_noise_floor() {
 #[test]
 fn biases_the_filter_does_not_estimate_are_predicted_over_the_window() {
     let floor = |e: &Experiment| {
-        let p = muav_validate::prediction::noise_floor(e).unwrap();
+        let p = muav_validate::analysis::prediction::noise_floor(e).unwrap();
         (p.channels[0].control_rms, p.unestimated_bias_time)
     };
     let later = |e: &Experiment| {

@@ -11,14 +11,14 @@
 mod common;
 
 use common::experiment;
+use muav_validate::control::reference::{Interpolation, ReferencePose, Waypoint};
 use muav_validate::experiment::{Experiment, Feedback};
 use muav_validate::model::Model;
 use muav_validate::plant::actuated::Disturbance;
-use muav_validate::reference::{Interpolation, ReferencePose, Waypoint};
 use muav_validate::run::{fly_engine, FromFile};
 use muav_validate::sim::closed_loop::{LoopOptions, LoopSample, SampleObserver};
 use muav_validate::sim::trace::Trace;
-use muav_validate::state::StateLayout;
+use muav_validate::vehicle::state::StateLayout;
 
 /// Peak resident set size of this process (kB), from the operating system.
 fn peak_rss_kb() -> u64 {

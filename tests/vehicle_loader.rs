@@ -2,7 +2,7 @@
 //! and each kind of bad input is rejected with a message naming the file, the element and what
 //! is wrong.
 
-use muav_validate::error::VehicleError;
+use muav_validate::vehicle::error::VehicleError;
 use muav_validate::vehicle::{load_urdf, Spin};
 use std::path::{Path, PathBuf};
 

@@ -16,8 +16,8 @@
 mod common;
 
 use common::random_vehicle::random_vehicle;
-use muav_validate::agreement::defects::PlantedDefect;
-use muav_validate::agreement::{
+use muav_validate::analysis::agreement::defects::PlantedDefect;
+use muav_validate::analysis::agreement::{
     check_against, engine_runs, judge_model, AgreementReport, EngineRuns, LadderConfig, Verdict,
 };
 use muav_validate::model::Model;

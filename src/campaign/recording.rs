@@ -16,11 +16,11 @@
 //! tabs beside the initial positions) next to the report.
 //!
 //! Plot planes: 2D views draw y downwards, so every plot here maps its values through
-//! [`Frame`], which puts larger values higher up.
+//! `Frame`, which puts larger values higher up.
 
 use super::report::{report_markdown, CampaignReport};
 use super::trial::{Outcome, TrialResult};
-use crate::rrd::{Blueprint, Layout, RecordError, Recording, View, ViewKind};
+use crate::output::rrd::{Blueprint, Layout, RecordError, Recording, View, ViewKind};
 use std::path::{Path, PathBuf};
 
 /// Colour of an outcome: converged green, diverged red, saturated orange, failed grey.
@@ -77,7 +77,7 @@ fn varying_factors(trials: &[TrialResult]) -> Vec<Factor> {
             values: trials.iter().map(|t| get(&t.plan.mismatch)).collect(),
         })
         .collect();
-    for effect in crate::margins::Effect::ALL {
+    for effect in crate::experiment::Effect::ALL {
         if trials
             .iter()
             .any(|t| t.plan.effects.iter().any(|(e, _)| *e == effect))

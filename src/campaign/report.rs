@@ -5,7 +5,7 @@
 use super::roa::{curve, Curve};
 use super::spec::{CampaignError, CampaignSpec, Study};
 use super::trial::{Outcome, TrialResult};
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -245,11 +245,13 @@ pub fn merge_shards(
     ))
 }
 
-/// Writes `bytes` to `path` completely or not at all ([`crate::export::write_atomically`]).
+/// Writes `bytes` to `path` completely or not at all ([`crate::output::export::write_atomically`]).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), CampaignError> {
-    crate::export::write_atomically(path, |w| w.write_all(bytes)).map_err(|e| CampaignError::Io {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
+    crate::output::export::write_atomically(path, |w| w.write_all(bytes)).map_err(|e| {
+        CampaignError::Io {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        }
     })
 }
 
@@ -274,7 +276,7 @@ pub fn trials_csv(layout: &StateLayout, trials: &[TrialResult]) -> String {
          final_attitude_error [rad],final_joint_error [rad],peak_position_error [m],\
          peak_attitude_error [rad],peak_joint_error [rad],settling_time [s],saturation_time [s]",
     );
-    let effects: Vec<crate::margins::Effect> = trials
+    let effects: Vec<crate::experiment::Effect> = trials
         .first()
         .map(|t| t.plan.effects.iter().map(|(e, _)| *e).collect())
         .unwrap_or_default();

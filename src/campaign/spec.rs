@@ -29,10 +29,9 @@
 //! ```
 
 use crate::control::lqr::ControllerKind;
-use crate::estimate::EstimatorKind;
+pub use crate::experiment::variant::{estimator_name, Effect, EstimatorVariant};
 use crate::experiment::{Experiment, Feedback};
-use crate::margins::Effect;
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 use serde::Deserialize;
 use std::path::PathBuf;
 
@@ -141,128 +140,6 @@ impl MismatchRanges {
     }
 }
 
-/// An estimator of a campaign configuration: a filter kind, optionally with disturbance
-/// states (the experiment's selection, or the observable ones), offset-free control (the
-/// controller cancels the estimated disturbance; needs the disturbance states) and the IMU
-/// (the experiment's `[imu]`, or the default one at 200 Hz). Written
-/// `kind[+disturbance][+offset_free][+imu]`, e.g. `"ukf+disturbance+imu"`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct EstimatorVariant {
-    pub kind: EstimatorKind,
-    pub disturbance: bool,
-    pub offset_free: bool,
-    pub imu: bool,
-}
-
-impl EstimatorVariant {
-    /// The filter kind alone (the paper's sensors, no disturbance states).
-    pub fn plain(kind: EstimatorKind) -> Self {
-        Self {
-            kind,
-            disturbance: false,
-            offset_free: false,
-            imu: false,
-        }
-    }
-    /// Sets the filter kind, the disturbance states, offset-free control and the IMU of
-    /// this variant, on or off, on an experiment's estimator, IMU and controller.
-    pub fn apply(
-        self,
-        est: &mut crate::experiment::EstimatorSpec,
-        imu: &mut Option<crate::experiment::ImuSetup>,
-        controller: &mut crate::experiment::ControllerSpec,
-    ) {
-        use crate::experiment::DisturbanceSelection;
-        est.config.kind = self.kind;
-        if self.disturbance {
-            if est.disturbance.selection == DisturbanceSelection::None {
-                est.disturbance.selection = DisturbanceSelection::Observable;
-            }
-        } else {
-            est.disturbance.selection = DisturbanceSelection::None;
-        }
-        controller.offset_free = self.offset_free;
-        if self.imu {
-            let setup = imu.get_or_insert_with(|| {
-                crate::experiment::ImuSetup::default_at(super::trial::DEFAULT_IMU_RATE)
-            });
-            // The estimator runs at the IMU's rate; the paper's sensors keep theirs.
-            if est.config.dt > 1.0 / setup.spec.rate {
-                est.config.dt = 1.0 / setup.spec.rate;
-            }
-        } else {
-            *imu = None;
-        }
-    }
-}
-
-impl std::fmt::Display for EstimatorVariant {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}", estimator_name(self.kind))?;
-        if self.disturbance {
-            write!(f, "+disturbance")?;
-        }
-        if self.offset_free {
-            write!(f, "+offset_free")?;
-        }
-        if self.imu {
-            write!(f, "+imu")?;
-        }
-        Ok(())
-    }
-}
-
-impl std::str::FromStr for EstimatorVariant {
-    type Err = String;
-    fn from_str(text: &str) -> Result<Self, String> {
-        let mut parts = text.split('+');
-        let kind_name = parts.next().unwrap_or_default();
-        let kind = [
-            EstimatorKind::Ukf,
-            EstimatorKind::UkfSimplex,
-            EstimatorKind::SrUkf,
-            EstimatorKind::Ekf,
-        ]
-        .into_iter()
-        .find(|k| estimator_name(*k) == kind_name)
-        .ok_or_else(|| {
-            format!("\"{text}\": unknown filter \"{kind_name}\" (ukf, ukf_simplex, sr_ukf, ekf)")
-        })?;
-        let mut v = Self::plain(kind);
-        for p in parts {
-            match p {
-                "disturbance" if !v.disturbance => v.disturbance = true,
-                "offset_free" if !v.offset_free => v.offset_free = true,
-                "imu" if !v.imu => v.imu = true,
-                _ => {
-                    return Err(format!(
-                        "\"{text}\": \"{p}\" is not an option (+disturbance, +offset_free, +imu, each once)"
-                    ))
-                }
-            }
-        }
-        if v.offset_free && !v.disturbance {
-            return Err(format!(
-                "\"{text}\": +offset_free cancels the estimated disturbance: it needs +disturbance"
-            ));
-        }
-        Ok(v)
-    }
-}
-
-impl serde::Serialize for EstimatorVariant {
-    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.collect_str(self)
-    }
-}
-
-impl<'de> serde::Deserialize<'de> for EstimatorVariant {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let text = String::deserialize(d)?;
-        text.parse().map_err(serde::de::Error::custom)
-    }
-}
-
 /// One closed-loop configuration every sample is flown with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Configuration {
@@ -283,16 +160,6 @@ impl Configuration {
             None => format!("{c} / truth"),
             Some(e) => format!("{c} / {e}"),
         }
-    }
-}
-
-/// The file name of an estimator kind.
-pub fn estimator_name(kind: EstimatorKind) -> &'static str {
-    match kind {
-        EstimatorKind::Ukf => "ukf",
-        EstimatorKind::UkfSimplex => "ukf_simplex",
-        EstimatorKind::SrUkf => "sr_ukf",
-        EstimatorKind::Ekf => "ekf",
     }
 }
 
@@ -369,285 +236,15 @@ impl CampaignSpec {
             problem,
         };
         let layout = StateLayout::new(exp.model_vehicle.n_joints());
-        let n = layout.joints().len();
-        if raw.samples == 0 || raw.samples > 1 << 16 {
-            return Err(invalid(
-                "samples",
-                format!("{} must lie in 1..=65536", raw.samples),
-            ));
-        }
-        let bins = raw.bins.unwrap_or(raw.samples.min(5));
-        if bins == 0 || bins > raw.samples {
-            return Err(invalid(
-                "bins",
-                format!("{bins} must lie in 1..=samples ({})", raw.samples),
-            ));
-        }
-        let duration = raw.duration.unwrap_or(exp.duration);
-        if !(duration.is_finite() && duration > 0.0) {
-            return Err(invalid("duration", format!("{duration} must be positive")));
-        }
-        if duration <= exp.criteria.from_time {
-            return Err(invalid(
-                "duration",
-                format!(
-                    "{duration} s ends before the criteria window starts (criteria.from_time = {} s)",
-                    exp.criteria.from_time
-                ),
-            ));
-        }
-        let controllers = raw.controllers.unwrap_or(vec![exp.controller.kind]);
-        let feedbacks = raw.feedbacks.unwrap_or(vec![exp.feedback]);
-        let default_estimator = exp.estimator.as_ref().map(|e| EstimatorVariant {
-            kind: e.config.kind,
-            disturbance: e.disturbance.selection != crate::experiment::DisturbanceSelection::None,
-            offset_free: exp.controller.offset_free,
-            imu: exp.imu.is_some(),
-        });
-        let estimators = match (raw.estimators, default_estimator) {
-            (Some(v), _) => v,
-            (None, Some(k)) => vec![k],
-            (None, None) => Vec::new(),
-        };
-        if controllers.is_empty() || feedbacks.is_empty() {
-            return Err(invalid(
-                "controllers",
-                "controllers and feedbacks need at least one entry each".into(),
-            ));
-        }
-        let mut configurations = Vec::new();
-        for &controller in &controllers {
-            for &feedback in &feedbacks {
-                match feedback {
-                    Feedback::Truth => configurations.push(Configuration {
-                        controller,
-                        feedback,
-                        estimator: None,
-                    }),
-                    Feedback::Estimate => {
-                        if exp.estimator.is_none() {
-                            return Err(invalid(
-                                "feedbacks",
-                                "\"estimate\" needs the experiment's [estimator] section".into(),
-                            ));
-                        }
-                        if estimators.is_empty() {
-                            return Err(invalid(
-                                "estimators",
-                                "estimate feedback needs at least one estimator".into(),
-                            ));
-                        }
-                        for &e in &estimators {
-                            configurations.push(Configuration {
-                                controller,
-                                feedback,
-                                estimator: Some(e),
-                            });
-                        }
-                    }
-                }
-            }
-        }
-        for (i, c) in configurations.iter().enumerate() {
-            if configurations[..i].contains(c) {
-                return Err(invalid(
-                    "controllers",
-                    format!("configuration {} appears twice", c.label()),
-                ));
-            }
-        }
-
-        // Offsets, SI and radians inside.
-        let deg = 1f64.to_radians();
-        let mut offset_range = vec![0.0; layout.nx()];
-        let groups: [OffsetGroup; 6] = [
-            (
-                "offset.position",
-                &raw.offset.position,
-                layout.position().collect(),
-                1.0,
-            ),
-            (
-                "offset.attitude_deg",
-                &raw.offset.attitude_deg,
-                layout.attitude().collect(),
-                deg,
-            ),
-            (
-                "offset.joints_deg",
-                &raw.offset.joints_deg,
-                layout.joints().collect(),
-                deg,
-            ),
-            (
-                "offset.velocity",
-                &raw.offset.velocity,
-                layout.linear_velocity().collect(),
-                1.0,
-            ),
-            (
-                "offset.attitude_rate_deg",
-                &raw.offset.attitude_rate_deg,
-                layout.attitude_rate().collect(),
-                deg,
-            ),
-            (
-                "offset.joint_rates_deg",
-                &raw.offset.joint_rates_deg,
-                layout.joint_rates().collect(),
-                deg,
-            ),
-        ];
-        for (key, values, indices, scale) in groups {
-            let Some(values) = values else { continue };
-            if values.len() != indices.len() {
-                return Err(invalid(
-                    key,
-                    format!("needs {} values, got {}", indices.len(), values.len()),
-                ));
-            }
-            for (&i, &v) in indices.iter().zip(values) {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(invalid(key, format!("{v} must be finite and ≥ 0")));
-                }
-                offset_range[i] = v * scale;
-            }
-        }
-        if offset_range[layout.position()].iter().any(|r| *r >= 500.0) {
-            return Err(invalid(
-                "offset.position",
-                "position offsets must stay below 500 m (the divergence bound is 1 km)".into(),
-            ));
-        }
-        if offset_range[layout.roll()].max(offset_range[layout.pitch()]) >= 80f64.to_radians() {
-            return Err(invalid(
-                "offset.attitude_deg",
-                "roll and pitch offsets must stay below 80° (the divergence bound)".into(),
-            ));
-        }
-        let mut studies: Vec<Study> = offset_range
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| **r > 0.0)
-            .map(|(index, _)| Study::Channel {
-                index,
-                name: layout.channel_name(index),
-            })
-            .collect();
-        if raw.offset.combined.unwrap_or(false) {
-            if studies.len() < 2 {
-                return Err(invalid(
-                    "offset.combined",
-                    "a combined study needs offsets on at least two channels".into(),
-                ));
-            }
-            studies.push(Study::Combined);
-        }
-        // A campaign without offsets still makes sense (mismatch or noise only): one nominal
-        // study from the reference hover (see `flown_studies`).
-        let m = &raw.mismatch;
-        let mismatch = MismatchRanges {
-            base_mass: m.base_mass.unwrap_or(0.0),
-            link_mass: m.link_mass.unwrap_or(0.0),
-            inertia: m.inertia.unwrap_or(0.0),
-            yaw_coefficient: m.yaw_coefficient.unwrap_or(0.0),
-            thrust_limit: m.thrust_limit.unwrap_or(0.0),
-        };
-        for (key, a) in [
-            ("mismatch.base_mass", mismatch.base_mass),
-            ("mismatch.link_mass", mismatch.link_mass),
-            ("mismatch.inertia", mismatch.inertia),
-            ("mismatch.yaw_coefficient", mismatch.yaw_coefficient),
-            ("mismatch.thrust_limit", mismatch.thrust_limit),
-        ] {
-            if !(a.is_finite() && (0.0..0.9).contains(&a)) {
-                return Err(invalid(
-                    key,
-                    format!(
-                        "{a} must lie in [0, 0.9) (a relative half-range; factors stay positive)"
-                    ),
-                ));
-            }
-        }
-        let r = &raw.reference;
-        let reference_position = match &r.position {
-            None => [0.0; 3],
-            Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite() && *x >= 0.0) => {
-                [v[0], v[1], v[2]]
-            }
-            Some(v) => {
-                return Err(invalid(
-                    "reference.position",
-                    format!("needs 3 finite values ≥ 0, got {v:?}"),
-                ))
-            }
-        };
-        let reference_yaw = match r.yaw_deg {
-            None => 0.0,
-            Some(v) if v.is_finite() && v >= 0.0 => v * deg,
-            Some(v) => {
-                return Err(invalid(
-                    "reference.yaw_deg",
-                    format!("{v} must be finite and ≥ 0"),
-                ))
-            }
-        };
-        let reference_joints = match &r.joints_deg {
-            None => vec![0.0; n],
-            Some(v) if v.len() == n && v.iter().all(|x| x.is_finite() && *x >= 0.0) => {
-                v.iter().map(|x| x * deg).collect()
-            }
-            Some(v) => {
-                return Err(invalid(
-                    "reference.joints_deg",
-                    format!("needs {n} finite values ≥ 0 (one per joint), got {v:?}"),
-                ))
-            }
-        };
-        // Joint offsets and reference perturbations must keep the arm inside its limits.
-        let reference = &exp.reference.waypoints;
-        for (j, joint) in exp.model_vehicle.joints.iter().enumerate() {
-            let lim = &joint.limits;
-            let reach = offset_range[layout.joints().nth(j).unwrap_or(0)] + reference_joints[j];
-            for w in reference {
-                let q = w.pose.joints[j];
-                if q - reach < lim.lower || q + reach > lim.upper {
-                    return Err(invalid(
-                        "offset.joints_deg",
-                        format!(
-                            "joint {} ({}): reference {:.1}° ± {:.1}° leaves its limits [{:.1}°, {:.1}°]",
-                            j + 1,
-                            joint.name,
-                            q.to_degrees(),
-                            reach.to_degrees(),
-                            lim.lower.to_degrees(),
-                            lim.upper.to_degrees()
-                        ),
-                    ));
-                }
-            }
-        }
-        let mut effects = Vec::new();
-        for (key, range) in &raw.effects {
-            let effect: Effect = key
-                .parse()
-                .map_err(|problem| invalid(&format!("effects.{key}"), problem))?;
-            match range[..] {
-                [lo, hi] if lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi => {
-                    effects.push((effect, lo, hi));
-                }
-                _ => {
-                    return Err(invalid(
-                        &format!("effects.{key}"),
-                        format!(
-                            "needs [low, high] with 0 ≤ low ≤ high ({}), got {range:?}",
-                            effect.unit()
-                        ),
-                    ))
-                }
-            }
-        }
-        effects.sort_by_key(|(e, _, _)| Effect::ALL.iter().position(|x| x == e));
+        let (bins, duration) = sample_counts(&raw, exp, &invalid)?;
+        let configurations = configurations(&raw, exp, &invalid)?;
+        let offset_range = offset_ranges(&raw.offset, &layout, &invalid)?;
+        let studies = studies(&offset_range, &layout, raw.offset.combined, &invalid)?;
+        let mismatch = mismatch_ranges(&raw.mismatch, &invalid)?;
+        let (reference_position, reference_yaw, reference_joints) =
+            reference_perturbation(&raw.reference, layout.joints().len(), &invalid)?;
+        check_joint_reach(exp, &layout, &offset_range, &reference_joints, &invalid)?;
+        let effects = effect_ranges(&raw.effects, &invalid)?;
         let sampling = raw.sampling.unwrap_or(Sampling::LatinHypercube);
         let dims = sample_dimensions(&layout, effects.len());
         sampling
@@ -683,4 +280,351 @@ impl CampaignSpec {
     pub fn trial_count(&self) -> usize {
         self.flown_studies().len() * self.samples * self.configurations.len()
     }
+}
+
+/// Builds the error for a `[campaign]` key.
+type Invalid<'a> = &'a dyn Fn(&str, String) -> CampaignError;
+
+/// The sample and bin counts and the flight duration.
+fn sample_counts(
+    raw: &RawCampaign,
+    exp: &Experiment,
+    invalid: Invalid<'_>,
+) -> Result<(usize, f64), CampaignError> {
+    if raw.samples == 0 || raw.samples > 1 << 16 {
+        return Err(invalid(
+            "samples",
+            format!("{} must lie in 1..=65536", raw.samples),
+        ));
+    }
+    let bins = raw.bins.unwrap_or(raw.samples.min(5));
+    if bins == 0 || bins > raw.samples {
+        return Err(invalid(
+            "bins",
+            format!("{bins} must lie in 1..=samples ({})", raw.samples),
+        ));
+    }
+    let duration = raw.duration.unwrap_or(exp.duration);
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(invalid("duration", format!("{duration} must be positive")));
+    }
+    if duration <= exp.criteria.from_time {
+        return Err(invalid(
+            "duration",
+            format!(
+                "{duration} s ends before the criteria window starts (criteria.from_time = {} s)",
+                exp.criteria.from_time
+            ),
+        ));
+    }
+    Ok((bins, duration))
+}
+
+/// Every (controller, feedback, estimator) configuration, each once.
+fn configurations(
+    raw: &RawCampaign,
+    exp: &Experiment,
+    invalid: Invalid<'_>,
+) -> Result<Vec<Configuration>, CampaignError> {
+    let controllers = raw.controllers.clone().unwrap_or(vec![exp.controller.kind]);
+    let feedbacks = raw.feedbacks.clone().unwrap_or(vec![exp.feedback]);
+    let default_estimator = exp.estimator.as_ref().map(|e| EstimatorVariant {
+        kind: e.config.kind,
+        disturbance: e.disturbance.selection != crate::experiment::DisturbanceSelection::None,
+        offset_free: exp.controller.offset_free,
+        imu: exp.imu.is_some(),
+    });
+    let estimators = match (raw.estimators.clone(), default_estimator) {
+        (Some(v), _) => v,
+        (None, Some(k)) => vec![k],
+        (None, None) => Vec::new(),
+    };
+    if controllers.is_empty() || feedbacks.is_empty() {
+        return Err(invalid(
+            "controllers",
+            "controllers and feedbacks need at least one entry each".into(),
+        ));
+    }
+    let mut configurations = Vec::new();
+    for &controller in &controllers {
+        for &feedback in &feedbacks {
+            match feedback {
+                Feedback::Truth => configurations.push(Configuration {
+                    controller,
+                    feedback,
+                    estimator: None,
+                }),
+                Feedback::Estimate => {
+                    if exp.estimator.is_none() {
+                        return Err(invalid(
+                            "feedbacks",
+                            "\"estimate\" needs the experiment's [estimator] section".into(),
+                        ));
+                    }
+                    if estimators.is_empty() {
+                        return Err(invalid(
+                            "estimators",
+                            "estimate feedback needs at least one estimator".into(),
+                        ));
+                    }
+                    for &e in &estimators {
+                        configurations.push(Configuration {
+                            controller,
+                            feedback,
+                            estimator: Some(e),
+                        });
+                    }
+                }
+            }
+        }
+    }
+    for (i, c) in configurations.iter().enumerate() {
+        if configurations[..i].contains(c) {
+            return Err(invalid(
+                "controllers",
+                format!("configuration {} appears twice", c.label()),
+            ));
+        }
+    }
+
+    Ok(configurations)
+}
+
+/// The half-range of every state channel's initial offset, SI and radians.
+fn offset_ranges(
+    raw: &RawOffset,
+    layout: &StateLayout,
+    invalid: Invalid<'_>,
+) -> Result<Vec<f64>, CampaignError> {
+    // Offsets, SI and radians inside.
+    let deg = 1f64.to_radians();
+    let mut offset_range = vec![0.0; layout.nx()];
+    let groups: [OffsetGroup; 6] = [
+        (
+            "offset.position",
+            &raw.position,
+            layout.position().collect(),
+            1.0,
+        ),
+        (
+            "offset.attitude_deg",
+            &raw.attitude_deg,
+            layout.attitude().collect(),
+            deg,
+        ),
+        (
+            "offset.joints_deg",
+            &raw.joints_deg,
+            layout.joints().collect(),
+            deg,
+        ),
+        (
+            "offset.velocity",
+            &raw.velocity,
+            layout.linear_velocity().collect(),
+            1.0,
+        ),
+        (
+            "offset.attitude_rate_deg",
+            &raw.attitude_rate_deg,
+            layout.attitude_rate().collect(),
+            deg,
+        ),
+        (
+            "offset.joint_rates_deg",
+            &raw.joint_rates_deg,
+            layout.joint_rates().collect(),
+            deg,
+        ),
+    ];
+    for (key, values, indices, scale) in groups {
+        let Some(values) = values else { continue };
+        if values.len() != indices.len() {
+            return Err(invalid(
+                key,
+                format!("needs {} values, got {}", indices.len(), values.len()),
+            ));
+        }
+        for (&i, &v) in indices.iter().zip(values) {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(key, format!("{v} must be finite and ≥ 0")));
+            }
+            offset_range[i] = v * scale;
+        }
+    }
+    if offset_range[layout.position()].iter().any(|r| *r >= 500.0) {
+        return Err(invalid(
+            "offset.position",
+            "position offsets must stay below 500 m (the divergence bound is 1 km)".into(),
+        ));
+    }
+    if offset_range[layout.roll()].max(offset_range[layout.pitch()]) >= 80f64.to_radians() {
+        return Err(invalid(
+            "offset.attitude_deg",
+            "roll and pitch offsets must stay below 80° (the divergence bound)".into(),
+        ));
+    }
+    Ok(offset_range)
+}
+
+/// One study per offset channel, and the combined one when asked for.
+fn studies(
+    offset_range: &[f64],
+    layout: &StateLayout,
+    combined: Option<bool>,
+    invalid: Invalid<'_>,
+) -> Result<Vec<Study>, CampaignError> {
+    let mut studies: Vec<Study> = offset_range
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| **r > 0.0)
+        .map(|(index, _)| Study::Channel {
+            index,
+            name: layout.channel_name(index),
+        })
+        .collect();
+    if combined.unwrap_or(false) {
+        if studies.len() < 2 {
+            return Err(invalid(
+                "offset.combined",
+                "a combined study needs offsets on at least two channels".into(),
+            ));
+        }
+        studies.push(Study::Combined);
+    }
+    // A campaign without offsets still makes sense (mismatch or noise only): one nominal
+    // study from the reference hover (see `flown_studies`).
+    Ok(studies)
+}
+
+/// The plant's parameter half-ranges.
+fn mismatch_ranges(m: &RawMismatch, invalid: Invalid<'_>) -> Result<MismatchRanges, CampaignError> {
+    let mismatch = MismatchRanges {
+        base_mass: m.base_mass.unwrap_or(0.0),
+        link_mass: m.link_mass.unwrap_or(0.0),
+        inertia: m.inertia.unwrap_or(0.0),
+        yaw_coefficient: m.yaw_coefficient.unwrap_or(0.0),
+        thrust_limit: m.thrust_limit.unwrap_or(0.0),
+    };
+    for (key, a) in [
+        ("mismatch.base_mass", mismatch.base_mass),
+        ("mismatch.link_mass", mismatch.link_mass),
+        ("mismatch.inertia", mismatch.inertia),
+        ("mismatch.yaw_coefficient", mismatch.yaw_coefficient),
+        ("mismatch.thrust_limit", mismatch.thrust_limit),
+    ] {
+        if !(a.is_finite() && (0.0..0.9).contains(&a)) {
+            return Err(invalid(
+                key,
+                format!("{a} must lie in [0, 0.9) (a relative half-range; factors stay positive)"),
+            ));
+        }
+    }
+    Ok(mismatch)
+}
+
+/// The reference's perturbation half-ranges: position (m), yaw and joints (rad).
+fn reference_perturbation(
+    r: &RawReferencePerturbation,
+    n: usize,
+    invalid: Invalid<'_>,
+) -> Result<([f64; 3], f64, Vec<f64>), CampaignError> {
+    let deg = 1f64.to_radians();
+    let reference_position = match &r.position {
+        None => [0.0; 3],
+        Some(v) if v.len() == 3 && v.iter().all(|x| x.is_finite() && *x >= 0.0) => {
+            [v[0], v[1], v[2]]
+        }
+        Some(v) => {
+            return Err(invalid(
+                "reference.position",
+                format!("needs 3 finite values ≥ 0, got {v:?}"),
+            ))
+        }
+    };
+    let reference_yaw = match r.yaw_deg {
+        None => 0.0,
+        Some(v) if v.is_finite() && v >= 0.0 => v * deg,
+        Some(v) => {
+            return Err(invalid(
+                "reference.yaw_deg",
+                format!("{v} must be finite and ≥ 0"),
+            ))
+        }
+    };
+    let reference_joints = match &r.joints_deg {
+        None => vec![0.0; n],
+        Some(v) if v.len() == n && v.iter().all(|x| x.is_finite() && *x >= 0.0) => {
+            v.iter().map(|x| x * deg).collect()
+        }
+        Some(v) => {
+            return Err(invalid(
+                "reference.joints_deg",
+                format!("needs {n} finite values ≥ 0 (one per joint), got {v:?}"),
+            ))
+        }
+    };
+    Ok((reference_position, reference_yaw, reference_joints))
+}
+
+/// Joint offsets and reference perturbations must keep the arm inside its limits.
+fn check_joint_reach(
+    exp: &Experiment,
+    layout: &StateLayout,
+    offset_range: &[f64],
+    reference_joints: &[f64],
+    invalid: Invalid<'_>,
+) -> Result<(), CampaignError> {
+    let reference = &exp.reference.waypoints;
+    for (j, joint) in exp.model_vehicle.joints.iter().enumerate() {
+        let lim = &joint.limits;
+        let reach = offset_range[layout.joints().nth(j).unwrap_or(0)] + reference_joints[j];
+        for w in reference {
+            let q = w.pose.joints[j];
+            if q - reach < lim.lower || q + reach > lim.upper {
+                return Err(invalid(
+                    "offset.joints_deg",
+                    format!(
+                        "joint {} ({}): reference {:.1}° ± {:.1}° leaves its limits [{:.1}°, {:.1}°]",
+                        j + 1,
+                        joint.name,
+                        q.to_degrees(),
+                        reach.to_degrees(),
+                        lim.lower.to_degrees(),
+                        lim.upper.to_degrees()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The plant-side effects' ranges, in `Effect::ALL`'s order.
+fn effect_ranges(
+    raw: &std::collections::BTreeMap<String, Vec<f64>>,
+    invalid: Invalid<'_>,
+) -> Result<Vec<(Effect, f64, f64)>, CampaignError> {
+    let mut effects = Vec::new();
+    for (key, range) in raw {
+        let effect: Effect = key
+            .parse()
+            .map_err(|problem| invalid(&format!("effects.{key}"), problem))?;
+        match range[..] {
+            [lo, hi] if lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi => {
+                effects.push((effect, lo, hi));
+            }
+            _ => {
+                return Err(invalid(
+                    &format!("effects.{key}"),
+                    format!(
+                        "needs [low, high] with 0 ≤ low ≤ high ({}), got {range:?}",
+                        effect.unit()
+                    ),
+                ))
+            }
+        }
+    }
+    effects.sort_by_key(|(e, _, _)| Effect::ALL.iter().position(|x| x == e));
+    Ok(effects)
 }

@@ -11,10 +11,10 @@ use super::spec::{sample_dimensions, CampaignSpec, Configuration, Study};
 use crate::control::controller::wrap_angle;
 use crate::control::lqr::ControllerKind;
 use crate::experiment::{Experiment, Feedback};
-use crate::metrics::tracking_error;
+use crate::run::metrics::tracking_error;
 use crate::run::{run_experiment_with, Components, RunError, RunOptions};
 use crate::sim::trace::Trace;
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 use serde::{Deserialize, Serialize};
 
 /// Plant parameter factors of one trial (1 = nominal).
@@ -48,7 +48,7 @@ pub struct TrialPlan {
     pub noise_seed: u64,
     /// The plant-side effects of this trial (none without `[campaign.effects]`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub effects: Vec<(crate::margins::Effect, f64)>,
+    pub effects: Vec<(crate::experiment::Effect, f64)>,
 }
 
 /// How a trial ended.
@@ -94,14 +94,7 @@ pub struct TrialResult {
     pub failed_criteria: Vec<String>,
 }
 
-/// SplitMix64: decorrelates (seed, stream) pairs into independent seeds.
-pub fn mix_seed(seed: u64, stream: u64) -> u64 {
-    let mut z = seed ^ stream.wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+pub use crate::math::seed::mix_seed;
 
 /// The unit-cube samples of every study (one block of `samples × dims` per study).
 pub fn study_points(spec: &CampaignSpec, layout: &StateLayout) -> Vec<Vec<f64>> {
@@ -262,9 +255,7 @@ pub fn trial_experiment(
     e
 }
 
-/// Hz: the IMU a `+imu` configuration adds when the experiment has none (a whole number of
-/// 1 kHz engine steps and of the 100 Hz control period).
-pub const DEFAULT_IMU_RATE: f64 = 200.0;
+pub use crate::experiment::variant::DEFAULT_IMU_RATE;
 
 /// Pose errors at sample `k`: |p − p*|, max |Φ − Φ*| (yaw wrapped), max |q − q*|.
 fn pose_errors(layout: &StateLayout, trace: &Trace, k: usize) -> (f64, f64, f64) {

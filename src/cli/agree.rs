@@ -1,9 +1,9 @@
 //! `muav-validate agree`: the model-agreement check as a table, JSON and a recording.
 
 use super::{print_json, Failure};
-use crate::agreement::{check_agreement, AgreementCheck, LadderConfig, Verdict};
+use crate::analysis::agreement::{check_agreement, AgreementCheck, LadderConfig, Verdict};
 use crate::model::Model;
-use crate::rrd::Recording;
+use crate::output::rrd::Recording;
 use crate::vehicle::world_poses;
 use crate::vehicle::{load_urdf, Vehicle, STANDARD_GRAVITY};
 use std::fmt::Write;
@@ -54,24 +54,9 @@ pub(super) fn agree(
         ))),
         Verdict::Inconclusive => Err(Failure::Validation(format!(
             "the agreement is inconclusive: {}",
-            inconclusive_summary(&check)
+            crate::analysis::agreement::inconclusive_summary(&check)
         ))),
     }
-}
-
-/// Why the inconclusive profiles are, one clause per profile.
-pub fn inconclusive_summary(check: &AgreementCheck) -> String {
-    check
-        .trajectories
-        .profiles
-        .iter()
-        .filter_map(|p| {
-            p.inconclusive
-                .as_ref()
-                .map(|why| format!("{}: {why}", p.profile))
-        })
-        .collect::<Vec<_>>()
-        .join("; ")
 }
 
 fn mismatch_summary(check: &AgreementCheck) -> String {
@@ -165,7 +150,7 @@ pub fn table(check: &AgreementCheck) -> String {
 fn save_recording(vehicle: &Vehicle, check: &AgreementCheck, path: &Path) -> Result<(), Failure> {
     let rec = Recording::create(path, "muav-validate-agree")
         .map_err(|e| Failure::BadInput(e.to_string()))?;
-    let layout = crate::state::StateLayout::new(vehicle.n_joints());
+    let layout = crate::vehicle::state::StateLayout::new(vehicle.n_joints());
     for (profile, engine, model) in &check.runs {
         let root = &profile.name;
         rec.log_vehicle_shapes(&format!("{root}/world/engine"), vehicle, None);

@@ -1,10 +1,12 @@
 //! `muav-validate margins`: the largest value of each plant-side effect a configuration
-//! still passes, beside the linear predictions (method in [`crate::margins`]).
+//! still passes, beside the linear predictions (method in [`crate::analysis::margins`]).
 
 use super::{print_json, Failure};
+use crate::analysis::margins::{
+    configure, margins_judged, Bound, Effect, Judgement, Limit, MarginsReport,
+};
 use crate::campaign::EstimatorVariant;
 use crate::experiment::{load_experiment, Feedback};
-use crate::margins::{configure, margins_judged, Bound, Effect, Judgement, Limit, MarginsReport};
 use std::fmt::Write;
 use std::path::PathBuf;
 
@@ -16,7 +18,7 @@ pub(super) struct Options {
     /// Empty: every effect.
     pub effects: Vec<Effect>,
     pub threads: Option<usize>,
-    /// Judge stability only ([`crate::margins::stability`]).
+    /// Judge stability only ([`crate::analysis::margins::stability`]).
     pub stability: bool,
     pub json: bool,
 }
@@ -76,7 +78,7 @@ pub fn report_text(r: &MarginsReport) -> String {
         Judgement::Criteria => format!("the experiment's criteria (from {} s)", r.criteria_from),
         Judgement::Stability => format!(
             "stability only ({} s from the first reference, settled start)",
-            crate::margins::stability::DURATION
+            crate::analysis::margins::stability::DURATION
         ),
     };
     let _ = writeln!(

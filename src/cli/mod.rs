@@ -2,7 +2,7 @@
 //!
 //! Exit codes: 0 every check passed, 1 a validation failed, 2 bad input or usage.
 
-use crate::summary::VehicleSummary;
+use crate::output::summary::VehicleSummary;
 use crate::vehicle::{load_urdf, Vehicle, STANDARD_GRAVITY};
 use clap::{Parser, Subcommand};
 use serde::Serialize;
@@ -177,7 +177,7 @@ enum Command {
         /// wind_speed, turbulence_intensity, drag_scale, joint_viscous_friction,
         /// joint_coulomb_friction.
         #[arg(long, value_name = "EFFECT")]
-        effect: Vec<crate::margins::Effect>,
+        effect: Vec<crate::analysis::margins::Effect>,
         /// Worker threads (default: one per core). Results do not depend on it.
         #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
         threads: Option<u32>,
@@ -226,7 +226,7 @@ enum Command {
         /// Vehicle URDF file.
         #[arg(long, value_name = "PATH")]
         urdf: PathBuf,
-        /// Print the summary as JSON (fields documented in the README).
+        /// Print the summary as JSON (fields documented in docs/json.md).
         #[arg(long)]
         json: bool,
     },
@@ -356,14 +356,18 @@ where
             shards,
         }) => campaign_cmd::merge(&experiment, &shards, &out, json),
         None => match cli.urdf {
-            Some(urdf) => validate_cmd::validate(&validate_cmd::Options {
-                urdf,
-                out: cli.out.unwrap_or_else(|| PathBuf::from("recordings")),
-                json: cli.json,
-                experiments: cli.experiment,
-                csv: cli.csv,
-                record_rate: cli.record_rate.unwrap_or(100.0),
-            }),
+            Some(urdf) => {
+                let mut opts = crate::validate::ValidateOptions::new(urdf);
+                if let Some(out) = cli.out {
+                    opts.out = out;
+                }
+                opts.experiments = cli.experiment;
+                opts.csv = cli.csv;
+                if let Some(rate) = cli.record_rate {
+                    opts.record_rate = rate;
+                }
+                validate_cmd::validate(&opts, cli.json)
+            }
             None => Err(Failure::BadInput(
                 "--urdf PATH is required (or give a subcommand; see --help)".into(),
             )),

@@ -19,10 +19,10 @@
 //! tilting.
 
 use crate::control::lqr::{design_lqr, ControllerKind, DesignDomain, LqrDesign, LqrWeights};
+use crate::control::reference::{Interpolation, ReferenceSchedule};
 use crate::control::trim::{static_trim, InputLimits, Trim};
 use crate::control::{ControlInput, ControlStatus, Controller, ControllerError};
 use crate::model::Model;
-use crate::reference::{Interpolation, ReferenceSchedule};
 use std::f64::consts::PI;
 
 /// The sampled controller.

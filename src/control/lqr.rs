@@ -14,7 +14,7 @@ use crate::control::linearize::{
 use crate::control::riccati::{solve_care, solve_dare, RiccatiError};
 use crate::control::trim::Trim;
 use crate::model::Model;
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 

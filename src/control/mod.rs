@@ -28,6 +28,8 @@
 //! assert_eq!(u[0], 11.6);
 //! ```
 
+pub mod reference;
+
 pub mod controller;
 pub mod linearize;
 pub mod lqg;
@@ -50,7 +52,7 @@ pub struct ControlInput<'a> {
     /// The estimated disturbance [force (world, 3), torque (body, 3), joint torques (n)] (N,
     /// N·m), when the estimator estimates one.
     pub disturbance: Option<&'a [f64]>,
-    /// The setpoint state x*(t) of the reference (see [`crate::reference`]).
+    /// The setpoint state x*(t) of the reference (see [`crate::control::reference`]).
     pub reference: &'a [f64],
 }
 

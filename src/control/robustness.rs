@@ -170,7 +170,7 @@ struct LoopMatrices {
 #[derive(Clone, Debug)]
 pub enum LinearFeedback {
     /// The controller fed the true state at its period `dt`: u = −K_x δx − K_z z,
-    /// z⁺ = z + dt δx[integrated].
+    /// z⁺ = z + dt δx\[integrated\].
     State {
         plant: ContinuousPlant,
         k: DMatrix<f64>,

@@ -14,8 +14,8 @@ use super::lqr::{integrated_outputs, AugmentedSystems, ControllerKind, LqrDesign
 use super::riccati::spectral_radius;
 use super::trim::{static_trim, InputLimits};
 use super::ControllerError;
+use crate::control::reference::ReferenceSchedule;
 use crate::model::Model;
-use crate::reference::ReferenceSchedule;
 
 /// Poses checked inside each moving segment (besides its ends).
 pub const SAMPLES_PER_SEGMENT: usize = 8;
@@ -103,8 +103,12 @@ pub struct ResponseFigures {
 
 impl LinearResponse {
     /// The figures over t ≥ `from_time`.
-    pub fn figures(&self, layout: &crate::state::StateLayout, from_time: f64) -> ResponseFigures {
-        use crate::state::Group;
+    pub fn figures(
+        &self,
+        layout: &crate::vehicle::state::StateLayout,
+        from_time: f64,
+    ) -> ResponseFigures {
+        use crate::vehicle::state::Group;
         let window: Vec<&Vec<f64>> = self
             .time
             .iter()
@@ -168,7 +172,7 @@ pub fn linear_response(
     let measured = integrated_outputs(&layout);
     let ticks = (duration / control_dt).round() as usize;
     let mut data = model.data::<f64>();
-    let mut rk = crate::integrate::Rk4::new(nx);
+    let mut rk = crate::model::integrate::Rk4::new(nx);
     let mut setpoint = reference.setpoint(&layout, 0.0);
     let mut next = vec![0.0; nx];
     let mut flowed = vec![0.0; nx];

@@ -1,17 +1,17 @@
 //! The extended Kalman filter with exact Jacobians: Φ = ∂F/∂x of the RK4-discretized model by
 //! forward-mode automatic differentiation through the RK4 step (the paper calls the
 //! Jacobians impractical; with AD they are one evaluation of the step per [`DIRECTIONS`]
-//! columns, with a value carrying that many tangents, [`crate::tangent::Tangent`]).
+//! columns, with a value carrying that many tangents, `crate::math::tangent::Tangent`).
 
 use super::{
     available_rows, check_measurement, kalman_gain, linear_update, symmetrize, Augmentation,
     Estimate, EstimateError, Estimator, EstimatorConfig, FilterLayout, Measurement, ProcessModel,
     UpdateInfo,
 };
-use crate::integrate::Rk4;
+use crate::math::scalar::Real;
+use crate::math::tangent::Tangent;
+use crate::model::integrate::Rk4;
 use crate::model::{Forcing, Model, ModelData, ModelError};
-use crate::scalar::Real;
-use crate::tangent::Tangent;
 use nalgebra::{DMatrix, DVector};
 
 pub struct Ekf {
@@ -164,17 +164,16 @@ impl Ekf {
 
     /// The columns of the linear velocity, without differentiating: f depends on neither the
     /// position nor the linear velocity (uniform gravity, no drag in the model, a world-frame
-    /// force disturbance), so a tangent seeded in vᵢ stays 1 in vᵢ and gives ṗᵢ's tangent 1 in
-    /// every stage, and nothing else. Through the RK4 step's last line, pᵢ's tangent is
-    /// dt/6 · (1 + 2 + 2 + 1), computed as the tangent rules compute it; every other entry is
-    /// +0 (0 plus products with zero tangents) and vᵢ's is 1, as `phi` holds on entry.
-    /// The unit test `phi_is_one_dual_per_column_in_every_column` checks every column
-    /// against its own `Dual64` step, to the bit.
+    /// force disturbance), so over one RK4 step of ṗ = v the position moves by dt per unit of
+    /// velocity, ∂pᵢ/∂vᵢ = dt, and nothing else depends on v; vᵢ's own entry is 1, as `phi`
+    /// holds on entry. (The automatic differentiation of the step gives dt/6 · (1 + 2 + 2 + 1),
+    /// the same value up to its rounding: the unit test
+    /// `phi_is_one_dual_per_column_in_every_column` checks these entries within 2 ulp of it
+    /// and every other entry to the bit.)
     fn translation_columns(&self, phi: &mut DMatrix<f64>) {
         let l = &self.layout.layout;
-        let sixth_dt = self.process.dt / 6.0;
         for (p, v) in l.position().zip(l.linear_velocity()) {
-            phi[(p, v)] = sixth_dt * 6.0;
+            phi[(p, v)] = self.process.dt;
         }
     }
 }
@@ -198,7 +197,7 @@ impl Estimator for Ekf {
     /// z⁻ = F(z, u), P⁻ = Φ P Φᵀ + Q*, Φ = ∂F/∂z exact. The columns of the position and of
     /// the sensor biases are the identity (f depends on neither), the disturbance and bias
     /// rows too (random walks), and those of the linear velocity are known in closed form
-    /// ([`Ekf::translation_columns`]), so only the other columns of the plant rows are
+    /// (`Ekf::translation_columns`), so only the other columns of the plant rows are
     /// differentiated.
     fn predict(
         &mut self,
@@ -409,6 +408,18 @@ mod tests {
                 }
                 one.step(&model, dt).unwrap();
                 for (row, b) in one.x.iter().enumerate() {
+                    if l.linear_velocity().any(|v| v == col) && l.position().any(|p| p == row) {
+                        // ∂p/∂v = dt written plainly: the dual's dt/6 · 6 within its rounding.
+                        let axis = col - l.linear_velocity().start;
+                        let expected = if axis == row - l.position().start {
+                            dt
+                        } else {
+                            0.0
+                        };
+                        assert_eq!(phi[(row, col)], expected, "Φ[{row}, {col}]");
+                        assert!((phi[(row, col)] - b.eps).abs() <= 2.0 * f64::EPSILON * dt);
+                        continue;
+                    }
                     assert_eq!(
                         phi[(row, col)].to_bits(),
                         b.eps.to_bits(),

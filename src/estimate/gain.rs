@@ -10,7 +10,7 @@
 
 use super::sigma::cholesky_lower_in_place;
 use super::EstimateError;
-use crate::avx::avx_dispatch;
+use crate::math::avx::avx_dispatch;
 use nalgebra::{DMatrix, DVector};
 
 /// Rows of K solved together.

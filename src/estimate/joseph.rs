@@ -13,7 +13,7 @@
 //! matrix product, whose kernel is chosen at run time, does not give.
 
 use super::symmetrize;
-use crate::avx::avx_dispatch;
+use crate::math::avx::avx_dispatch;
 use nalgebra::DMatrix;
 
 /// Joseph form P = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ for the selection H of `rows`

@@ -16,7 +16,7 @@
 //! ```
 //! use muav_validate::estimate::{Estimate, Estimator, Measurement, TrueState};
 //! use muav_validate::sensor::{full_state::FullState, PlantSample, Sensor};
-//! use muav_validate::state::StateLayout;
+//! use muav_validate::vehicle::state::StateLayout;
 //! use nalgebra::{DMatrix, DVector};
 //!
 //! let layout = StateLayout::new(2);
@@ -41,8 +41,8 @@ pub mod sigma;
 pub mod srukf;
 pub mod ukf;
 
-use crate::batch::Batch;
-use crate::integrate::Rk4;
+use crate::math::batch::Batch;
+use crate::model::integrate::Rk4;
 use crate::model::{Forcing, Model, ModelData, ModelError, PointPayload};
 use crate::sensor::Sensor;
 use nalgebra::{DMatrix, DVector};
@@ -354,7 +354,11 @@ impl AugmentationConfig {
     }
 
     /// The augmentation as reported (names of the extra states).
-    pub fn describe(&self, layout: &crate::state::StateLayout, sensors: &[&str]) -> Augmentation {
+    pub fn describe(
+        &self,
+        layout: &crate::vehicle::state::StateLayout,
+        sensors: &[&str],
+    ) -> Augmentation {
         let mut names: Vec<String> = self
             .disturbance
             .iter()
@@ -403,7 +407,7 @@ pub struct FilterLayout {
     pub n: usize,
     pub augmentation: AugmentationConfig,
     /// The plant state's layout (the first nx filter states).
-    layout: crate::state::StateLayout,
+    layout: crate::vehicle::state::StateLayout,
     components: Vec<f64>,
     /// [`Self::predict_measurements`]'s components of every column (kept between calls).
     columns_components: Vec<f64>,
@@ -413,7 +417,10 @@ pub struct FilterLayout {
 }
 
 impl FilterLayout {
-    pub fn new(layout: &crate::state::StateLayout, augmentation: &AugmentationConfig) -> Self {
+    pub fn new(
+        layout: &crate::vehicle::state::StateLayout,
+        augmentation: &AugmentationConfig,
+    ) -> Self {
         Self {
             nx: layout.nx(),
             n: layout.nx() + augmentation.len(),
@@ -547,7 +554,7 @@ fn feasible_mass(m: f64) -> f64 {
 }
 
 /// The name of disturbance component `c`: force_x … torque_z, then joint_1 … joint_n.
-pub fn disturbance_component_name(layout: &crate::state::StateLayout, c: usize) -> String {
+pub fn disturbance_component_name(layout: &crate::vehicle::state::StateLayout, c: usize) -> String {
     const BASE: [&str; 6] = [
         "force_x", "force_y", "force_z", "torque_x", "torque_y", "torque_z",
     ];
@@ -561,7 +568,7 @@ pub fn disturbance_component_name(layout: &crate::state::StateLayout, c: usize) 
 /// The paper's Q* (section 5): 1e-5 on the three linear velocities, 1e-6 on the attitude and
 /// joint rates, 0 elsewhere.
 pub fn paper_process_noise(nx: usize) -> Vec<f64> {
-    let l = crate::state::StateLayout::from_nq(nx / 2);
+    let l = crate::vehicle::state::StateLayout::from_nq(nx / 2);
     (0..nx)
         .map(|i| match i {
             i if i < l.nq() => 0.0,
@@ -591,7 +598,7 @@ pub struct ProcessModel {
     lanes: Lanes,
 }
 
-pub use crate::batch::LANES;
+pub use crate::math::batch::LANES;
 pub use gain::kalman_gain;
 pub use joseph::joseph_covariance;
 

@@ -7,7 +7,7 @@
 //! Matrices are column-major slices (nalgebra's `DMatrix` storage); a set of points is one
 //! column per point.
 
-use crate::avx::avx_dispatch;
+use crate::math::avx::avx_dispatch;
 avx_dispatch! {
     /// The weighted mean Σ Wᵢ χᵢ of the points (columns of n = `mean.len()`) into `mean`, as
     /// nalgebra's `axpy(Wᵢ, χᵢ, 1)` from zero point after point: mean(r) = Wᵢ χᵢ(r) + mean(r).
@@ -81,7 +81,7 @@ fn mirror_lower(p: &mut [f64], n: usize) {
 
 avx_dispatch! {
     /// Adds the lower triangle of Σ Wᶜᵢ dᵢ dᵢᵀ, dᵢ = χᵢ − x̄, to the n × n matrix `p`: entry
-    /// (r, c), r ≥ c, gains dᵢ[r] · (Wᶜᵢ dᵢ[c]) point after point; the strictly upper triangle
+    /// (r, c), r ≥ c, gains dᵢ\[r\] · (Wᶜᵢ dᵢ\[c\]) point after point; the strictly upper triangle
     /// is left as it is. `scratch` holds every point's Wᶜᵢ dᵢ, n k values for k points.
     pub fn add_lower_moment(
         p: &mut [f64],
@@ -219,8 +219,8 @@ impl Moment<'_> {
 }
 
 /// Adds P_y = Σ Wᶜᵢ eᵢ eᵢᵀ (m × m) and P_xy = Σ Wᶜᵢ dᵢ eᵢᵀ (n × m) to `py` and `pxy`, with
-/// eᵢ = ŷᵢ − ȳ and dᵢ = χᵢ − x̄: entry (a, b) of P_y gains eᵢ[a] · (Wᶜᵢ eᵢ[b]) and entry
-/// (r, b) of P_xy gains (χᵢ[r] − x̄[r]) · (Wᶜᵢ eᵢ[b]), point after point. The scratch holds
+/// eᵢ = ŷᵢ − ȳ and dᵢ = χᵢ − x̄: entry (a, b) of P_y gains eᵢ\[a\] · (Wᶜᵢ eᵢ\[b\]) and entry
+/// (r, b) of P_xy gains (χᵢ\[r\] − x̄\[r\]) · (Wᶜᵢ eᵢ\[b\]), point after point. The scratch holds
 /// every point's Wᶜᵢ eᵢ, m k values for k points.
 pub struct CrossMoments<'a> {
     /// Predicted measurements, one column (m) per point.

@@ -1,7 +1,7 @@
 //! Sigma-point sets and matrix square roots.
 
 use super::{SigmaSetError, SqrtMethod};
-use crate::avx::avx_dispatch;
+use crate::math::avx::avx_dispatch;
 use nalgebra::{DMatrix, DVector};
 
 /// Unit sigma points σ_i (columns, in units of the square root of P) with mean and covariance

@@ -9,7 +9,7 @@ use crate::estimate::{
 };
 use crate::sensor::imu::{ImuSpec, VerticalForce};
 use crate::sensor::pose::{paper_measurement_noise, pose_channels};
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 
 /// Which disturbance components the filter estimates.
 #[derive(Clone, Debug, PartialEq)]
@@ -323,7 +323,7 @@ fn initial_estimate(
     e: &RawEstimator,
     layout: &StateLayout,
 ) -> Result<(Vec<f64>, Vec<f64>), ExperimentError> {
-    use crate::state::Group;
+    use crate::vehicle::state::Group;
     let deg = 1f64.to_radians();
     let n = layout.n_joints;
     let mut initial_error = vec![0.0; layout.nx()];

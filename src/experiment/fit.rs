@@ -6,9 +6,9 @@
 //! or into the base).
 
 use super::Criteria;
-use crate::clearance::ClearanceModel;
-use crate::reference::{pose_state_into, ReferenceSchedule};
-use crate::state::StateLayout;
+use crate::control::reference::{pose_state_into, ReferenceSchedule};
+use crate::vehicle::clearance::ClearanceModel;
+use crate::vehicle::state::StateLayout;
 use crate::vehicle::Vehicle;
 
 /// A pose that does not fit: the key it was written under and what is wrong.

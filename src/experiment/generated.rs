@@ -21,7 +21,7 @@
 //! schedule holds is refused with the check's figures rather than flown.
 //!
 //! The criteria's bounds are not written for any one arm: they are set before the set flies,
-//! from each experiment's own linear design ([`crate::prediction::generated_set`]: the
+//! from each experiment's own linear design ([`crate::analysis::prediction::generated_set`]: the
 //! linear loop's response along the reference for the truth-fed two, the LQG noise floor for
 //! the leg, times a stated margin). So this module writes the set twice: once without bounds
 //! ([`designed_set`], whose controllers the prediction needs), then with them ([`parse_set`]).
@@ -89,7 +89,7 @@ const CLEARANCES: &str = "min_arm_clearance = 0.005\nmin_ground_clearance = 0.5\
 pub const FROM_TIME: f64 = 12.0;
 
 /// The bounds of a generated experiment's criteria (SI and radians), set before it flies
-/// from its linear design (see [`crate::prediction::generated_set`]): the largest tracking
+/// from its linear design (see [`crate::analysis::prediction::generated_set`]): the largest tracking
 /// errors from [`FROM_TIME`] for a truth-fed experiment, the control and estimation RMS for
 /// an estimate-fed one.
 #[derive(Clone, Debug, PartialEq)]
@@ -307,7 +307,7 @@ pub fn parse_set(
 /// The generated experiments designed for `vehicle`: the arm step's gain schedule made dense
 /// enough to hold along its strokes (module documentation), or the check's figures when no
 /// schedule does. Their criteria carry no bounds yet: the bounds follow from these designs
-/// ([`crate::prediction::generated_set`]).
+/// ([`crate::analysis::prediction::generated_set`]).
 pub fn designed_set(vehicle: &Vehicle) -> Result<DesignedSet, ExperimentError> {
     let mut per_stroke = STROKE_WAYPOINTS;
     loop {

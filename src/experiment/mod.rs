@@ -11,15 +11,18 @@ pub mod generated;
 mod plant;
 mod raw;
 mod sections;
+pub mod variant;
 
+pub use crate::sim::Feedback;
 pub use estimation::{DisturbanceSelection, DisturbanceSpec, EstimatorSpec, ImuSetup, PayloadSpec};
 pub use plant::DEFAULT_THRUST_COEFFICIENT;
+pub use variant::{estimator_name, Effect, EstimatorVariant};
 
 use crate::control::lqr::{ControllerKind, DesignDomain, LqrWeights};
-use crate::error::VehicleError;
+use crate::control::reference::ReferenceSchedule;
 use crate::plant::PlantConfig;
-use crate::reference::ReferenceSchedule;
-use crate::state::StateLayout;
+use crate::vehicle::error::VehicleError;
+use crate::vehicle::state::StateLayout;
 use crate::vehicle::Vehicle;
 use raw::{RawExperiment, Weight};
 use std::path::{Path, PathBuf};
@@ -46,16 +49,6 @@ pub enum ExperimentError {
         vehicle: String,
         reason: String,
     },
-}
-
-/// Which state the controller is fed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Feedback {
-    /// The engine's true state.
-    Truth,
-    /// The estimator's estimate (needs an `[estimator]` section).
-    Estimate,
 }
 
 /// Pass criteria, judged from `from_time` to the end of the run.
@@ -176,7 +169,7 @@ impl Experiment {
 
     /// The tracking error the experiment's linear design predicts over its duration, from its
     /// initial state ([`crate::control::schedule::linear_response`]; noise-free: the
-    /// estimator's share is [`crate::prediction::noise_floor`]'s).
+    /// estimator's share is [`crate::analysis::prediction::noise_floor`]'s).
     pub fn linear_response(
         &self,
     ) -> Result<crate::control::schedule::LinearResponse, crate::control::ControllerError> {

@@ -1,7 +1,7 @@
 //! The experiment file as written (serde), before validation. Unknown keys are rejected.
 
 use crate::control::lqr::{ControllerKind, DesignDomain};
-use crate::reference::Interpolation;
+use crate::control::reference::Interpolation;
 use serde::Deserialize;
 
 #[derive(Debug, Deserialize)]

@@ -7,10 +7,10 @@ use super::raw::{
 };
 use super::{default_weights as dw, ControllerSpec, Criteria, Ctx, ExperimentError};
 use crate::control::lqr::{integrated_outputs, ControllerKind, DesignDomain, LqrWeights};
+use crate::control::reference::{Interpolation, ReferencePose, ReferenceSchedule, Waypoint};
 use crate::plant::actuated::Disturbance;
 use crate::plant::PlantConfig;
-use crate::reference::{Interpolation, ReferencePose, ReferenceSchedule, Waypoint};
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 use crate::vehicle::{load_urdf, Vehicle, STANDARD_GRAVITY};
 use std::path::{Path, PathBuf};
 

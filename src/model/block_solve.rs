@@ -7,7 +7,7 @@
 //! x₂ = S⁻¹ (b₂ − Aᵀ b₁/m) and x₁ = (b₁ − A x₂)/m. Both forms do the same floating-point
 //! operations in the same order, so their results agree to the bit (a test checks it).
 
-use crate::scalar::Real;
+use crate::math::scalar::Real;
 use nalgebra::DMatrix;
 
 /// Solves B x = b in place by the block structure for a rotational block of size `NR`

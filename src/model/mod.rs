@@ -3,7 +3,7 @@
 //! B(ξ) ξ̈ + C(ξ, ξ̇) ξ̇ + g(ξ) = u,  u = R̄ N F  (paper eqs. 26–28)
 //!
 //! It is built from the same [`Vehicle`] as the engine plant, and is generic over the scalar
-//! ([`Scalar`]) so that exact derivatives come from automatic differentiation. The model is
+//! (\[`Scalar`\]) so that exact derivatives come from automatic differentiation. The model is
 //! immutable; [`ModelData`] is the scratch space of one evaluation (no allocation per call).
 //!
 //! Derivation (not transcription): every body k (base, links) has world-frame CoM velocity
@@ -19,17 +19,19 @@
 //!   R̄ = diag(R_b, Qᵀ, I) because J_v(point) = [I, −[R r_i]× T, ·] and J_ω,0 = [0, T, 0]. The
 //!   Ω matrix of eq. (28) is derived from the rotor positions and spins, not typed in.
 
+pub mod integrate;
+
 mod block_solve;
 pub mod christoffel;
 pub mod jacobian;
 
-use crate::rotation::{
+use crate::math::rotation::{
     axis_angle_from, congruence3, cross, euler_rate_axes_from, lift, lift3, mat_vec, mul3,
     mul3_const, rotation_zyx_as_printed, rotation_zyx_from,
 };
-use crate::scalar::sin_cos;
-use crate::scalar::{c, Real};
-use crate::state::StateLayout;
+use crate::math::scalar::sin_cos;
+use crate::math::scalar::{c, Real};
+use crate::vehicle::state::StateLayout;
 use crate::vehicle::Vehicle;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use std::ops::Range;
@@ -731,25 +733,10 @@ impl Model {
         self.accelerations_forced(x, inputs, Forcing::NONE, d, xi_ddot)
     }
 
-    /// ξ̈ = B⁻¹ (u + u_d − C ξ̇ − g) with the generalized force u_d of a disturbance in
-    /// component form (see [`Self::add_disturbance`]).
-    #[inline(always)]
-    pub fn accelerations_disturbed<T: Real>(
-        &self,
-        x: &[T],
-        inputs: &[T],
-        disturbance: &[T],
-        d: &mut ModelData<T>,
-        xi_ddot: &mut [T],
-    ) -> Result<(), ModelError> {
-        self.accelerations_forced(x, inputs, Forcing::disturbed(disturbance), d, xi_ddot)
-    }
-
     /// ξ̈ under `forcing` ([`Forcing`]): with a disturbance in component form, and of the
     /// vehicle carrying a point payload of the given mass (kg, a scalar so that it can be an
     /// estimated state; see [`PointPayload`]). [`Forcing::NONE`] is [`Self::accelerations`],
-    /// a payload of zero mass [`Self::accelerations`] (or [`Self::accelerations_disturbed`])
-    /// to the bit.
+    /// a payload of zero mass the same forcing without it, to the bit.
     #[inline(always)]
     pub fn accelerations_forced<T: Real>(
         &self,
@@ -1047,19 +1034,6 @@ impl Model {
         x_dot: &mut [T],
     ) -> Result<(), ModelError> {
         self.derivative_forced(x, inputs, Forcing::NONE, d, x_dot)
-    }
-
-    /// ẋ = f(x, F, d): [`Self::derivative`] with a disturbance in component form.
-    #[inline(always)]
-    pub fn derivative_disturbed<T: Real>(
-        &self,
-        x: &[T],
-        inputs: &[T],
-        disturbance: &[T],
-        d: &mut ModelData<T>,
-        x_dot: &mut [T],
-    ) -> Result<(), ModelError> {
-        self.derivative_forced(x, inputs, Forcing::disturbed(disturbance), d, x_dot)
     }
 
     /// ẋ = f(x, F) = [ξ̇; ξ̈] under `forcing`: a disturbance, a payload, both or neither

@@ -9,7 +9,7 @@ use super::effects::{
     RotorDynamics,
 };
 use super::EnginePlant;
-use crate::control::trim::InputLimits;
+use crate::vehicle::limits::InputLimits;
 use crate::vehicle::{Vehicle, ROTORS};
 use nalgebra::Vector3;
 use serde::Serialize;

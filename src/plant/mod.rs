@@ -21,8 +21,8 @@
 //! rotor position, its reaction torque σ_i c T_i about the axis, and each joint torque as
 //! +τ z on the child and −τ z on the parent.
 
-use crate::rotation::{euler_rate_matrix, euler_zyx_from_matrix, rotation_zyx, unwrap_near};
-use crate::state::StateLayout;
+use crate::math::rotation::{euler_rate_matrix, euler_zyx_from_matrix, rotation_zyx, unwrap_near};
+use crate::vehicle::state::StateLayout;
 use crate::vehicle::{Vehicle, STANDARD_GRAVITY};
 use nalgebra::{DMatrix, Matrix3, UnitQuaternion, Vector3};
 use rapier3d_f64::glamx::{DQuat, DVec3};

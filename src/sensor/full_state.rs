@@ -2,7 +2,7 @@
 //! an estimator that takes its word, [`crate::estimate::TrueState`]).
 
 use super::{Channel, MeasurementContext, PlantSample, Sensor};
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 
 /// Every state channel, exactly, every `period` seconds.
 #[derive(Clone, Debug)]

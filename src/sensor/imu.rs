@@ -31,11 +31,11 @@
 //! 1.86e-3 m/s²/√Hz and bias random walk 6e-3 m/s³/√Hz.
 
 use super::{Channel, MeasurementContext, NoiseSource, PlantSample, Sensor};
-use crate::avx::avx_dispatch;
-use crate::batch::{Batch, LANES};
+use crate::math::avx::avx_dispatch;
+use crate::math::batch::{Batch, LANES};
+use crate::math::rotation::{euler_rate_matrix, rotation_zyx};
 use crate::model::{Forcing, Model, ModelData, PointPayload};
-use crate::rotation::{euler_rate_matrix, rotation_zyx};
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 use nalgebra::{Matrix3, Vector3};
 
 /// An IMU's physical parameters (SI).
@@ -181,11 +181,6 @@ impl Imu {
         }
     }
 
-    /// The plant-side biases now: gyroscope (rad/s), then accelerometer (m/s²).
-    pub fn true_bias(&self) -> [f64; 6] {
-        self.bias
-    }
-
     pub fn spec(&self) -> &ImuSpec {
         &self.spec
     }
@@ -209,7 +204,7 @@ impl Imu {
 avx_dispatch! {
     /// The model's accelerations for [`LANES`] states, compiled for AVX when the processor has
     /// it (the same results to the bit: IEEE arithmetic lane by lane, as in
-    /// [`crate::integrate::Rk4::step_lanes`]).
+    /// [`crate::model::integrate::Rk4::step_lanes`]).
     fn accelerations_lanes(
         model: &Model,
         x: &[Batch<LANES>],
@@ -218,7 +213,7 @@ avx_dispatch! {
         data: &mut ModelData<Batch<LANES>>,
         acc: &mut [Batch<LANES>],
     ) -> Result<(), crate::model::ModelError> {
-        model.accelerations_disturbed(x, u, dist, data, acc)
+        model.accelerations_forced(x, u, Forcing::disturbed(dist), data, acc)
     }
 }
 
@@ -416,10 +411,10 @@ impl Sensor for Imu {
     fn predict(&mut self, x: &[f64], context: &MeasurementContext, y: &mut [f64]) {
         let layout = StateLayout::from_nq(x.len() / 2);
         let ok = match &context.payload {
-            None => self.model.accelerations_disturbed(
+            None => self.model.accelerations_forced(
                 x,
                 context.inputs,
-                context.disturbance,
+                Forcing::disturbed(context.disturbance),
                 &mut self.data,
                 &mut self.xi_ddot,
             ),
@@ -444,7 +439,7 @@ impl Sensor for Imu {
     }
     /// The model's accelerations for [`LANES`] states at once (each lane bit-identical to
     /// [`Self::predict`]'s; a batch that fails is predicted one by one, which gives NaN
-    /// readings for exactly the failing states). States tied to the first ([`Tie`]) take its
+    /// readings for exactly the failing states). States tied to the first (`Tie`) take its
     /// accelerations instead of an evaluation of their own.
     fn predict_many(
         &mut self,

@@ -134,7 +134,7 @@ pub trait Sensor: Send {
             self.predict(x, context, y);
         }
     }
-    /// When h is a selection of state entries (ŷ_r = x[i_r]): those indices, so that the
+    /// When h is a selection of state entries (ŷ_r = x\[i_r\]): those indices, so that the
     /// filters can update in closed form.
     fn selection(&self) -> Option<&[usize]> {
         None

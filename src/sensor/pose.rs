@@ -2,7 +2,7 @@
 //! y = H x + v with H a selection, seeded Gaussian noise v ~ N(0, R) and seeded dropouts.
 
 use super::{Channel, MeasurementContext, NoiseSource, PlantSample, Sensor};
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 
 /// The measured channels of the paper's sensors (indices into x): X, Y, Z, ψ, q₁ … q_n.
 pub fn pose_channels(layout: &StateLayout) -> Vec<usize> {
@@ -17,7 +17,7 @@ pub fn paper_measurement_noise(layout: &StateLayout) -> Vec<f64> {
     pose_channels(layout)
         .iter()
         .map(|&i| match layout.group_of(i) {
-            crate::state::Group::Joints => 1e-4,
+            crate::vehicle::state::Group::Joints => 1e-4,
             _ => 1e-3,
         })
         .collect()

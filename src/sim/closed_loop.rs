@@ -9,18 +9,18 @@
 //! with each measurement in sensor order; at a control update, feed the controller; record;
 //! step the plant to the next sample.
 
+use super::Feedback;
+use crate::control::reference::ReferenceSchedule;
 use crate::control::{ControlInput, ControlStatus, Controller, ControllerError};
 use crate::estimate::{Estimate, EstimateError, Estimator, Measurement, TrueState, UpdateInfo};
-use crate::experiment::Feedback;
-use crate::integrate::Rk4;
+use crate::model::integrate::Rk4;
 use crate::model::{Model, ModelData, ModelError};
 use crate::plant::actuated::{ActuatedPlant, ActuatorSample};
 use crate::plant::{EnginePlant, LimitContact, PlantError};
-use crate::reference::ReferenceSchedule;
 use crate::sensor::full_state::FullState;
 use crate::sensor::{PlantSample, Sensor};
 use crate::sim::trace::{Divergence, DivergenceReason, EstimationTrace, SensorTrace, Trace};
-use crate::state::StateLayout;
+use crate::vehicle::state::StateLayout;
 use nalgebra::{DMatrix, DVector};
 
 /// A plant the loop can fly.
@@ -372,7 +372,7 @@ pub fn fly_observed<P: LoopPlant + ?Sized>(
     Ok(trace)
 }
 
-/// The loop of [`fly_observed`], sample by sample.
+/// The loop of [`fly_observed`], sample by sample (the order in the module documentation).
 fn fly_samples<P: LoopPlant + ?Sized>(
     plant: &mut P,
     flight: &mut Flight,
@@ -381,73 +381,11 @@ fn fly_samples<P: LoopPlant + ?Sized>(
     options: LoopOptions,
     observer: &mut dyn SampleObserver,
 ) -> Result<Trace, LoopError> {
-    let (nx, nu) = (layout.nx(), layout.nu());
-    let plant_dt = plant.dt();
-    let control_dt = flight.controller.period();
-    let tick = flight
-        .estimator
-        .as_ref()
-        .map_or(control_dt, |e| e.estimator.period());
-    let per_tick = whole_multiple("estimator", tick, "engine step", plant_dt)?;
-    let per_control = whole_multiple("control", control_dt, "estimator", tick)?;
-    let mut per_sample = Vec::with_capacity(flight.sensors.len());
-    for s in &flight.sensors {
-        per_sample.push(whole_multiple(
-            format!("sensor '{}'", s.name()),
-            s.period(),
-            "estimator",
-            tick,
-        )?);
-    }
-    let ticks = (duration / tick).round() as usize;
-    let mut trace = Trace {
-        sample_period: tick,
-        measurements: flight
-            .sensors
-            .iter()
-            .map(|s| SensorTrace {
-                sensor: s.name().to_string(),
-                channels: s.channels().to_vec(),
-                ..Default::default()
-            })
-            .collect(),
-        ..Default::default()
-    };
-    let sensors = &flight.sensors;
-    let mut filter = flight.estimator.take().map(|setup| {
-        let EstimatorSetup { estimator, initial } = setup;
-        let aug = estimator.augmentation();
-        Filter {
-            trace: EstimationTrace {
-                estimator: estimator.name().to_string(),
-                min_eigenvalue: f64::INFINITY,
-                augmented_names: aug.names.clone(),
-                augmented_units: augmented_units(&layout, &aug, sensors),
-                ..Default::default()
-            },
-            disturbance: aug.disturbance.clone(),
-            check: !estimator.checks_own_covariance(),
-            keep: options.keep_samples,
-            estimator,
-            estimate: Some(initial),
-            busy: std::time::Duration::ZERO,
-            steps: 0,
-            layout,
-            scratch: (nalgebra::DMatrix::zeros(0, 0), Vec::new()),
-        }
-    });
-    // True-state feedback: a perfect full-state sensor and an estimator that takes its word.
-    let mut truth_feed = (flight.feedback == Feedback::Truth).then(|| {
-        (
-            TrueState::new(control_dt),
-            FullState::new(&layout, control_dt),
-            Estimate {
-                x: DVector::zeros(nx),
-                p: DMatrix::zeros(0, 0),
-            },
-            vec![0.0; nx],
-        )
-    });
+    let rates = LoopRates::new(plant.dt(), flight, duration)?;
+    let mut trace = empty_trace(flight, rates.tick);
+    let mut filter = start_filter(flight, layout, options);
+    let mut truth_feed = (flight.feedback == Feedback::Truth)
+        .then(|| TruthFeed::new(&layout, flight.controller.period()));
     if flight.feedback == Feedback::Estimate && filter.is_none() {
         return Err(LoopError::Controller(ControllerError::Other {
             controller: flight.controller.name().to_string(),
@@ -455,27 +393,11 @@ fn fly_samples<P: LoopPlant + ?Sized>(
             source: "estimate feedback needs an estimator".into(),
         }));
     }
-    let mut y: Vec<Vec<f64>> = flight
-        .sensors
-        .iter()
-        .map(|s| vec![0.0; s.channels().len()])
-        .collect();
-    let mut sampled = vec![false; flight.sensors.len()];
-    let mut inputs = vec![0.0; nu];
-    let mut reference = vec![0.0; nx];
-    let mut disturbance = vec![0.0; layout.nq()];
-    let mut status = ControlStatus::default();
-    // Sensor latency: the plant's recent samples, newest last (kept only when some sensor
-    // has a latency).
-    let latency: Vec<usize> = (0..flight.sensors.len())
-        .map(|s| flight.sensor_latency.get(s).copied().unwrap_or(0))
-        .collect();
-    let max_latency = latency.iter().copied().max().unwrap_or(0);
-    let mut history: std::collections::VecDeque<(f64, Vec<f64>, Option<[f64; 3]>)> =
-        std::collections::VecDeque::with_capacity(max_latency + 1);
+    let mut bank = SensorBank::new(flight, &rates);
+    let mut held = HeldCommand::new(&layout);
     let gravity = plant.gravity();
-    for k in 0..=ticks {
-        let t = k as f64 * tick;
+    for k in 0..=rates.ticks {
+        let t = k as f64 * rates.tick;
         let x = plant.state();
         if let Some(d) = divergence(&layout, t, &x) {
             trace.diverged = Some(d);
@@ -487,110 +409,30 @@ fn fly_samples<P: LoopPlant + ?Sized>(
             base_acceleration: plant.base_acceleration(),
             gravity,
         };
-        if max_latency > 0 && history.is_empty() {
-            history.push_back((t, x.clone(), sample.base_acceleration));
-        }
-        for (s, sensor) in flight.sensors.iter_mut().enumerate() {
-            sampled[s] = k % per_sample[s] == 0;
-            if sampled[s] {
-                if latency[s] > 0 {
-                    let i = history.len().saturating_sub(1 + latency[s]);
-                    let (time, state, acceleration) = &history[i];
-                    let late = PlantSample {
-                        time: *time,
-                        state,
-                        base_acceleration: *acceleration,
-                        gravity,
-                    };
-                    sensor.sample(&late, &mut y[s]);
-                } else {
-                    sensor.sample(&sample, &mut y[s]);
-                }
-                if let Some(fault) =
-                    sensor_fault(sensor.as_ref(), &trace.measurements[s].channels, t, &y[s])
-                {
-                    trace.diverged = Some(fault);
-                    return Ok(finish(trace, filter));
-                }
-                if options.keep_samples {
-                    trace.measurements[s].time.push(t);
-                    trace.measurements[s].values.push(y[s].clone());
-                }
-            }
+        let keep = options.keep_samples;
+        if let Some(fault) = bank.sample(&mut flight.sensors, &sample, k, &mut trace, keep) {
+            trace.diverged = Some(fault);
+            return Ok(finish(trace, filter));
         }
         if let Some(f) = filter.as_mut() {
-            if let Err(failure) = filter_step(f, flight, &mut y, &sampled, &inputs, k, t) {
-                let (channel, reason) = match failure {
-                    StepFailure::Estimator(e) => (None, DivergenceReason::Estimator(e.to_string())),
-                    StepFailure::Fault { channel, problem } => {
-                        let message = format!(
-                            "estimator '{}' returned {problem} at {channel}",
-                            f.estimator.name()
-                        );
-                        (Some(channel), DivergenceReason::Fault(message))
-                    }
-                };
-                f.trace.failure = Some(reason.to_string());
-                trace.diverged = Some(Divergence {
-                    time: t,
-                    channel,
-                    value: None,
-                    reason,
-                });
+            let step = filter_step(f, flight, &mut bank.y, &bank.sampled, &held.inputs, k, t);
+            if let Err(failure) = step {
+                trace.diverged = Some(filter_failure(f, failure, t));
                 break;
             }
             let e = f
                 .estimate
                 .as_ref()
                 .expect("a filter step that succeeded left an estimate");
-            record_estimate(&mut f.trace, e, &x, nx, options, k == ticks || k % 100 == 0);
+            let full = k == rates.ticks || k % 100 == 0;
+            record_estimate(&mut f.trace, e, &x, layout.nx(), options, full);
         }
-        if k % per_control == 0 {
-            flight.reference.setpoint_into(&layout, t, &mut reference);
-            let has_disturbance =
-                truth_feed.is_none() && filter.as_ref().is_some_and(|f| !f.disturbance.is_empty());
-            let fed: &[f64] = match (&mut truth_feed, &filter) {
-                (Some((feed, sensor, estimate, truth)), _) => {
-                    sensor.sample(&sample, truth);
-                    let taken = std::mem::replace(
-                        estimate,
-                        Estimate {
-                            x: DVector::zeros(0),
-                            p: DMatrix::zeros(0, 0),
-                        },
-                    );
-                    let m = Measurement {
-                        index: 0,
-                        sensor,
-                        y: truth,
-                        inputs: &inputs,
-                    };
-                    let (e, _) = feed
-                        .update(taken, m, t)
-                        .map_err(|e| ControllerError::Other {
-                            controller: "true-state feedback".into(),
-                            time: t,
-                            source: Box::new(e),
-                        })?;
-                    *estimate = e;
-                    estimate.x.as_slice()
-                }
-                (None, Some(f)) => {
-                    let e = f.estimate.as_ref().expect("the filter has an estimate");
-                    disturbance_components(e, nx, &f.disturbance, &mut disturbance);
-                    &e.x.as_slice()[..nx]
-                }
-                (None, None) => unreachable!("estimate feedback without a filter is refused above"),
+        if k % rates.per_control == 0 {
+            let fed = match truth_feed.as_mut() {
+                Some(feed) => Fed::Truth(feed),
+                None => Fed::Filter(filter.as_ref()),
             };
-            let input = ControlInput {
-                time: t,
-                state: fed,
-                disturbance: has_disturbance.then_some(disturbance.as_slice()),
-                reference: &reference,
-            };
-            status = flight.controller.update(&input, &mut inputs)?;
-            check_inputs(flight.controller.as_ref(), &inputs, nu)?;
-            if let Some(fault) = non_finite_input(flight.controller.as_ref(), t, &inputs) {
+            if let Some(fault) = held.update(flight, &layout, fed, &sample, t)? {
                 trace.diverged = Some(fault);
                 return Ok(finish(trace, filter));
             }
@@ -598,44 +440,375 @@ fn fly_samples<P: LoopPlant + ?Sized>(
         observer.observe(&LoopSample {
             time: t,
             truth: &x,
-            setpoint: &reference,
-            inputs: &inputs,
+            setpoint: &held.reference,
+            inputs: &held.inputs,
             estimate: filter.as_ref().and_then(|f| f.estimate.as_ref()),
         });
         if options.keep_samples {
-            trace.time.push(t);
-            trace.truth.push(x);
-            trace.setpoint.push(reference.clone());
-            trace.inputs.push(inputs.clone());
-            trace.saturated.push(status.saturated);
-            trace.uncancelled.push(status.uncancelled);
-            if let Some(a) = plant.actuator_sample() {
-                trace.actuators.push(a);
-            }
+            keep_sample(&mut trace, x, &held, plant.actuator_sample(), t);
         }
-        if k == ticks {
+        if k == rates.ticks {
             break;
         }
-        for step in 0..per_tick {
-            if let Err(e) = plant.step(&inputs) {
-                trace.diverged = Some(Divergence {
-                    time: t,
-                    channel: None,
-                    value: None,
-                    reason: DivergenceReason::Plant(e.to_string()),
-                });
-                return Ok(finish(trace, filter));
-            }
-            if max_latency > 0 {
-                let time = t + (step + 1) as f64 * plant_dt;
-                history.push_back((time, plant.state(), plant.base_acceleration()));
-                if history.len() > max_latency + 1 {
-                    history.pop_front();
-                }
-            }
+        if let Some(fault) = step_plant(plant, &held.inputs, rates.per_tick, t, &mut bank) {
+            trace.diverged = Some(fault);
+            return Ok(finish(trace, filter));
         }
     }
     Ok(finish(trace, filter))
+}
+
+/// How often each part of the loop runs: the estimator's tick in engine steps, the control
+/// period and each sensor's in ticks, and the number of ticks flown.
+struct LoopRates {
+    tick: f64,
+    per_tick: usize,
+    per_control: usize,
+    per_sample: Vec<usize>,
+    ticks: usize,
+}
+
+impl LoopRates {
+    fn new(plant_dt: f64, flight: &Flight, duration: f64) -> Result<Self, LoopError> {
+        let control_dt = flight.controller.period();
+        let tick = flight
+            .estimator
+            .as_ref()
+            .map_or(control_dt, |e| e.estimator.period());
+        let per_tick = whole_multiple("estimator", tick, "engine step", plant_dt)?;
+        let per_control = whole_multiple("control", control_dt, "estimator", tick)?;
+        let mut per_sample = Vec::with_capacity(flight.sensors.len());
+        for s in &flight.sensors {
+            per_sample.push(whole_multiple(
+                format!("sensor '{}'", s.name()),
+                s.period(),
+                "estimator",
+                tick,
+            )?);
+        }
+        Ok(Self {
+            tick,
+            per_tick,
+            per_control,
+            per_sample,
+            ticks: (duration / tick).round() as usize,
+        })
+    }
+}
+
+/// A trace with one measurement series per sensor and nothing recorded yet.
+fn empty_trace(flight: &Flight, tick: f64) -> Trace {
+    Trace {
+        sample_period: tick,
+        measurements: flight
+            .sensors
+            .iter()
+            .map(|s| SensorTrace {
+                sensor: s.name().to_string(),
+                channels: s.channels().to_vec(),
+                ..Default::default()
+            })
+            .collect(),
+        ..Default::default()
+    }
+}
+
+/// The flight's filter (taken out of it) with its trace started, if one runs.
+fn start_filter(flight: &mut Flight, layout: StateLayout, options: LoopOptions) -> Option<Filter> {
+    let EstimatorSetup { estimator, initial } = flight.estimator.take()?;
+    let aug = estimator.augmentation();
+    Some(Filter {
+        trace: EstimationTrace {
+            estimator: estimator.name().to_string(),
+            min_eigenvalue: f64::INFINITY,
+            augmented_names: aug.names.clone(),
+            augmented_units: augmented_units(&layout, &aug, &flight.sensors),
+            ..Default::default()
+        },
+        disturbance: aug.disturbance.clone(),
+        check: !estimator.checks_own_covariance(),
+        keep: options.keep_samples,
+        estimator,
+        estimate: Some(initial),
+        busy: std::time::Duration::ZERO,
+        steps: 0,
+        layout,
+        scratch: (nalgebra::DMatrix::zeros(0, 0), Vec::new()),
+    })
+}
+
+/// The run's end when the filter fails: the estimator's error, or an estimate the loop
+/// cannot use, named.
+fn filter_failure(f: &mut Filter, failure: StepFailure, t: f64) -> Divergence {
+    let (channel, reason) = match failure {
+        StepFailure::Estimator(e) => (None, DivergenceReason::Estimator(e.to_string())),
+        StepFailure::Fault { channel, problem } => {
+            let message = format!(
+                "estimator '{}' returned {problem} at {channel}",
+                f.estimator.name()
+            );
+            (Some(channel), DivergenceReason::Fault(message))
+        }
+    };
+    f.trace.failure = Some(reason.to_string());
+    Divergence {
+        time: t,
+        channel,
+        value: None,
+        reason,
+    }
+}
+
+/// A plant sample kept for a sensor's latency: time, state, base acceleration.
+type LateSample = (f64, Vec<f64>, Option<[f64; 3]>);
+
+/// The sensors' schedule and latest measurements, and (when some sensor has a latency) the
+/// plant's recent samples, newest last.
+struct SensorBank {
+    per_sample: Vec<usize>,
+    latency: Vec<usize>,
+    max_latency: usize,
+    history: std::collections::VecDeque<LateSample>,
+    /// Each sensor's latest measurement, and whether it was taken at this tick.
+    y: Vec<Vec<f64>>,
+    sampled: Vec<bool>,
+}
+
+impl SensorBank {
+    fn new(flight: &Flight, rates: &LoopRates) -> Self {
+        let latency: Vec<usize> = (0..flight.sensors.len())
+            .map(|s| flight.sensor_latency.get(s).copied().unwrap_or(0))
+            .collect();
+        let max_latency = latency.iter().copied().max().unwrap_or(0);
+        Self {
+            per_sample: rates.per_sample.clone(),
+            latency,
+            max_latency,
+            history: std::collections::VecDeque::with_capacity(max_latency + 1),
+            y: flight
+                .sensors
+                .iter()
+                .map(|s| vec![0.0; s.channels().len()])
+                .collect(),
+            sampled: vec![false; flight.sensors.len()],
+        }
+    }
+
+    /// Samples every sensor due at tick `k` (a late one from the kept samples); a sensor
+    /// fault ends the run.
+    fn sample(
+        &mut self,
+        sensors: &mut [Box<dyn Sensor>],
+        sample: &PlantSample<'_>,
+        k: usize,
+        trace: &mut Trace,
+        keep: bool,
+    ) -> Option<Divergence> {
+        let t = sample.time;
+        if self.max_latency > 0 && self.history.is_empty() {
+            self.history
+                .push_back((t, sample.state.to_vec(), sample.base_acceleration));
+        }
+        for (s, sensor) in sensors.iter_mut().enumerate() {
+            self.sampled[s] = k.is_multiple_of(self.per_sample[s]);
+            if !self.sampled[s] {
+                continue;
+            }
+            if self.latency[s] > 0 {
+                let i = self.history.len().saturating_sub(1 + self.latency[s]);
+                let (time, state, acceleration) = &self.history[i];
+                let late = PlantSample {
+                    time: *time,
+                    state,
+                    base_acceleration: *acceleration,
+                    gravity: sample.gravity,
+                };
+                sensor.sample(&late, &mut self.y[s]);
+            } else {
+                sensor.sample(sample, &mut self.y[s]);
+            }
+            let channels = &trace.measurements[s].channels;
+            if let Some(fault) = sensor_fault(sensor.as_ref(), channels, t, &self.y[s]) {
+                return Some(fault);
+            }
+            if keep {
+                trace.measurements[s].time.push(t);
+                trace.measurements[s].values.push(self.y[s].clone());
+            }
+        }
+        None
+    }
+
+    /// Keeps the plant's sample at `time` for the sensors' latency (only when one has).
+    fn keep<P: LoopPlant + ?Sized>(&mut self, time: f64, plant: &mut P) {
+        if self.max_latency > 0 {
+            self.history
+                .push_back((time, plant.state(), plant.base_acceleration()));
+            if self.history.len() > self.max_latency + 1 {
+                self.history.pop_front();
+            }
+        }
+    }
+}
+
+/// Steps the plant through one tick with `inputs` held; an engine failure ends the run.
+fn step_plant<P: LoopPlant + ?Sized>(
+    plant: &mut P,
+    inputs: &[f64],
+    per_tick: usize,
+    t: f64,
+    bank: &mut SensorBank,
+) -> Option<Divergence> {
+    let plant_dt = plant.dt();
+    for step in 0..per_tick {
+        if let Err(e) = plant.step(inputs) {
+            return Some(Divergence {
+                time: t,
+                channel: None,
+                value: None,
+                reason: DivergenceReason::Plant(e.to_string()),
+            });
+        }
+        bank.keep(t + (step + 1) as f64 * plant_dt, plant);
+    }
+    None
+}
+
+/// True-state feedback: a perfect full-state sensor and an estimator that takes its word.
+struct TruthFeed {
+    feed: TrueState,
+    sensor: FullState,
+    estimate: Estimate,
+    truth: Vec<f64>,
+}
+
+impl TruthFeed {
+    fn new(layout: &StateLayout, control_dt: f64) -> Self {
+        Self {
+            feed: TrueState::new(control_dt),
+            sensor: FullState::new(layout, control_dt),
+            estimate: Estimate {
+                x: DVector::zeros(layout.nx()),
+                p: DMatrix::zeros(0, 0),
+            },
+            truth: vec![0.0; layout.nx()],
+        }
+    }
+
+    /// The state the controller is fed at `t`: the truth, through the feed.
+    fn state(
+        &mut self,
+        sample: &PlantSample<'_>,
+        inputs: &[f64],
+        t: f64,
+    ) -> Result<&[f64], LoopError> {
+        self.sensor.sample(sample, &mut self.truth);
+        let taken = std::mem::replace(
+            &mut self.estimate,
+            Estimate {
+                x: DVector::zeros(0),
+                p: DMatrix::zeros(0, 0),
+            },
+        );
+        let m = Measurement {
+            index: 0,
+            sensor: &mut self.sensor,
+            y: &self.truth,
+            inputs,
+        };
+        let (e, _) = self
+            .feed
+            .update(taken, m, t)
+            .map_err(|e| ControllerError::Other {
+                controller: "true-state feedback".into(),
+                time: t,
+                source: Box::new(e),
+            })?;
+        self.estimate = e;
+        Ok(self.estimate.x.as_slice())
+    }
+}
+
+/// What feeds the controller: the truth, or the filter's estimate.
+enum Fed<'a> {
+    Truth(&'a mut TruthFeed),
+    Filter(Option<&'a Filter>),
+}
+
+/// The controller's command, held between control updates, with the reference and the
+/// disturbance estimate it was computed from.
+struct HeldCommand {
+    inputs: Vec<f64>,
+    reference: Vec<f64>,
+    disturbance: Vec<f64>,
+    status: ControlStatus,
+}
+
+impl HeldCommand {
+    fn new(layout: &StateLayout) -> Self {
+        Self {
+            inputs: vec![0.0; layout.nu()],
+            reference: vec![0.0; layout.nx()],
+            disturbance: vec![0.0; layout.nq()],
+            status: ControlStatus::default(),
+        }
+    }
+
+    /// A control update at `t`; non-finite inputs end the run.
+    fn update(
+        &mut self,
+        flight: &mut Flight,
+        layout: &StateLayout,
+        fed: Fed<'_>,
+        sample: &PlantSample<'_>,
+        t: f64,
+    ) -> Result<Option<Divergence>, LoopError> {
+        let nx = layout.nx();
+        flight
+            .reference
+            .setpoint_into(layout, t, &mut self.reference);
+        let (state, has_disturbance): (&[f64], bool) = match fed {
+            Fed::Truth(feed) => (feed.state(sample, &self.inputs, t)?, false),
+            Fed::Filter(Some(f)) => {
+                let e = f.estimate.as_ref().expect("the filter has an estimate");
+                disturbance_components(e, nx, &f.disturbance, &mut self.disturbance);
+                (&e.x.as_slice()[..nx], !f.disturbance.is_empty())
+            }
+            Fed::Filter(None) => unreachable!("estimate feedback without a filter is refused"),
+        };
+        let input = ControlInput {
+            time: t,
+            state,
+            disturbance: has_disturbance.then_some(self.disturbance.as_slice()),
+            reference: &self.reference,
+        };
+        self.status = flight.controller.update(&input, &mut self.inputs)?;
+        check_inputs(flight.controller.as_ref(), &self.inputs, layout.nu())?;
+        Ok(non_finite_input(
+            flight.controller.as_ref(),
+            t,
+            &self.inputs,
+        ))
+    }
+}
+
+/// Keeps one sample's rows in the trace.
+fn keep_sample(
+    trace: &mut Trace,
+    x: Vec<f64>,
+    held: &HeldCommand,
+    actuators: Option<ActuatorSample>,
+    t: f64,
+) {
+    trace.time.push(t);
+    trace.truth.push(x);
+    trace.setpoint.push(held.reference.clone());
+    trace.inputs.push(held.inputs.clone());
+    trace.saturated.push(held.status.saturated);
+    trace.uncancelled.push(held.status.uncancelled);
+    if let Some(a) = actuators {
+        trace.actuators.push(a);
+    }
 }
 
 fn check_inputs(controller: &dyn Controller, inputs: &[f64], nu: usize) -> Result<(), LoopError> {

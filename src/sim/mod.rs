@@ -5,6 +5,16 @@ use crate::plant::{EnginePlant, PlantError};
 pub mod closed_loop;
 pub mod trace;
 
+/// Which state the controller is fed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Feedback {
+    /// The engine's true state.
+    Truth,
+    /// The estimator's estimate (needs an `[estimator]` section).
+    Estimate,
+}
+
 /// An open-loop flight: time, state and the inputs held from that sample on.
 #[derive(Clone, Debug, Default)]
 pub struct OpenLoopTrace {

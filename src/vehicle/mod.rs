@@ -3,6 +3,11 @@
 //! `urdf/muav.urdf`. It is the only source of physical parameters for the engine plant and the
 //! analytic model; [`load_urdf`] is the only way to make one from a file.
 
+pub mod clearance;
+pub mod error;
+pub mod limits;
+pub mod state;
+
 mod urdf;
 
 pub use urdf::{load_urdf, parse_urdf};
@@ -240,9 +245,9 @@ pub fn rotation_from_rpy(rpy: [f64; 3]) -> Rotation3<f64> {
 /// World poses of every body frame at state x (base, then links).
 pub fn world_poses(vehicle: &Vehicle, x: &[f64]) -> Vec<nalgebra::Isometry3<f64>> {
     use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-    let layout = crate::state::StateLayout::new(vehicle.n_joints());
+    let layout = crate::vehicle::state::StateLayout::new(vehicle.n_joints());
     let [phi, theta] = layout.tilt().map(|i| x[i]);
-    let r = crate::rotation::rotation_zyx(phi, theta, x[layout.yaw()]);
+    let r = crate::math::rotation::rotation_zyx(phi, theta, x[layout.yaw()]);
     let p = layout.position();
     let base = Isometry3::from_parts(
         Translation3::from(Vector3::new(x[p.start], x[p.start + 1], x[p.start + 2])),

@@ -5,7 +5,7 @@
 use super::{
     rotation_from_rpy, ArmJoint, Body, Geometry, Inertial, JointLimits, Rotor, Shape, Spin, Vehicle,
 };
-use crate::error::VehicleError;
+use crate::vehicle::error::VehicleError;
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use std::collections::HashMap;
 use std::path::Path;
@@ -47,11 +47,51 @@ fn nesting_beyond(text: &str, limit: usize) -> Option<usize> {
 
 /// Validates URDF text; `path` is used only in messages and as [`Vehicle::source`].
 pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
-    let err = |element: String, problem: String| VehicleError::Invalid {
+    let doc = parse_document(text, path)?;
+    let root = doc.root_element();
+    // Which links carry an <inertial>: urdf-rs would give the others zero mass.
+    let mut has_inertial = HashMap::new();
+    for link in root.children().filter(|n| n.has_tag_name("link")) {
+        let name = link.attribute("name").unwrap_or("").to_string();
+        has_inertial.insert(name, link.children().any(|c| c.has_tag_name("inertial")));
+    }
+    let rotors = parse_rotors(&root, path)?;
+    let robot = urdf_rs::read_from_string(text).map_err(|e| VehicleError::Urdf {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    let (base_name, chain) = serial_chain(&robot, path)?;
+    let links: HashMap<&str, &urdf_rs::Link> =
+        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let mut bodies = vec![make_body(links[base_name], &has_inertial, path)?];
+    let mut joints = Vec::new();
+    for joint in chain {
+        joints.push(make_joint(joint, path)?);
+        bodies.push(make_body(
+            links[joint.child.link.as_str()],
+            &has_inertial,
+            path,
+        )?);
+    }
+    Ok(Vehicle {
+        name: robot.name.clone(),
+        source: path.to_path_buf(),
+        bodies,
+        joints,
+        rotors: rotors_on_base(rotors, base_name, path)?,
+    })
+}
+
+fn invalid(path: &Path, element: String, problem: String) -> VehicleError {
+    VehicleError::Invalid {
         path: path.to_path_buf(),
         element,
         problem,
-    };
+    }
+}
+
+/// The XML document, its depth bounded first and its root checked to be `<robot>`.
+fn parse_document<'t>(text: &'t str, path: &Path) -> Result<roxmltree::Document<'t>, VehicleError> {
     // The XML parser recurses per nesting level: bound the depth first, so that a hostile
     // file is refused instead of overflowing the stack (a URDF nests four or five deep).
     if let Some(depth) = nesting_beyond(text, MAX_XML_DEPTH) {
@@ -68,25 +108,22 @@ pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
     })?;
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
-        return Err(err(
+        return Err(invalid(
+            path,
             format!("<{}>", root.tag_name().name()),
             "the root element must be <robot>".into(),
         ));
     }
-    // Which links carry an <inertial>: urdf-rs would give the others zero mass.
-    let mut has_inertial = HashMap::new();
-    for link in root.children().filter(|n| n.has_tag_name("link")) {
-        let name = link.attribute("name").unwrap_or("").to_string();
-        has_inertial.insert(name, link.children().any(|c| c.has_tag_name("inertial")));
-    }
-    let rotors = parse_rotors(&root, path)?;
+    Ok(doc)
+}
 
-    let robot = urdf_rs::read_from_string(text).map_err(|e| VehicleError::Urdf {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-
-    // Topology: exactly one root link, a serial chain below it.
+/// The topology: exactly one root link (the base) and a serial chain of joints below it,
+/// every link on it, every link defined once and every joint's links defined.
+fn serial_chain<'r>(
+    robot: &'r urdf_rs::Robot,
+    path: &Path,
+) -> Result<(&'r str, Vec<&'r urdf_rs::Joint>), VehicleError> {
+    let err = |element: String, problem: String| invalid(path, element, problem);
     let mut names = std::collections::HashSet::new();
     for link in &robot.links {
         if !names.insert(link.name.as_str()) {
@@ -115,36 +152,8 @@ pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
             .or_default()
             .push(joint);
     }
-    let roots: Vec<&str> = robot
-        .links
-        .iter()
-        .map(|l| l.name.as_str())
-        .filter(|n| !parent_joint.contains_key(n))
-        .collect();
-    let base_name = match roots.as_slice() {
-        [one] => *one,
-        [] => {
-            return Err(err(
-                "<robot>".into(),
-                "no base link: every link is the child of a joint (a cycle)".into(),
-            ))
-        }
-        many => {
-            return Err(err(
-                "<robot>".into(),
-                format!(
-                    "expected one base link (a link that is no joint's child), found {}: {}",
-                    many.len(),
-                    many.join(", ")
-                ),
-            ))
-        }
-    };
-
-    let links: HashMap<&str, &urdf_rs::Link> =
-        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
-    let mut bodies = vec![make_body(links[base_name], &has_inertial, path)?];
-    let mut joints = Vec::new();
+    let base_name = base_link(robot, &parent_joint, path)?;
+    let mut chain = Vec::new();
     let mut current = base_name;
     loop {
         let kids = children_of.get(current).map(Vec::as_slice).unwrap_or(&[]);
@@ -165,23 +174,59 @@ pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
                 ))
             }
         };
-        joints.push(make_joint(joint, path)?);
-        bodies.push(make_body(
-            links[joint.child.link.as_str()],
-            &has_inertial,
-            path,
-        )?);
+        chain.push(joint);
         current = &joint.child.link;
     }
-    if bodies.len() != robot.links.len() {
+    if chain.len() + 1 != robot.links.len() {
         return Err(err(
             "<robot>".into(),
             "some links are not connected to the base".into(),
         ));
     }
+    Ok((base_name, chain))
+}
+
+/// The one link that is no joint's child.
+fn base_link<'r>(
+    robot: &'r urdf_rs::Robot,
+    parent_joint: &HashMap<&str, &urdf_rs::Joint>,
+    path: &Path,
+) -> Result<&'r str, VehicleError> {
+    let roots: Vec<&str> = robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|n| !parent_joint.contains_key(n))
+        .collect();
+    match roots.as_slice() {
+        [one] => Ok(*one),
+        [] => Err(invalid(
+            path,
+            "<robot>".into(),
+            "no base link: every link is the child of a joint (a cycle)".into(),
+        )),
+        many => Err(invalid(
+            path,
+            "<robot>".into(),
+            format!(
+                "expected one base link (a link that is no joint's child), found {}: {}",
+                many.len(),
+                many.join(", ")
+            ),
+        )),
+    }
+}
+
+/// The four rotors, each fixed to the base link.
+fn rotors_on_base(
+    rotors: Vec<(Rotor, String)>,
+    base_name: &str,
+    path: &Path,
+) -> Result<[Rotor; 4], VehicleError> {
     for rotor in &rotors {
         if rotor.1 != base_name {
-            return Err(err(
+            return Err(invalid(
+                path,
                 format!("<muav_rotor name=\"{}\">", rotor.0.name),
                 format!(
                     "link=\"{}\": rotors must be fixed to the base link '{base_name}'",
@@ -191,19 +236,12 @@ pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
         }
     }
     let rotors: Vec<Rotor> = rotors.into_iter().map(|(r, _)| r).collect();
-    let rotors: [Rotor; 4] = rotors.try_into().map_err(|v: Vec<Rotor>| {
-        err(
+    rotors.try_into().map_err(|v: Vec<Rotor>| {
+        invalid(
+            path,
             "<muav_rotor>".into(),
             format!("exactly four rotors are modelled, found {}", v.len()),
         )
-    })?;
-
-    Ok(Vehicle {
-        name: robot.name.clone(),
-        source: path.to_path_buf(),
-        bodies,
-        joints,
-        rotors,
     })
 }
 

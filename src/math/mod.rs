@@ -1,0 +1,11 @@
+//! Numerical building blocks with no knowledge of vehicles: scalar types the model is generic
+//! over, rotations, the seeded-stream mixer, and the explicit-SIMD kernels with their plain
+//! twins.
+
+pub(crate) mod avx;
+pub(crate) mod batch;
+pub mod rotation;
+pub mod scalar;
+pub mod seed;
+pub(crate) mod tangent;
+pub(crate) mod trig;

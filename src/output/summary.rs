@@ -1,0 +1,193 @@
+//! The vehicle summary printed by `muav-validate inspect` (text or JSON). The JSON fields are a
+//! documented interface (docs/json.md, "inspect --json").
+
+use crate::control::trim::{static_trim, InputLimits};
+use crate::model::Model;
+use crate::vehicle::Vehicle;
+use serde::Serialize;
+
+#[derive(Debug, Serialize)]
+pub struct BodySummary {
+    pub name: String,
+    /// kg
+    pub mass: f64,
+    /// CoM in the link frame (m)
+    pub com: [f64; 3],
+    /// Inertia about the CoM, link axes (kg·m²), row-major 3×3
+    pub inertia: [[f64; 3]; 3],
+}
+
+#[derive(Debug, Serialize)]
+pub struct JointSummary {
+    pub name: String,
+    pub parent: String,
+    pub child: String,
+    pub axis: [f64; 3],
+    pub origin_xyz: [f64; 3],
+    /// rad
+    pub lower: f64,
+    /// rad
+    pub upper: f64,
+    /// N·m
+    pub effort: f64,
+    /// rad/s
+    pub velocity: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct RotorSummary {
+    pub index: usize,
+    pub name: String,
+    /// base frame (m)
+    pub position: [f64; 3],
+    pub axis: [f64; 3],
+    pub spin: crate::vehicle::Spin,
+    /// m
+    pub yaw_moment_coefficient: f64,
+    /// N
+    pub thrust_min: f64,
+    /// N
+    pub thrust_max: f64,
+}
+
+#[derive(Debug, Serialize)]
+pub struct VehicleSummary {
+    pub name: String,
+    pub source: String,
+    pub n_joints: usize,
+    /// m/s², along −Z
+    pub gravity: f64,
+    /// kg
+    pub total_mass: f64,
+    /// N: total weight shared equally by the four rotors, m g / 4
+    pub hover_thrust_per_rotor: f64,
+    /// N and N·m: static trim F* = [T₁..T₄, τ₁..τ_n] for the arm at q = 0, level, at rest
+    pub hover_trim_inputs_arm_at_zero: Vec<f64>,
+    /// composite CoM in the base frame at q = 0 (m)
+    pub composite_com_at_zero: [f64; 3],
+    pub bodies: Vec<BodySummary>,
+    pub joints: Vec<JointSummary>,
+    pub rotors: Vec<RotorSummary>,
+}
+
+fn arr(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+impl VehicleSummary {
+    pub fn new(vehicle: &Vehicle, gravity: f64) -> Result<Self, crate::control::trim::TrimError> {
+        let model = Model::new(vehicle, gravity);
+        let zeros = vec![0.0; vehicle.n_joints()];
+        let trim = static_trim(
+            &model,
+            &InputLimits::from_vehicle(vehicle),
+            [0.0; 3],
+            0.0,
+            &zeros,
+        )?;
+        Ok(Self {
+            name: vehicle.name.clone(),
+            source: vehicle.source.display().to_string(),
+            n_joints: vehicle.n_joints(),
+            gravity,
+            total_mass: vehicle.total_mass(),
+            hover_thrust_per_rotor: vehicle.hover_thrust_per_rotor(gravity),
+            hover_trim_inputs_arm_at_zero: trim.inputs,
+            composite_com_at_zero: arr(&vehicle.composite_mass(&zeros).com),
+            bodies: vehicle
+                .bodies
+                .iter()
+                .map(|b| BodySummary {
+                    name: b.name.clone(),
+                    mass: b.inertial.mass,
+                    com: arr(&b.inertial.com),
+                    inertia: std::array::from_fn(|i| {
+                        std::array::from_fn(|j| b.inertial.inertia[(i, j)])
+                    }),
+                })
+                .collect(),
+            joints: vehicle
+                .joints
+                .iter()
+                .enumerate()
+                .map(|(j, jt)| JointSummary {
+                    name: jt.name.clone(),
+                    parent: vehicle.bodies[j].name.clone(),
+                    child: vehicle.bodies[j + 1].name.clone(),
+                    axis: arr(&jt.axis),
+                    origin_xyz: arr(&jt.origin.translation.vector),
+                    lower: jt.limits.lower,
+                    upper: jt.limits.upper,
+                    effort: jt.limits.effort,
+                    velocity: jt.limits.velocity,
+                })
+                .collect(),
+            rotors: vehicle
+                .rotors
+                .iter()
+                .map(|r| RotorSummary {
+                    index: r.index,
+                    name: r.name.clone(),
+                    position: arr(&r.position),
+                    axis: arr(&r.axis),
+                    spin: r.spin,
+                    yaw_moment_coefficient: r.yaw_moment_coefficient,
+                    thrust_min: r.thrust_min,
+                    thrust_max: r.thrust_max,
+                })
+                .collect(),
+        })
+    }
+
+    /// Human-readable form.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let _ = writeln!(s, "vehicle '{}' from {}", self.name, self.source);
+        let _ = writeln!(s, "  total mass            {:.4} kg", self.total_mass);
+        let _ = writeln!(
+            s,
+            "  hover thrust / rotor  {:.4} N  (m g / 4, g = {} m/s²)",
+            self.hover_thrust_per_rotor, self.gravity
+        );
+        let _ = writeln!(s, "  arm joints            {}", self.n_joints);
+        let _ = writeln!(s, "  bodies:");
+        for b in &self.bodies {
+            let i = b.inertia;
+            let _ = writeln!(
+                s,
+                "    {:<12} m = {:.4} kg  com = ({:+.4}, {:+.4}, {:+.4}) m  I = diag({:.4e}, {:.4e}, {:.4e}) kg·m²",
+                b.name, b.mass, b.com[0], b.com[1], b.com[2], i[0][0], i[1][1], i[2][2]
+            );
+        }
+        let _ = writeln!(s, "  joints:");
+        for j in &self.joints {
+            let _ = writeln!(
+                s,
+                "    {:<12} {} → {}  axis ({:+.3}, {:+.3}, {:+.3})  limits [{:.3}, {:.3}] rad  effort {} N·m",
+                j.name, j.parent, j.child, j.axis[0], j.axis[1], j.axis[2], j.lower, j.upper, j.effort
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  rotors (thrust along axis, reaction −c·T for ccw, +c·T for cw):"
+        );
+        for r in &self.rotors {
+            let _ = writeln!(
+                s,
+                "    {} {:<8} at ({:+.3}, {:+.3}, {:+.3}) m  spin {:?}  c = {:.4e} m  thrust [{}, {}] N",
+                r.index, r.name, r.position[0], r.position[1], r.position[2], r.spin, r.yaw_moment_coefficient, r.thrust_min, r.thrust_max
+            );
+        }
+        let f = &self.hover_trim_inputs_arm_at_zero;
+        let _ = writeln!(
+            s,
+            "  hover trim at q = 0: {}",
+            f.iter()
+                .map(|v| format!("{v:.4}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        s
+    }
+}
