@@ -7,6 +7,8 @@
 //! The modules are declared bottom layer first; a module imports only from those above it in
 //! this list (`tests/layers.rs` checks it).
 
+#![warn(missing_docs)]
+
 // numerics: scalars, rotations, SIMD kernels
 pub mod math;
 // the vehicle description, its state layout, limits and clearance
@@ -34,7 +36,6 @@ pub mod campaign;
 // agreement, hover, predictions, margins, claims
 pub mod analysis;
 // the main job as a library call
-#[warn(missing_docs)]
 pub mod validate;
 // the command line: arguments, text reports, exit codes
 pub mod cli;

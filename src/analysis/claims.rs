@@ -15,6 +15,7 @@ pub const SEEDS: u64 = 10;
 
 /// A configuration the claims are measured on.
 pub struct Column {
+    /// Column heading.
     pub name: &'static str,
     /// The experiment it starts from (by name, among those the main command loaded).
     pub experiment: &'static str,
@@ -36,6 +37,7 @@ pub fn disturbance_aware(exp: &mut Experiment) {
     }
 }
 
+/// The three configurations of the paper case the claims are measured on.
 pub const COLUMNS: [Column; 3] = [
     Column {
         name: "paper's UKF",
@@ -65,12 +67,17 @@ pub enum Quantity {
 
 /// One claim of the paper: what it says and the bound it implies (SI, radians).
 pub struct Claim {
+    /// What is claimed about (e.g. "position estimation").
     pub claim: &'static str,
+    /// The paper's wording of the claim (e.g. "centimetre-level").
     pub paper: &'static str,
+    /// What is measured to test it.
     pub quantity: Quantity,
+    /// m or rad: the claim holds on a seed whose measured value is below it.
     pub bound: f64,
 }
 
+/// The paper's claims on estimation and control accuracy of the paper case.
 pub const CLAIMS: [Claim; 6] = [
     Claim {
         claim: "position estimation",
@@ -113,16 +120,22 @@ pub const CLAIMS: [Claim; 6] = [
 /// One cell: a configuration's measured value and whether the claim holds on every seed.
 #[derive(Clone, Debug, Serialize)]
 pub struct Cell {
+    /// Column name of the configuration.
     pub configuration: String,
+    /// The worst value over the seeds and how many seeds hold, as text.
     pub measured: String,
+    /// Whether the claim holds on every seed.
     pub holds: bool,
 }
 
 /// A claim and its cells.
 #[derive(Clone, Debug, Serialize)]
 pub struct ClaimRow {
+    /// What is claimed about.
     pub claim: String,
+    /// The paper's wording of the claim.
     pub paper: String,
+    /// One cell per configuration measured.
     pub cells: Vec<Cell>,
 }
 

@@ -22,13 +22,23 @@ pub const HOVER_TOLERANCE: f64 = 1e-6;
 /// Engine steps between samples of the trace (50 Hz at the engine's 1 kHz).
 const SAMPLE_EVERY: usize = 20;
 
+/// Why the hover check could not run, or failed in flight.
 #[derive(Debug, thiserror::Error)]
 pub enum HoverError {
+    /// No static trim was found for the model vehicle (`vehicle`: its file).
     #[error("{vehicle}: {source}")]
-    Trim { vehicle: PathBuf, source: TrimError },
+    Trim {
+        /// The vehicle file.
+        vehicle: PathBuf,
+        /// The underlying error.
+        source: TrimError,
+    },
+    /// The engine plant of `vehicle` could not be built or set to the trim state.
     #[error("{vehicle}: {source}")]
     Plant {
+        /// The plant vehicle's file.
         vehicle: PathBuf,
+        /// The plant's error.
         source: PlantError,
     },
     /// The engine failed during the flight (a validation failure, not bad input).
@@ -39,12 +49,15 @@ pub enum HoverError {
 /// The hover flown and its verdict.
 #[derive(Debug)]
 pub struct HoverCheck {
+    /// s: the hover flown.
     pub duration: f64,
     /// Largest |p − p_trim| of any position coordinate over the flight (m).
     pub max_position_error: f64,
     /// Largest deviation of any attitude angle or joint from the trim (rad).
     pub max_angle_error: f64,
+    /// m and rad: the bound on both errors.
     pub tolerance: f64,
+    /// Whether both errors are below the tolerance.
     pub passed: bool,
     /// The flight, sampled at 50 Hz.
     pub trace: OpenLoopTrace,

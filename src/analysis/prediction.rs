@@ -17,23 +17,30 @@ use serde::Serialize;
 /// One channel of the prediction (SI, radians).
 #[derive(Clone, Debug, Serialize)]
 pub struct ChannelFloor {
+    /// Name of the state channel.
     pub channel: String,
+    /// Unit of the channel: m, rad, m/s or rad/s.
     pub unit: String,
+    /// Predicted steady-state RMS of the control error δx.
     pub control_rms: f64,
+    /// Predicted steady-state RMS of the estimation error x̂ − x.
     pub estimation_rms: f64,
 }
 
 /// The LQG prediction of an experiment at its first reference.
 #[derive(Clone, Debug, Serialize)]
 pub struct NoiseFloorReport {
+    /// One entry per plant state channel.
     pub channels: Vec<ChannelFloor>,
     /// s: the estimator period the loop is discretized at.
     pub estimator_period: f64,
     /// Ticks of the sensors' and the controller's common period.
     pub hyperperiod: usize,
+    /// Spectral radius of the closed loop over one hyperperiod.
     pub spectral_radius: f64,
     /// The filter's extra states (disturbance components, biases).
     pub filter_states: Vec<String>,
+    /// The sensors' names.
     pub sensors: Vec<String>,
     /// s: the correlation time given to the true biases the filter does not estimate, whose
     /// spread is then the random walk's mean over the criteria window (None: no such bias).
@@ -100,14 +107,17 @@ fn jacobian(
 /// The linear closed loop of `exp` with its own components (built from the file), at its
 /// first reference, and what describes it.
 pub struct LinearisedLoop {
+    /// The linear closed loop, discretized at the estimator period.
     pub linear: LinearLoop,
     /// The continuous plant at the trim (nx × nx, nx × nu), for other discretizations.
     pub a_continuous: DMatrix<f64>,
+    /// Continuous input matrix at the trim (nx × nu).
     pub b_continuous: DMatrix<f64>,
     /// s: the loop's tick (the estimator period).
     pub period: f64,
     /// The filter's extra states and the sensors' names.
     pub filter_states: Vec<String>,
+    /// The sensors' names.
     pub sensors: Vec<String>,
     /// s: the correlation time given to the true biases the filter does not estimate (None
     /// when it estimates every bias or there is none; see `BIAS_CORRELATION_TIME`).
@@ -524,13 +534,18 @@ pub fn generated_set(vehicle: &crate::vehicle::Vehicle) -> Result<Vec<Experiment
 /// Why the generated set could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum GeneratedError {
+    /// The generated experiments could not be designed or parsed.
     #[error(transparent)]
     Experiment(#[from] crate::experiment::ExperimentError),
+    /// The linear prediction of `experiment` (its name) failed with `source`.
     #[error("{experiment}: the linear prediction its bounds are set from: {source}")]
     Prediction {
+        /// Name of the generated experiment.
         experiment: String,
+        /// The prediction's error.
         source: RunError,
     },
+    /// The designed set had this many experiments instead of three.
     #[error("{0} generated experiments where 3 have bounds")]
     Count(usize),
 }

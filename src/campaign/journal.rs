@@ -23,15 +23,21 @@ pub const FORMAT: &str = "muav-validate campaign journal 1";
 /// What a journal belongs to.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct JournalHeader {
+    /// Format tag: `FORMAT`.
     pub format: String,
+    /// Name of the experiment.
     pub experiment: String,
     /// FNV-1a of the experiment file and the URDFs it names ([`super::report::fingerprint`]).
     pub fingerprint: String,
+    /// Number of trials of the whole campaign.
     pub total_trials: usize,
+    /// The shard the journal records (`None`: every trial).
     pub shard: Option<Shard>,
 }
 
 impl JournalHeader {
+    /// The header of a journal of `experiment` with `fingerprint`, `total_trials` and `shard`, in
+    /// the current format.
     pub fn new(
         experiment: &str,
         fingerprint: &str,
@@ -51,20 +57,40 @@ impl JournalHeader {
 /// Why a journal cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum JournalError {
+    /// Reading, writing or syncing the journal at `path` failed: `reason`.
     #[error("{}: {reason}", path.display())]
-    Io { path: PathBuf, reason: String },
+    Io {
+        /// The journal file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The file at `path` does not start with a journal header of this format: `reason`.
     #[error("{}: not a campaign journal: {reason}", path.display())]
-    NotAJournal { path: PathBuf, reason: String },
+    NotAJournal {
+        /// The journal file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The journal belongs to another experiment, fingerprint, trial count or shard.
     #[error("{}: this journal is of {theirs}, not of {ours} (the experiment file, its URDFs or the shard changed): delete it or run without --resume", path.display())]
     Foreign {
+        /// The journal file.
         path: PathBuf,
+        /// What the journal's header describes.
         theirs: String,
+        /// What the running campaign's header describes.
         ours: String,
     },
+    /// A line is not a trial of this campaign (and not a torn last line).
     #[error("{}: line {line}: {reason}", path.display())]
     Corrupt {
+        /// The journal file.
         path: PathBuf,
+        /// 1-based line number in the file.
         line: usize,
+        /// What is wrong with the line.
         reason: String,
     },
 }
@@ -202,6 +228,7 @@ impl Journal {
             .map_err(io(&self.path))
     }
 
+    /// The journal's file path.
     pub fn path(&self) -> &Path {
         &self.path
     }

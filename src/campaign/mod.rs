@@ -139,6 +139,8 @@ pub fn shard_file(
 /// The campaign's result document: the report and every trial.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CampaignResults {
+    /// The campaign report.
     pub report: CampaignReport,
+    /// Every trial, in index order.
     pub trials: Vec<TrialResult>,
 }

@@ -16,7 +16,9 @@ pub const SHARD_FORMAT: &str = "muav-validate campaign shard 1";
 /// Slice `index` (1-based) of `count`: trials i with i mod count = index − 1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Shard {
+    /// 1-based index of the slice.
     pub index: usize,
+    /// Number of slices.
     pub count: usize,
 }
 
@@ -49,38 +51,59 @@ impl Shard {
 /// One shard's trials (or all of them, as shard 1/1).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShardFile {
+    /// File format identifier: `SHARD_FORMAT`.
     pub format: String,
+    /// Name of the experiment.
     pub experiment: String,
     /// FNV-1a hash of the experiment file and the URDFs it names.
     pub fingerprint: String,
+    /// Number of trials of the whole campaign.
     pub total_trials: usize,
+    /// Which slice of the trials this file holds.
     pub shard: Shard,
+    /// The shard's trials, in index order.
     pub trials: Vec<TrialResult>,
 }
 
 /// Outcome counts of one configuration.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct OutcomeCounts {
+    /// Label of the configuration (`Configuration::label`).
     pub configuration: String,
+    /// Trials flown with the configuration.
     pub trials: usize,
+    /// Trials that met every criterion.
     pub converged: usize,
+    /// Trials that left the divergence bounds or whose filter failed.
     pub diverged: usize,
+    /// Trials that missed a criterion with inputs at their limits for part of the run.
     pub saturated: usize,
+    /// Trials that missed a criterion without saturating, or whose components faulted.
     pub failed: usize,
 }
 
 /// The campaign report: identical whether the trials ran in one process or in shards.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CampaignReport {
+    /// Name of the experiment.
     pub experiment: String,
+    /// FNV-1a hash of the experiment file and the URDFs it names.
     pub fingerprint: String,
+    /// Number of trials the report is built from.
     pub trials: usize,
+    /// Samples per study (trials per study and configuration).
     pub samples_per_study: usize,
+    /// How the unit-cube samples were drawn.
     pub sampling: super::sampling::Sampling,
+    /// The campaign's seed.
     pub seed: u64,
+    /// Label of each configuration.
     pub configurations: Vec<String>,
+    /// Name of each study flown.
     pub studies: Vec<String>,
+    /// Outcome counts, one per configuration.
     pub outcomes: Vec<OutcomeCounts>,
+    /// Success-rate curves, one per configuration and study.
     pub curves: Vec<Curve>,
 }
 

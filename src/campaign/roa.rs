@@ -29,24 +29,32 @@ pub fn wilson_interval(k: usize, n: usize, z: f64) -> (f64, f64) {
 pub struct Bin {
     /// Offset-size interval [lo, hi) as fractions of the study's range (hi = 1 is closed).
     pub lo: f64,
+    /// Upper edge of the bin, as a fraction of the study's range.
     pub hi: f64,
+    /// Trials whose offset size falls in the bin.
     pub trials: usize,
+    /// Of them, trials that converged.
     pub converged: usize,
+    /// converged / trials (NaN for an empty bin).
     pub rate: f64,
     /// 95 % Wilson interval of the rate.
     pub ci_low: f64,
+    /// Upper end of the 95 % Wilson interval of the rate.
     pub ci_high: f64,
 }
 
 /// Success rate against offset size for one configuration and one study.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Curve {
+    /// Label of the configuration (`Configuration::label`).
     pub configuration: String,
+    /// Name of the study: the state channel, "combined" or "nominal".
     pub study: String,
     /// Unit of the study's offsets ("m", "rad", "m/s", "rad/s"; "-" for the combined radius).
     pub unit: String,
     /// The study's full range in that unit (1 for the combined radius).
     pub range: f64,
+    /// The offset bins, smallest offsets first.
     pub bins: Vec<Bin>,
     /// Largest offset (in `unit`) up to which every bin converged in ≥ 95 % of its trials:
     /// the upper edge of the last bin of the run of such bins that starts at zero. None when
@@ -57,8 +65,11 @@ pub struct Curve {
     /// All trials with offsets up to `largest_offset_95` (every trial of the nominal study)
     /// pooled: converged / trials and the 95 % Wilson interval.
     pub pooled_converged: usize,
+    /// Number of pooled trials.
     pub pooled_trials: usize,
+    /// Lower end of the pooled rate's 95 % Wilson interval.
     pub pooled_ci_low: f64,
+    /// Upper end of the pooled rate's 95 % Wilson interval.
     pub pooled_ci_high: f64,
 }
 

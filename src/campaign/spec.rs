@@ -40,24 +40,54 @@ use super::sampling::Sampling;
 /// Why a campaign cannot be run.
 #[derive(Debug, thiserror::Error)]
 pub enum CampaignError {
+    /// The experiment file at `path` has no `[campaign]` section.
     #[error("{}: the experiment has no [campaign] section", path.display())]
-    Missing { path: PathBuf },
+    Missing {
+        /// The experiment, shard or output file.
+        path: PathBuf,
+    },
+    /// The `[campaign]` table of `path` does not parse: `reason`.
     #[error("{}: campaign: {reason}", path.display())]
-    Parse { path: PathBuf, reason: String },
+    Parse {
+        /// The experiment, shard or output file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A `[campaign]` key has a value that is not allowed.
     #[error("{}: {key}: {problem}", path.display())]
     Invalid {
+        /// The experiment file.
         path: PathBuf,
+        /// The key, as `campaign.…`.
         key: String,
+        /// What is wrong with its value.
         problem: String,
     },
+    /// Reading or writing `path` failed, or the worker threads could not start: `reason`.
     #[error("{}: {reason}", path.display())]
-    Io { path: PathBuf, reason: String },
+    Io {
+        /// The experiment, shard or output file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// Shard files could not be merged (`path`: the offending file): `reason`.
     #[error("{}: cannot merge: {reason}", path.display())]
-    Merge { path: PathBuf, reason: String },
+    Merge {
+        /// The experiment, shard or output file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A trial could not be flown.
     #[error("{}: trial {index}: {reason}", path.display())]
     Trial {
+        /// The experiment file.
         path: PathBuf,
+        /// The trial's index.
         index: usize,
+        /// Why the trial failed to run.
         reason: String,
     },
 }
@@ -120,10 +150,15 @@ type OffsetGroup<'a> = (&'a str, &'a Option<Vec<f64>>, Vec<usize>, f64);
 /// Relative half-ranges of the plant's parameter factors (0 = not perturbed).
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct MismatchRanges {
+    /// Half-range of the base's mass factor.
     pub base_mass: f64,
+    /// Half-range of the links' mass factor.
     pub link_mass: f64,
+    /// Half-range of the inertia factor.
     pub inertia: f64,
+    /// Half-range of the yaw-moment coefficient factor.
     pub yaw_coefficient: f64,
+    /// Half-range of the maximum-thrust factor.
     pub thrust_limit: f64,
 }
 
@@ -143,7 +178,9 @@ impl MismatchRanges {
 /// One closed-loop configuration every sample is flown with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Configuration {
+    /// LQR or LQR-I.
     pub controller: ControllerKind,
+    /// What the controller is fed: the true state or the estimate.
     pub feedback: Feedback,
     /// The estimator, for estimate feedback.
     pub estimator: Option<EstimatorVariant>,
@@ -167,7 +204,12 @@ impl Configuration {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Study {
     /// Offset along state channel `index` only: Δx_i = ± s · range_i, s ∈ [0, 1].
-    Channel { index: usize, name: String },
+    Channel {
+        /// The channel's index in the state x.
+        index: usize,
+        /// The channel's name.
+        name: String,
+    },
     /// All channels: Δx = s · range ∘ d with d uniform on the unit sphere, so s is the radius
     /// in the norm ‖Δx ⊘ range‖₂.
     Combined,
@@ -177,6 +219,7 @@ pub enum Study {
 }
 
 impl Study {
+    /// The study's name: the state channel's, "combined" or "nominal".
     pub fn name(&self) -> String {
         match self {
             Study::Channel { name, .. } => name.clone(),
@@ -189,20 +232,29 @@ impl Study {
 /// A validated campaign.
 #[derive(Clone, Debug)]
 pub struct CampaignSpec {
+    /// Trials per (study, configuration).
     pub samples: usize,
+    /// Seed of the unit-cube samples and the noise seeds (default 1).
     pub seed: u64,
+    /// How the unit-cube samples are drawn.
     pub sampling: Sampling,
+    /// Every (controller, feedback, estimator) configuration, each once.
     pub configurations: Vec<Configuration>,
+    /// Offset bins of the success-rate curves (default: the smaller of `samples` and 5).
     pub bins: usize,
     /// s: each trial's duration (the experiment's unless overridden).
     pub duration: f64,
     /// Half-range of the initial offset per state channel (SI, radians); 0 = not varied.
     pub offset_range: Vec<f64>,
+    /// The offset studies: one per varied channel, then the combined one if asked for.
     pub studies: Vec<Study>,
+    /// Relative half-ranges of the plant's parameter factors.
     pub mismatch: MismatchRanges,
     /// Half-ranges of the reference perturbation: position (m), yaw (rad), joints (rad).
     pub reference_position: [f64; 3],
+    /// rad: half-range of the reference yaw perturbation.
     pub reference_yaw: f64,
+    /// rad: half-ranges of the reference joint perturbations, one per joint.
     pub reference_joints: Vec<f64>,
     /// Plant-side effects drawn per trial: (effect, low, high), in [`Effect::ALL`]'s order.
     pub effects: Vec<(Effect, f64, f64)>,

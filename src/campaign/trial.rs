@@ -20,29 +20,41 @@ use serde::{Deserialize, Serialize};
 /// Plant parameter factors of one trial (1 = nominal).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MismatchFactors {
+    /// Factor on the base's mass.
     pub base_mass: f64,
+    /// Factor on every link's mass.
     pub link_mass: f64,
+    /// Factor on every body's inertia tensor.
     pub inertia: f64,
+    /// Factor on every rotor's yaw-moment coefficient.
     pub yaw_coefficient: f64,
+    /// Factor on every rotor's maximum thrust.
     pub thrust_limit: f64,
 }
 
 /// What trial `index` flies.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrialPlan {
+    /// The trial's index in the campaign.
     pub index: usize,
+    /// Index of the study among the flown studies.
     pub study: usize,
+    /// Index of the sample within the study.
     pub sample: usize,
+    /// Index of the configuration.
     pub configuration: usize,
     /// Offset size: s ∈ [0, 1] of the study's range (the radius in ‖Δx ⊘ range‖₂ for the
     /// combined study).
     pub offset_size: f64,
     /// Δx(0) from the reference hover, SI and radians (12 + 2n values).
     pub offset: Vec<f64>,
+    /// Plant parameter factors.
     pub mismatch: MismatchFactors,
     /// Reference perturbation: position (m), yaw (rad), joints (rad).
     pub reference_position: [f64; 3],
+    /// rad: reference yaw perturbation.
     pub reference_yaw: f64,
+    /// rad: reference joint perturbations, one per joint.
     pub reference_joints: Vec<f64>,
     /// Seed of the sensor noise.
     pub noise_seed: u64,
@@ -69,21 +81,29 @@ pub enum Outcome {
 /// The result of one trial: its plan and what happened.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrialResult {
+    /// What the trial flies.
     pub plan: TrialPlan,
+    /// How it ended.
     pub outcome: Outcome,
     /// s: when the trial left its bounds, and the first channel that did.
     pub diverged_time: Option<f64>,
+    /// The first channel that left its bounds.
     pub diverged_channel: Option<String>,
+    /// Why the trial stopped, as text.
     pub diverged_reason: Option<String>,
     /// s simulated (the whole duration unless diverged).
     pub simulated: f64,
     /// At the last sample: |p − p*| (m), max attitude error (rad), max joint error (rad).
     pub final_position_error: f64,
+    /// rad: max attitude error at the last sample (yaw wrapped).
     pub final_attitude_error: f64,
+    /// rad: max joint error at the last sample.
     pub final_joint_error: f64,
     /// Over the whole run.
     pub peak_position_error: f64,
+    /// rad: peak attitude error over the whole run (yaw wrapped).
     pub peak_attitude_error: f64,
+    /// rad: peak joint error over the whole run.
     pub peak_joint_error: f64,
     /// s: first time after which the pose errors stay within the criteria's bounds to the end;
     /// None if they never do (or the experiment has no such bounds).

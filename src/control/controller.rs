@@ -147,14 +147,17 @@ impl LqrController {
         self
     }
 
+    /// The LQR design at each waypoint, in schedule order.
     pub fn designs(&self) -> &[LqrDesign] {
         &self.designs
     }
 
+    /// The trim at each waypoint, in schedule order.
     pub fn trims(&self) -> &[Trim] {
         &self.trims
     }
 
+    /// LQR or LQR-I.
     pub fn kind(&self) -> ControllerKind {
         self.kind
     }

@@ -13,7 +13,9 @@ use serde::Serialize;
 /// Continuous-time linearization.
 #[derive(Clone, Debug)]
 pub struct Linearization {
+    /// The equilibrium state x*.
     pub x_star: Vec<f64>,
+    /// The equilibrium inputs F*.
     pub f_star: Vec<f64>,
     /// ∂f/∂x (nx × nx).
     pub a: DMatrix<f64>,
@@ -34,18 +36,26 @@ pub struct DiscreteLinearization {
     pub dt: f64,
 }
 
+/// Why a linearization or discretization failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinearizeError {
+    /// The residual |f(x*, F*)|∞ exceeds the equilibrium tolerance.
     #[error("refusing to linearize at a point that is not an equilibrium: |f(x*, F*)| = {residual:.3e} on {channel} (tolerance {tolerance:.1e})")]
     NotAnEquilibrium {
+        /// The residual |f(x*, F*)|∞ at the point.
         residual: f64,
+        /// The derivative channel where it is largest.
         channel: String,
+        /// The tolerance it exceeds.
         tolerance: f64,
     },
+    /// The model could not be evaluated at the point.
     #[error("model evaluation failed: {0}")]
     Model(#[from] ModelError),
+    /// The discretization step (s) is not positive and finite.
     #[error("the discretization step {0} s must be positive and finite")]
     BadStep(f64),
+    /// The matrix exponential of A dt has non-finite entries (dt in s).
     #[error("the matrix exponential of A dt is not finite (dt = {0} s)")]
     Exponential(f64),
 }
@@ -117,6 +127,7 @@ pub fn discretize(
 /// the uncontrollable modes: the eigenvalues of A restricted to its orthogonal complement.
 #[derive(Clone, Debug, Serialize)]
 pub struct Controllability {
+    /// State dimension n.
     pub states: usize,
     /// Dimension of the controllable subspace.
     pub rank: usize,
@@ -130,6 +141,8 @@ pub struct Controllability {
 const RANK_RTOL: f64 = 1e-9;
 
 impl Controllability {
+    /// Controllability of (A, B); errors when B's rows do not match A or the SVD of the
+    /// complement fails.
     pub fn of(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<Self, RiccatiError> {
         let n = a.nrows();
         if a.ncols() != n || b.nrows() != n {
@@ -193,6 +206,7 @@ impl Controllability {
         })
     }
 
+    /// Whether the controllable subspace is the whole state space (rank = n).
     pub fn is_controllable(&self) -> bool {
         self.rank == self.states
     }

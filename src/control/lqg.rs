@@ -30,11 +30,14 @@ pub struct LinearLoop {
     /// controller's and the filter's) or δx extended by actuator states (np > nx: lag,
     /// delayed commands), which the sensors do not see.
     pub a: DMatrix<f64>,
+    /// Plant input matrix (np × nu).
     pub b: DMatrix<f64>,
     /// The filter's model: z⁺ = f z + g u, z = [x; d; b̂] (na), its process noise q (per
     /// tick).
     pub f: DMatrix<f64>,
+    /// The filter model's input matrix (na × nu).
     pub g: DMatrix<f64>,
+    /// The filter model's process noise covariance per tick (na × na).
     pub q: DMatrix<f64>,
     /// Per sensor: measurement Jacobians at the point, with respect to the filter state (h),
     /// to the plant state (c_x), to the true sensor biases (c_b, nb_true columns); the filter's
@@ -44,14 +47,18 @@ pub struct LinearLoop {
     /// per tick (1 for a random walk, which has no stationary state; slightly below 1 for a
     /// first-order Gauss–Markov process), one per bias.
     pub bias_walk: Vec<f64>,
+    /// The factor each true bias keeps per tick (nb_true).
     pub bias_decay: Vec<f64>,
     /// Controller: δu = −k_x x̂ − k_z z − k_d d̂ at every `control_ticks`-th tick;
     /// z⁺ = z + dt_c e_z x̂ (LQR-I).
     pub k_x: DMatrix<f64>,
+    /// Gain on the integral state z (nu × integrated rows; no columns for LQR).
     pub k_z: DMatrix<f64>,
+    /// Gain on the estimated disturbance d̂ (nu × disturbance states).
     pub k_d: DMatrix<f64>,
     /// Rows of x integrated by LQR-I (none for LQR).
     pub integrated: Vec<usize>,
+    /// Ticks between controller updates.
     pub control_ticks: usize,
     /// s
     pub control_dt: f64,
@@ -62,11 +69,17 @@ pub struct LinearLoop {
 /// One sensor of a [`LinearLoop`].
 #[derive(Clone, Debug)]
 pub struct LinearSensor {
+    /// Measurement Jacobian with respect to the filter state (rows × na).
     pub h: DMatrix<f64>,
+    /// Measurement Jacobian with respect to the plant state (rows × np).
     pub c_x: DMatrix<f64>,
+    /// Measurement Jacobian with respect to the true sensor biases (rows × nb_true).
     pub c_b: DMatrix<f64>,
+    /// The filter's measurement noise variances R*, one per row.
     pub r_star: Vec<f64>,
+    /// The true measurement noise variances, one per row.
     pub noise: Vec<f64>,
+    /// The sensor's period in ticks.
     pub ticks: usize,
 }
 
@@ -74,7 +87,9 @@ pub struct LinearSensor {
 /// per plant state channel (SI, radians).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct NoiseFloor {
+    /// RMS of the control error δx per plant state channel.
     pub control_rms: Vec<f64>,
+    /// RMS of the estimation error x̂ − x per plant state channel.
     pub estimation_rms: Vec<f64>,
     /// Ticks of the hyperperiod the statistics average over.
     pub hyperperiod: usize,
@@ -82,30 +97,55 @@ pub struct NoiseFloor {
     pub spectral_radius: f64,
 }
 
+/// Why the noise floor could not be predicted.
 #[derive(Debug, thiserror::Error)]
 pub enum LqgError {
+    /// The doubling of the filter's Riccati map did not converge (step limit or non-finite).
     #[error("the filter's Riccati equation has no steady state ({iterations} doubling steps; its model is not detectable with these sensors)")]
-    FilterNotSettling { iterations: usize },
+    FilterNotSettling {
+        /// Doubling steps taken.
+        iterations: usize,
+    },
+    /// The innovation covariance, or a matrix the filter's Riccati map inverts, is singular.
     #[error("the innovation covariance is singular at phase {phase}")]
-    Innovation { phase: usize },
+    Innovation {
+        /// The phase of the hyperperiod where it failed.
+        phase: usize,
+    },
+    /// The linearized closed loop is not stable over a hyperperiod (holds the spectral radius).
     #[error("the linearized closed loop is not stable (spectral radius {0:.6} over a hyperperiod): it has no noise floor")]
     Unstable(f64),
+    /// A Riccati solve failed.
     #[error("{0}")]
     Riccati(#[from] RiccatiError),
+    /// A matrix or vector of the linear loop has the wrong shape.
     #[error("the linear loop's {what} is {got_rows} × {got_cols}, expected {rows} × {cols}")]
     Dimension {
+        /// Which piece.
         what: &'static str,
+        /// Its rows.
         got_rows: usize,
+        /// Its columns.
         got_cols: usize,
+        /// The rows it must have.
         rows: usize,
+        /// The columns it must have.
         cols: usize,
     },
+    /// A period of the linear loop is zero ticks.
     #[error("the linear loop's {what} must be at least one tick")]
-    ZeroPeriod { what: &'static str },
+    ZeroPeriod {
+        /// Which period.
+        what: &'static str,
+    },
+    /// An index of the linear loop is outside the filter state.
     #[error("the linear loop's {what} ({index}) is outside the filter state (size {size})")]
     OutOfRange {
+        /// Which index.
         what: &'static str,
+        /// Its value.
         index: usize,
+        /// The filter state's size na.
         size: usize,
     },
 }

@@ -22,7 +22,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
+    /// u = F* − K (x − x*).
     Lqr,
+    /// `u = F* − K [x − x*; z]`, with integral action on the outputs of `integrated_outputs`.
     LqrI,
 }
 
@@ -41,8 +43,11 @@ pub enum DesignDomain {
 /// `input` over F − F* (nu).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LqrWeights {
+    /// Weights on x − x* (nx).
     pub state: Vec<f64>,
+    /// Weights on the integrated outputs z (empty for plain LQR).
     pub integral: Vec<f64>,
+    /// Weights on F − F* (nu).
     pub input: Vec<f64>,
 }
 
@@ -56,8 +61,11 @@ impl LqrWeights {
 /// Which group of weights is wrong.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum WeightGroup {
+    /// The state weights.
     State,
+    /// The integral weights.
     Integral,
+    /// The input weights.
     Input,
 }
 
@@ -74,17 +82,26 @@ impl std::fmt::Display for WeightGroup {
 /// Why a set of weights cannot be designed with.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum WeightsError {
+    /// A group has the wrong number of weights.
     #[error("need {expected} {group} weights, got {got}")]
     Count {
+        /// Which group.
         group: WeightGroup,
+        /// The number it needs.
         expected: usize,
+        /// The number given.
         got: usize,
     },
+    /// A weight is not finite or is outside its bound.
     #[error("{group} weight {index} = {value} must be finite and {bound}")]
     Value {
+        /// Which group.
         group: WeightGroup,
+        /// The weight's index in its group.
         index: usize,
+        /// Its value.
         value: f64,
+        /// The bound it must meet ("≥ 0" or "> 0").
         bound: &'static str,
     },
 }
@@ -135,13 +152,19 @@ pub fn integrated_outputs(layout: &StateLayout) -> Vec<usize> {
 /// B̄_d = [B_d; 0] (ZOH at the control step); for plain LQR just (A, B) and (A_d, B_d).
 #[derive(Clone, Debug)]
 pub struct AugmentedSystems {
+    /// Continuous state matrix Ā.
     pub a_c: DMatrix<f64>,
+    /// Continuous input matrix B̄.
     pub b_c: DMatrix<f64>,
+    /// Discrete (ZOH) state matrix Ā_d.
     pub a_d: DMatrix<f64>,
+    /// Discrete (ZOH) input matrix B̄_d.
     pub b_d: DMatrix<f64>,
 }
 
 impl AugmentedSystems {
+    /// Assembles the systems from the linearizations; `measured` are the integrated outputs
+    /// (used for LQR-I only).
     pub fn new(
         continuous: &Linearization,
         discrete: &DiscreteLinearization,
@@ -175,9 +198,13 @@ impl AugmentedSystems {
 /// The gain and everything that justifies it.
 #[derive(Clone, Debug)]
 pub struct LqrDesign {
+    /// LQR or LQR-I.
     pub kind: ControllerKind,
+    /// Which Riccati equation gave the gain.
     pub domain: DesignDomain,
+    /// The continuous linearization at the trim.
     pub continuous: Linearization,
+    /// Its ZOH discretization at the control step.
     pub discrete: DiscreteLinearization,
     /// The outputs (indices into x) integrated by LQR-I ([`integrated_outputs`]).
     pub measured: Vec<usize>,
@@ -187,25 +214,36 @@ pub struct LqrDesign {
     pub closed_loop_continuous: Vec<(f64, f64)>,
     /// Eigenvalues (re, im) of the sampled closed loop Ā_d − B̄_d K (every design).
     pub closed_loop_discrete: Vec<(f64, f64)>,
+    /// Controllability of the linearization (A, B).
     pub controllability_plain: Controllability,
+    /// Controllability of the designed system (Ā, B̄); the same as the plain one for LQR.
     pub controllability_augmented: Controllability,
     /// Relative residual of the Riccati equation that gave K.
     pub riccati_residual: f64,
 }
 
+/// Why a gain could not be designed.
 #[derive(Debug, thiserror::Error)]
 pub enum DesignError {
+    /// The trim could not be linearized or discretized.
     #[error(transparent)]
     Linearize(#[from] LinearizeError),
+    /// The linearized or the integral-augmented system is not controllable.
     #[error("the {system} system is not controllable (rank {rank} of {states}): uncontrollable mode(s) at {modes}")]
     Uncontrollable {
+        /// Which system ("linearized" or "integral-augmented").
         system: &'static str,
+        /// Dimension of its controllable subspace.
         rank: usize,
+        /// Its state dimension.
         states: usize,
+        /// Its uncontrollable eigenvalues, formatted.
         modes: String,
     },
+    /// The weights do not fit the vehicle or are out of bounds.
     #[error("weights: {0}")]
     Weights(#[from] WeightsError),
+    /// The Riccati solver failed.
     #[error("Riccati solver: {0}")]
     Riccati(#[from] RiccatiError),
 }

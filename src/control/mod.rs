@@ -69,15 +69,30 @@ pub struct ControlStatus {
 /// Why a controller could not be built or updated.
 #[derive(Debug, thiserror::Error)]
 pub enum ControllerError {
+    /// No trim was found at the waypoint of time `time` (s).
     #[error("reference at t = {time} s: {source}")]
-    Trim { time: f64, source: TrimError },
+    Trim {
+        /// s: the waypoint's time.
+        time: f64,
+        /// Why the trim failed.
+        source: TrimError,
+    },
+    /// The gain could not be designed at the waypoint of time `time` (s).
     #[error("design at the reference of t = {time} s: {source}")]
-    Design { time: f64, source: DesignError },
+    Design {
+        /// s: the waypoint's time.
+        time: f64,
+        /// Why the design failed.
+        source: DesignError,
+    },
     /// A user controller's own failure.
     #[error("{controller} at t = {time} s: {source}")]
     Other {
+        /// The controller's name.
         controller: String,
+        /// s: when it failed.
         time: f64,
+        /// Its error.
         source: Box<dyn std::error::Error + Send + Sync>,
     },
 }

@@ -7,15 +7,20 @@ use crate::vehicle::state::StateLayout;
 /// A reference pose: position (m), yaw (rad), joint angles (rad); level attitude, at rest.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReferencePose {
+    /// m: base position X, Y, Z (world).
     pub position: [f64; 3],
+    /// rad: yaw ψ.
     pub yaw: f64,
+    /// rad: one angle per arm joint.
     pub joints: Vec<f64>,
 }
 
 /// A reference pose from time `time` (s) on.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Waypoint {
+    /// s: from when the pose holds.
     pub time: f64,
+    /// The pose.
     pub pose: ReferencePose,
 }
 
@@ -33,7 +38,9 @@ pub enum Interpolation {
 /// Waypoints sorted by time; the first at t = 0.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReferenceSchedule {
+    /// The waypoints, sorted by time, the first at t = 0.
     pub waypoints: Vec<Waypoint>,
+    /// How the reference moves between waypoints.
     pub interpolation: Interpolation,
 }
 

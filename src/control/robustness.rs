@@ -42,26 +42,40 @@ impl Actuation {
     }
 }
 
+/// Why a robustness figure could not be computed.
 #[derive(Debug, thiserror::Error)]
 pub enum RobustnessError {
+    /// The trim could not be discretized.
     #[error(transparent)]
     Linearize(#[from] LinearizeError),
+    /// The LQG loop is inconsistent or its filter has no steady state.
     #[error(transparent)]
     Lqg(#[from] LqgError),
+    /// The eigenvalues of the closed loop could not be computed.
     #[error("the eigenvalues of the closed loop did not converge")]
     Eigenvalues,
+    /// The closed loop is unstable with no actuator dynamics (holds its spectral radius).
     #[error("the linearized closed loop is unstable without any actuator dynamics (spectral radius {0:.6})")]
     NominalUnstable(f64),
+    /// An actuation parameter is negative or not finite.
     #[error("{what} = {value} must be finite and ≥ 0")]
-    Parameter { what: &'static str, value: f64 },
+    Parameter {
+        /// Which parameter.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
 }
 
 /// The continuous plant ẋ = A x + B u at the trim; its first `rotors` inputs are rotor
 /// thrusts.
 #[derive(Clone, Debug)]
 pub struct ContinuousPlant {
+    /// Continuous state matrix A (nx × nx).
     pub a: DMatrix<f64>,
+    /// Continuous input matrix B (nx × nu).
     pub b: DMatrix<f64>,
+    /// How many leading inputs are rotor thrusts.
     pub rotors: usize,
 }
 
@@ -172,17 +186,25 @@ pub enum LinearFeedback {
     /// The controller fed the true state at its period `dt`: u = −K_x δx − K_z z,
     /// z⁺ = z + dt δx\[integrated\].
     State {
+        /// The plant at the trim.
         plant: ContinuousPlant,
+        /// The gain (nu × (nx + integrated rows)): K_x, then K_z.
         k: DMatrix<f64>,
+        /// Rows of δx the integral states integrate (none for LQR).
         integrated: Vec<usize>,
+        /// s: the controller's period.
         dt: f64,
     },
     /// The controller fed the filter's estimate: the LQG loop (its plant is replaced by the
     /// actuated one at the loop's tick `tick`), with the filter's gains cached.
     Estimate {
+        /// The plant at the trim, which replaces the loop's own plant.
         plant: ContinuousPlant,
+        /// The LQG loop.
         linear: Box<LinearLoop>,
+        /// s: the loop's tick.
         tick: f64,
+        /// The filter's periodic steady-state gains, one per phase of the hyperperiod.
         gains: Vec<DMatrix<f64>>,
     },
 }

@@ -93,11 +93,17 @@ pub struct LinearResponse {
 /// the worst channel's).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ResponseFigures {
+    /// m: the largest position error norm.
     pub max_position: f64,
+    /// rad: the largest attitude error of any channel.
     pub max_attitude: f64,
+    /// rad: the largest joint error of any channel.
     pub max_joint: f64,
+    /// m: the worst position channel's RMS error.
     pub rms_position: f64,
+    /// rad: the worst attitude channel's RMS error.
     pub rms_attitude: f64,
+    /// rad: the worst joint channel's RMS error.
     pub rms_joint: f64,
 }
 

@@ -12,29 +12,59 @@ pub use crate::vehicle::limits::InputLimits;
 /// The equilibrium: state x*, inputs F* and the residual |f(x*, F*)|∞.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Trim {
+    /// The equilibrium state x* (at rest).
     pub state: Vec<f64>,
+    /// The equilibrium inputs F*.
     pub inputs: Vec<f64>,
+    /// The residual |f(x*, F*)|∞ at the trim.
     pub residual: f64,
 }
 
+/// Why a pose cannot be trimmed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TrimError {
+    /// An input of the least-squares trim is outside its limits.
     #[error("infeasible trim: {input} needs {value:.6} but its limits are [{lower}, {upper}] ({excess:.6} beyond)")]
     InputOutOfRange {
+        /// The input's name.
         input: String,
+        /// The value the trim needs (N or N·m).
         value: f64,
+        /// Its lower limit.
         lower: f64,
+        /// Its upper limit.
         upper: f64,
+        /// How far the value is beyond the limit.
         excess: f64,
     },
+    /// The least-squares inputs leave an unbalanced generalized force on some coordinate.
     #[error("infeasible trim: the pose cannot be held level at rest (unbalanced generalized force {residual:.3e} on {channel})")]
-    Unbalanced { channel: String, residual: f64 },
+    Unbalanced {
+        /// The coordinate where the unbalanced force is largest.
+        channel: String,
+        /// That unbalanced generalized force (N or N·m).
+        residual: f64,
+    },
+    /// The input map G(ξ*) has rank below the number of inputs.
     #[error("infeasible trim: the input map is singular (rank {rank} of {needed})")]
-    SingularInputMap { rank: usize, needed: usize },
+    SingularInputMap {
+        /// Rank of G(ξ*).
+        rank: usize,
+        /// The number of inputs, 4 + n.
+        needed: usize,
+    },
+    /// The pose has a different number of joint angles than the vehicle has joints.
     #[error("trim pose has {got} joint angles, the vehicle has {expected} joints")]
-    Dimension { got: usize, expected: usize },
+    Dimension {
+        /// Joint angles given.
+        got: usize,
+        /// Joints of the vehicle.
+        expected: usize,
+    },
+    /// An entry of the pose ξ* is not finite (holds its index).
     #[error("trim pose entry {0} is not finite")]
     NonFinite(usize),
+    /// The model could not be evaluated at the trim.
     #[error("model evaluation failed: {0}")]
     Model(#[from] crate::model::ModelError),
 }

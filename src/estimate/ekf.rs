@@ -14,6 +14,7 @@ use crate::model::integrate::Rk4;
 use crate::model::{Forcing, Model, ModelData, ModelError};
 use nalgebra::{DMatrix, DVector};
 
+/// The extended Kalman filter (module documentation).
 pub struct Ekf {
     process: ProcessModel,
     model: Model,
@@ -102,6 +103,8 @@ fn direction(layout: &FilterLayout, d: usize) -> (usize, Seed) {
 }
 
 impl Ekf {
+    /// The filter of `config` on `model`; `sensor_names` name the sensor-bias states in
+    /// reports.
     pub fn new(model: &Model, config: &EstimatorConfig, sensor_names: &[&str]) -> Self {
         let l = model.layout();
         let mut q = config.process_noise.clone();

@@ -52,7 +52,9 @@ use serde::{Deserialize, Serialize};
 /// paper's order; an estimator may append states of its own (see [`Estimator::augmentation`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Estimate {
+    /// Mean: the plant state (paper order), then the estimator's own states.
     pub x: DVector<f64>,
+    /// Covariance of the mean.
     pub p: DMatrix<f64>,
 }
 
@@ -107,6 +109,7 @@ impl Augmentation {
             + usize::from(self.payload)
             + self.sensor_bias.iter().map(|(_, n)| n).sum::<usize>()
     }
+    /// Whether there are no extra states.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -115,14 +118,20 @@ impl Augmentation {
 /// The sigma-point set cannot be built from its parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SigmaSetError {
+    /// The scaled symmetric set's spread n + λ is not positive.
     #[error("n + λ = {n_plus_lambda} must be positive (α = {alpha}, κ = {kappa})")]
     Spread {
+        /// n + λ.
         n_plus_lambda: f64,
+        /// α.
         alpha: f64,
+        /// κ.
         kappa: f64,
     },
+    /// The simplex set's central weight W₀ is outside 0 ≤ W₀ < 1 (holds W₀).
     #[error("simplex W0 = {0} must be in [0, 1)")]
     SimplexWeight(f64),
+    /// A non-central sigma point's mean weight is negative; the square-root UKF needs them ≥ 0.
     #[error("the square-root UKF needs non-negative outer weights")]
     NegativeOuterWeights,
 }
@@ -130,28 +139,57 @@ pub enum SigmaSetError {
 /// Why a filter could not be built or why a step failed (with the step's time).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EstimateError {
+    /// A matrix that must be positive definite is not (a factorization or downdate failed).
     #[error("t = {time:.4} s: {what} is not positive definite (pivot {pivot}): the covariance lost definiteness")]
     NotPositiveDefinite {
+        /// s: the time of the step.
         time: f64,
+        /// Which matrix.
         what: &'static str,
+        /// The failing pivot.
         pivot: usize,
     },
+    /// A matrix decomposition or triangular solve failed.
     #[error("t = {time:.4} s: the {what} decomposition failed")]
-    Decomposition { time: f64, what: &'static str },
+    Decomposition {
+        /// s: the time of the step.
+        time: f64,
+        /// Which decomposition or solve.
+        what: &'static str,
+    },
+    /// The process model could not be evaluated.
     #[error("t = {time:.4} s: process model: {source}")]
-    Model { time: f64, source: ModelError },
+    Model {
+        /// s: the time of the step.
+        time: f64,
+        /// The model's error.
+        source: ModelError,
+    },
+    /// The estimate became non-finite.
     #[error("t = {time:.4} s: the estimate became non-finite")]
-    NonFinite { time: f64 },
+    NonFinite {
+        /// s: the time of the step.
+        time: f64,
+    },
+    /// The sigma-point set cannot be built from the configuration.
     #[error(transparent)]
     SigmaSet(#[from] SigmaSetError),
+    /// A configuration or measurement has the wrong number of values.
     #[error("{what} needs {expected} values, got {got}")]
     Dimension {
+        /// What has the wrong count.
         what: String,
+        /// The number needed.
         expected: usize,
+        /// The number given.
         got: usize,
     },
+    /// The filter kind has no payload mass state.
     #[error("the {filter} has no payload state (the UKF kinds have)")]
-    NoPayloadState { filter: &'static str },
+    NoPayloadState {
+        /// The filter's name.
+        filter: &'static str,
+    },
 }
 
 /// A state estimator (see the module documentation).
@@ -271,11 +309,15 @@ pub enum SqrtMethod {
 /// Filter settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EstimatorConfig {
+    /// Which filter.
     pub kind: EstimatorKind,
+    /// Matrix square root the sigma points are built with.
     pub sqrt: SqrtMethod,
     /// Scaled unscented transform: λ = α²(n + κ) − n, β for the prior's kurtosis.
     pub alpha: f64,
+    /// Scaled unscented transform's β: W₀ᶜ = W₀ᵐ + 1 − α² + β.
     pub beta: f64,
+    /// Scaled unscented transform's κ.
     pub kappa: f64,
     /// Spherical simplex: weight of the central point, 0 ≤ W₀ < 1.
     pub simplex_w0: f64,
@@ -303,6 +345,8 @@ pub struct EstimatorConfig {
 /// read a negative mass as zero. A NaN mass is not clipped (it fails as any NaN state does).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PayloadState {
+    /// The payload: the body that carries it and its position there; its mass is the
+    /// estimated state.
     pub point: PointPayload,
     /// kg/√s.
     pub random_walk: f64,
@@ -335,6 +379,7 @@ impl AugmentationConfig {
         self.payload.map(|_| nx + self.disturbance.len())
     }
 
+    /// Whether there are no extra states.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -405,6 +450,7 @@ pub struct FilterLayout {
     pub nx: usize,
     /// Filter state dimension.
     pub n: usize,
+    /// The extra states beyond the plant state.
     pub augmentation: AugmentationConfig,
     /// The plant state's layout (the first nx filter states).
     layout: crate::vehicle::state::StateLayout,
@@ -417,6 +463,7 @@ pub struct FilterLayout {
 }
 
 impl FilterLayout {
+    /// The layout of a filter over `layout`'s plant state with `augmentation`'s extra states.
     pub fn new(
         layout: &crate::vehicle::state::StateLayout,
         augmentation: &AugmentationConfig,
@@ -584,9 +631,11 @@ pub fn paper_process_noise(nx: usize) -> Vec<f64> {
 /// walks (their mean stays).
 #[derive(Clone, Debug)]
 pub struct ProcessModel {
+    /// The analytic model it integrates.
     pub model: Model,
     data: ModelData<f64>,
     rk: Rk4,
+    /// s: the estimator period.
     pub dt: f64,
     /// Estimated disturbance components, in state order after x.
     disturbance: Vec<usize>,
@@ -614,6 +663,7 @@ struct Lanes {
 }
 
 impl ProcessModel {
+    /// The process model of a filter without extra states.
     pub fn new(model: &Model, dt: f64) -> Self {
         Self::augmented(model, dt, &AugmentationConfig::default())
     }

@@ -225,10 +225,13 @@ impl Moment<'_> {
 pub struct CrossMoments<'a> {
     /// Predicted measurements, one column (m) per point.
     pub ys: &'a [f64],
+    /// The predicted measurements' mean ȳ (m values).
     pub y_mean: &'a [f64],
     /// The points, one column (n) per point.
     pub points: &'a [f64],
+    /// The points' mean x̄ (n values).
     pub x_mean: &'a [f64],
+    /// Covariance weights Wᶜᵢ, one per point.
     pub wc: &'a [f64],
 }
 
@@ -238,6 +241,7 @@ impl CrossMoments<'_> {
         self.ys.len()
     }
 
+    /// Adds P_y and P_xy to `py` and `pxy`, with `scratch` of at least `scratch_len` values.
     pub fn add_to(&self, py: &mut [f64], pxy: &mut [f64], scratch: &mut [f64]) {
         self.add(py, Some(pxy), scratch)
     }

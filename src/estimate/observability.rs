@@ -34,22 +34,34 @@ pub struct DisturbanceObservability {
     pub left_out: Vec<usize>,
     /// Their names, for reports.
     pub observable_names: Vec<String>,
+    /// Names of the components left out, for reports.
     pub left_out_names: Vec<String>,
 }
 
 /// Why the analysis could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum ObservabilityError {
+    /// The equilibrium could not be linearized.
     #[error("linearization: {0}")]
     Linearize(#[from] crate::control::linearize::LinearizeError),
+    /// The model could not be evaluated at the equilibrium.
     #[error("model: {0}")]
     Model(#[from] crate::model::ModelError),
+    /// An error of the estimation layer.
     #[error("{0}")]
     Estimate(#[from] EstimateError),
+    /// The staircase rank test failed.
     #[error("rank test: {0}")]
     Rank(#[from] crate::control::riccati::RiccatiError),
+    /// The plant state (with the payload mass, if it is a state) is not observable with the
+    /// sensors.
     #[error("the plant state (with the payload mass, if it is a state) is not observable with these sensors (rank {rank} of {states})")]
-    PlantUnobservable { rank: usize, states: usize },
+    PlantUnobservable {
+        /// Dimension of the observable subspace.
+        rank: usize,
+        /// The number of states tested.
+        states: usize,
+    },
 }
 
 /// Central-difference Jacobian of every sensor's measurement model at the filter state `z`

@@ -8,8 +8,11 @@ use nalgebra::{DMatrix, DVector};
 /// weights: the points are x + S σ_i with S Sᵀ = P.
 #[derive(Clone, Debug)]
 pub struct SigmaSet {
+    /// Unit sigma points σ_i, one column per point (n × points).
     pub points: DMatrix<f64>,
+    /// Mean weights, one per point.
     pub wm: Vec<f64>,
+    /// Covariance weights, one per point.
     pub wc: Vec<f64>,
     /// γ of the scaled symmetric set, whose points are 0, +γ e_i, −γ e_i: the sigma points
     /// are then x and x ± γ S_i, with no product by `points` needed.
@@ -169,10 +172,12 @@ impl SigmaSet {
         })
     }
 
+    /// Number of sigma points.
     pub fn len(&self) -> usize {
         self.wm.len()
     }
 
+    /// Whether the set has no points.
     pub fn is_empty(&self) -> bool {
         self.wm.is_empty()
     }

@@ -11,6 +11,7 @@ use super::{
 use crate::model::Model;
 use nalgebra::{DMatrix, DVector};
 
+/// The square-root unscented Kalman filter (module documentation).
 pub struct SrUkf {
     process: ProcessModel,
     set: SigmaSet,
@@ -26,6 +27,8 @@ pub struct SrUkf {
 }
 
 impl SrUkf {
+    /// The filter of `config` on `model`; `sensor_names` name the sensor-bias states in
+    /// reports. Errors when the sigma-point set cannot be built or has a negative outer weight.
     pub fn new(
         model: &Model,
         config: &EstimatorConfig,

@@ -13,6 +13,7 @@ use super::{
 use crate::model::Model;
 use nalgebra::{DMatrix, DVector};
 
+/// The unscented Kalman filter (module documentation).
 pub struct Ukf {
     process: ProcessModel,
     set: SigmaSet,
@@ -46,6 +47,8 @@ pub struct Ukf {
 }
 
 impl Ukf {
+    /// The filter of `config` on `model`; `sensor_names` name the sensor-bias states in
+    /// reports. Errors when the sigma-point set cannot be built.
     pub fn new(
         model: &Model,
         config: &EstimatorConfig,

@@ -26,6 +26,7 @@ pub enum DisturbanceSelection {
 /// The disturbance states of a filter.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DisturbanceSpec {
+    /// Which components the filter estimates.
     pub selection: DisturbanceSelection,
     /// Random-walk intensity per component (N/√s, N·m/√s), nq values.
     pub random_walk: Vec<f64>,
@@ -47,6 +48,7 @@ pub struct EstimatorSpec {
     pub measurement_period: f64,
     /// Probability that a channel's sample is lost.
     pub dropout: f64,
+    /// Seed of the sensor noise (the IMU's stream is mixed with it).
     pub seed: u64,
     /// x̂(0) − x(0).
     pub initial_error: Vec<f64>,
@@ -54,6 +56,7 @@ pub struct EstimatorSpec {
     pub initial_variance: Vec<f64>,
     /// s: estimation RMSE is taken from here to the end.
     pub rmse_from_time: f64,
+    /// The filter's disturbance states.
     pub disturbance: DisturbanceSpec,
     /// A point payload whose mass is a filter state (`[estimator.payload]`).
     pub payload: Option<PayloadSpec>,
@@ -62,6 +65,7 @@ pub struct EstimatorSpec {
 /// A payload mass state: the point, the mass's random walk, its initial estimate and prior.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PayloadSpec {
+    /// The payload's point and its mass's random walk.
     pub state: crate::estimate::PayloadState,
     /// kg.
     pub initial_mass: f64,
@@ -72,6 +76,7 @@ pub struct PayloadSpec {
 /// The IMU of an experiment.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ImuSetup {
+    /// The simulated IMU: rate, noise, biases, dropouts and seed.
     pub spec: ImuSpec,
     /// Estimate the six biases as filter states.
     pub estimate_biases: bool,

@@ -94,17 +94,28 @@ pub const FROM_TIME: f64 = 12.0;
 /// an estimate-fed one.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Bounds {
+    /// A truth-fed experiment's bounds on its largest errors from `FROM_TIME`.
     Largest {
+        /// m: `max_position_error`.
         position: f64,
+        /// rad: `max_attitude_error`.
         attitude: f64,
+        /// rad: `max_joint_error`.
         joint: f64,
     },
+    /// An estimate-fed experiment's bounds on its control and estimation RMS.
     Rms {
+        /// m: `max_position_rms`.
         position: f64,
+        /// rad: `max_attitude_rms`.
         attitude: f64,
+        /// rad: `max_joint_rms`.
         joint: f64,
+        /// m: `max_position_rmse`.
         position_rmse: f64,
+        /// rad: `max_attitude_rmse`.
         attitude_rmse: f64,
+        /// rad: `max_joint_rmse`.
         joint_rmse: f64,
     },
 }
@@ -280,7 +291,9 @@ pub fn set_toml(
 /// The generated set as designed for a vehicle: its experiments (criteria without bounds)
 /// and the arm step's waypoints per stroke.
 pub struct DesignedSet {
+    /// The hover hold, the arm step and the waypoint leg, without bounds.
     pub experiments: Vec<Experiment>,
+    /// Waypoints per stroke of the arm step.
     pub per_stroke: usize,
 }
 

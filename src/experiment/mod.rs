@@ -30,23 +30,48 @@ use std::path::{Path, PathBuf};
 /// Why an experiment file cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentError {
+    /// The file at `path` could not be read: `reason`.
     #[error("{}: cannot read the file: {reason}", path.display())]
-    Read { path: PathBuf, reason: String },
+    Read {
+        /// The experiment file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The file at `path` is not valid experiment TOML: `reason`.
     #[error("{}: {reason}", path.display())]
-    Parse { path: PathBuf, reason: String },
+    Parse {
+        /// The experiment file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A key has a value that is not allowed.
     #[error("{}: {key}: {problem}", path.display())]
     Invalid {
+        /// The experiment file.
         path: PathBuf,
+        /// The key, as written in the file (e.g. `controller.q.position`).
         key: String,
+        /// What is wrong with its value.
         problem: String,
     },
+    /// The vehicle of the experiment file at `path` could not be loaded: `source`.
     #[error("{}: vehicle: {source}", path.display())]
-    Vehicle { path: PathBuf, source: VehicleError },
+    Vehicle {
+        /// The experiment file.
+        path: PathBuf,
+        /// The underlying error.
+        source: VehicleError,
+    },
     /// The experiment is written for another vehicle than the one it is asked to fly.
     #[error("{}: does not fit the vehicle {vehicle}: {reason}", path.display())]
     DoesNotFit {
+        /// The experiment file.
         path: PathBuf,
+        /// The vehicle asked for: its name and file.
         vehicle: String,
+        /// Why it does not fit.
         reason: String,
     },
 }
@@ -112,8 +137,11 @@ impl Criteria {
 /// The controller part of an experiment.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerSpec {
+    /// LQR or LQR-I.
     pub kind: ControllerKind,
+    /// Which Riccati equation designs the gain.
     pub domain: DesignDomain,
+    /// Diagonal weights of the LQR cost.
     pub weights: LqrWeights,
     /// s
     pub control_dt: f64,
@@ -124,20 +152,31 @@ pub struct ControllerSpec {
 /// A validated experiment.
 #[derive(Clone, Debug)]
 pub struct Experiment {
+    /// The experiment's name (the file's stem unless the file names it).
     pub name: String,
+    /// The file's description (empty if none).
     pub description: String,
+    /// The experiment file's path.
     pub source: PathBuf,
     /// The vehicle the controller and model are designed on.
     pub model_vehicle: Vehicle,
     /// The vehicle the engine plant is built from (the same unless `plant_urdf` is given).
     pub plant_vehicle: Vehicle,
+    /// State at t = 0 (nx values, SI and radians).
     pub initial_state: Vec<f64>,
+    /// The reference the controller tracks.
     pub reference: ReferenceSchedule,
+    /// s: the run's length.
     pub duration: f64,
+    /// The engine plant's step, substeps and gravity.
     pub plant: PlantConfig,
+    /// The controller's kind, design domain, weights and period.
     pub controller: ControllerSpec,
+    /// What the controller is fed: the true state or the estimate.
     pub feedback: Feedback,
+    /// Pass criteria.
     pub criteria: Criteria,
+    /// The estimator, when the experiment has an `[estimator]` section.
     pub estimator: Option<EstimatorSpec>,
     /// The IMU, when the experiment has one (with an estimator).
     pub imu: Option<ImuSetup>,
@@ -219,16 +258,27 @@ impl Experiment {
 /// paper case in ~7 s with the thrusts clipped for 0.4 s; much heavier position or yaw
 /// weights saturate the rotors long enough to tip the vehicle past 80°.
 pub mod default_weights {
+    /// Q weights on the position errors (1/m²), one value for every axis.
     pub const POSITION: &[f64] = &[100.0];
+    /// Q weights on roll, pitch and yaw (1/rad²).
     pub const ATTITUDE: &[f64] = &[100.0, 100.0, 400.0];
+    /// Q weights on the joint angles (1/rad²), one value for every joint.
     pub const JOINTS: &[f64] = &[400.0];
+    /// Q weights on the linear velocity ((s/m)²), one value for every axis.
     pub const VELOCITY: &[f64] = &[4.0];
+    /// Q weights on the roll, pitch and yaw rates ((s/rad)²).
     pub const ATTITUDE_RATE: &[f64] = &[1.0, 1.0, 4.0];
+    /// Q weights on the joint rates ((s/rad)²), one value for every joint.
     pub const JOINT_RATES: &[f64] = &[1.0];
+    /// LQR-I weights on the position integrals (1/(m·s)²), one value for every axis.
     pub const INTEGRAL_POSITION: &[f64] = &[25.0];
+    /// LQR-I weight on the yaw integral (1/(rad·s)²).
     pub const INTEGRAL_YAW: &[f64] = &[100.0];
+    /// LQR-I weights on the joint integrals (1/(rad·s)²), one value for every joint.
     pub const INTEGRAL_JOINTS: &[f64] = &[100.0];
+    /// R weights on the rotor thrusts (1/N²), one value for every rotor.
     pub const THRUST: &[f64] = &[0.04];
+    /// R weights on the joint torques (1/(N·m)²), one value for every joint.
     pub const JOINT_TORQUE: &[f64] = &[4.0];
 }
 

@@ -43,6 +43,7 @@ pub enum Effect {
 }
 
 impl Effect {
+    /// Every plant-side effect, in a fixed order.
     pub const ALL: [Effect; 7] = [
         Effect::RotorTimeConstant,
         Effect::ActuatorDelay,
@@ -53,6 +54,7 @@ impl Effect {
         Effect::JointCoulombFriction,
     ];
 
+    /// Its name in reports, e.g. "rotor time constant".
     pub fn name(self) -> &'static str {
         match self {
             Effect::RotorTimeConstant => "rotor time constant",
@@ -78,6 +80,7 @@ impl Effect {
         }
     }
 
+    /// The unit of its values: s, m/s, × (a factor), N·m·s/rad or N·m.
     pub fn unit(self) -> &'static str {
         match self {
             Effect::RotorTimeConstant | Effect::ActuatorDelay => "s",
@@ -196,9 +199,13 @@ impl std::str::FromStr for Effect {
 /// `kind[+disturbance][+offset_free][+imu]`, e.g. `"ukf+disturbance+imu"`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct EstimatorVariant {
+    /// The filter kind.
     pub kind: EstimatorKind,
+    /// With disturbance states (the experiment's selection, or the observable ones).
     pub disturbance: bool,
+    /// With offset-free control (needs the disturbance states).
     pub offset_free: bool,
+    /// With the IMU (the experiment's `[imu]`, or the default one at 200 Hz).
     pub imu: bool,
 }
 

@@ -25,10 +25,13 @@ pub trait Real:
 {
     /// `x` as this scalar.
     fn constant(x: f64) -> Self;
+    /// Sine of the value (rad).
     fn sine(self) -> Self;
+    /// Cosine of the value (rad).
     fn cosine(self) -> Self;
     /// (sin, cos).
     fn sine_cosine(self) -> (Self, Self);
+    /// Square root of the value.
     fn square_root(self) -> Self;
     /// The value as f64, for messages (the real part; a batch's first lane).
     fn real_part(self) -> f64;

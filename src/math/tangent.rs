@@ -7,6 +7,12 @@
 //! with num-dual's f' for sin, cos and sqrt). So each direction's derivative is the one a
 //! `Dual64` seeded on that direction gives, to the bit, and the value is its real part;
 //! the tests below and the EKF's tests check it.
+//!
+//! Why not num-dual alone: its `Dual64` carries one direction, so the EKF's Φ would take one
+//! model pass per differentiated column (ten for the paper's vehicle) where `Tangent<10>`
+//! takes one. The EKF step (`benches/estimators.rs`, docs/performance.md) is 27.9 µs with it,
+//! against 81.3 µs for the code before that round of work (which also changed other parts of
+//! the step, so the figure bounds this type's share rather than isolating it).
 
 use crate::math::scalar::Real;
 use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};

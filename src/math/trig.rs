@@ -12,6 +12,11 @@
 //! compile-time FMA and it has no scalar form. The polynomials' error is about 1 ULP; against
 //! the platform's libm it is at most 2 ULP and 2.3e-16 absolute (tested below).
 //!
+//! Why not libm: its `sin_cos` runs lane by lane, 125 instructions a call, and was about 12 %
+//! of a UKF step; this kernel takes about 100 instructions for four lanes in AVX registers and
+//! about 70 for one f64, each lane the f64 result to the bit (callgrind counts, see
+//! docs/performance.md; `benches/model.rs` times the batched model it serves).
+//!
 //! Beyond |x| = [`REDUCTION_LIMIT`] (and for NaN and ±∞) the reduction would lose accuracy, so
 //! those arguments go to `f64::sin_cos`, in the scalar path and lane by lane alike.
 

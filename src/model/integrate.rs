@@ -19,6 +19,7 @@ pub struct Rk4<T: Real = f64> {
 }
 
 impl<T: Real> Rk4<T> {
+    /// Integrator with stage buffers for a state of dimension `nx`.
     pub fn new(nx: usize) -> Self {
         Self {
             k: std::array::from_fn(|_| vec![T::zero(); nx]),

@@ -32,6 +32,7 @@ pub struct Jacobians {
 }
 
 impl Jacobians {
+    /// Scratch space and zeroed results sized for `model`'s state and inputs.
     pub fn new(model: &Model) -> Self {
         let l = model.layout();
         Self {

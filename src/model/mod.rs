@@ -39,14 +39,30 @@ use std::ops::Range;
 /// Why a model evaluation failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
+    /// The mass matrix's factorization failed: B(ξ) is not positive definite.
     #[error("the mass matrix B(ξ) is not positive definite at pivot {pivot} (θ = {theta:.6} rad; the ZYX Euler angles are singular at θ = ±π/2)")]
-    SingularMassMatrix { pivot: usize, theta: f64 },
+    SingularMassMatrix {
+        /// The pivot where the factorization failed.
+        pivot: usize,
+        /// rad: the pitch θ at the state.
+        theta: f64,
+    },
+    /// A point payload names a body the model does not have.
     #[error("the point payload is carried by body {body}, but the model has {bodies} bodies (0 the base)")]
-    PayloadBody { body: usize, bodies: usize },
+    PayloadBody {
+        /// The body the payload names.
+        body: usize,
+        /// The model's number of bodies.
+        bodies: usize,
+    },
+    /// A slice has the wrong length.
     #[error("{what} has length {got}, expected {expected}")]
     Dimension {
+        /// Which argument.
         what: &'static str,
+        /// The length given.
         got: usize,
+        /// The length the model needs.
         expected: usize,
     },
 }
@@ -262,10 +278,12 @@ impl Model {
         self
     }
 
+    /// The planted defects switched on (none by default).
     pub fn defects(&self) -> PlantedDefects {
         self.defects
     }
 
+    /// The state layout of the model's vehicle.
     pub fn layout(&self) -> StateLayout {
         self.layout
     }
@@ -275,6 +293,7 @@ impl Model {
         self.total_mass
     }
 
+    /// m/s²: gravitational acceleration, along −Z.
     pub fn gravity(&self) -> f64 {
         self.gravity
     }

@@ -13,12 +13,30 @@ use std::path::{Path, PathBuf};
 /// Why a recording could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
+    /// The recording for `path` could not be started: `reason`.
     #[error("{}: cannot create the recording: {reason}", path.display())]
-    Create { path: PathBuf, reason: String },
+    Create {
+        /// The recording's file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The recording could not be flushed or moved to `path`: `reason`.
     #[error("{}: cannot finish the recording: {reason}", path.display())]
-    Finish { path: PathBuf, reason: String },
+    Finish {
+        /// The recording's file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The recording at `path` could not be decoded: `reason`.
     #[error("{}: cannot read the recording back: {reason}", path.display())]
-    Read { path: PathBuf, reason: String },
+    Read {
+        /// The recording's file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
 }
 
 /// An open recording with one `sim_time` timeline.
@@ -399,9 +417,13 @@ pub fn read_recording(path: &Path) -> Result<RecordingContents, RecordError> {
 /// Where a time series view puts its legend.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Corner {
+    /// Top left.
     LeftTop,
+    /// Top right.
     RightTop,
+    /// Bottom left.
     LeftBottom,
+    /// Bottom right.
     RightBottom,
 }
 
@@ -423,6 +445,7 @@ pub enum ViewKind {
 /// One view of a blueprint: its kind, title, origin entity and options.
 #[derive(Clone, Debug, PartialEq)]
 pub struct View {
+    /// What the view draws.
     pub kind: ViewKind,
     /// The view's title (units belong here, e.g. "position \[m\]").
     pub name: String,
@@ -437,6 +460,8 @@ pub struct View {
 }
 
 impl View {
+    /// A view of `kind` titled `name` at `origin`, with its legend at the top left and no eye or
+    /// bounds.
     pub fn new(kind: ViewKind, name: impl Into<String>, origin: impl Into<String>) -> Self {
         Self {
             kind,
@@ -447,17 +472,21 @@ impl View {
             bounds: None,
         }
     }
+    /// A time series view titled `name` at `origin`.
     pub fn time_series(name: impl Into<String>, origin: impl Into<String>) -> Self {
         Self::new(ViewKind::TimeSeries, name, origin)
     }
+    /// The view with its legend at `legend` (`None`: no legend).
     pub fn with_legend(mut self, legend: Option<Corner>) -> Self {
         self.legend = legend;
         self
     }
+    /// The view with its 3D camera at `position` (m, world frame) looking at `look_target`.
     pub fn with_eye(mut self, position: [f64; 3], look_target: [f64; 3]) -> Self {
         self.eye = Some((position, look_target));
         self
     }
+    /// The view with the 2D scene rectangle `bounds` (x_min, x_max, y_min, y_max) shown at first.
     pub fn with_bounds(mut self, bounds: [f64; 4]) -> Self {
         self.bounds = Some(bounds);
         self
@@ -467,6 +496,7 @@ impl View {
 /// A layout of views: containers nest views and other containers.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Layout {
+    /// A single view.
     View(View),
     /// Left to right, with the relative widths (empty: equal).
     Horizontal(Vec<Layout>, Vec<f32>),
@@ -488,10 +518,12 @@ impl From<View> for Layout {
 /// panels (blueprint tree, selection) start collapsed to leave the room to the views.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Blueprint {
+    /// The outermost layout.
     pub root: Layout,
     /// The timeline the time panel starts on (`None`: the time panel is hidden, for
     /// recordings without time).
     pub timeline: Option<String>,
+    /// Whether the viewer's side panels start collapsed.
     pub collapse_side_panels: bool,
 }
 

@@ -6,8 +6,10 @@ use crate::model::Model;
 use crate::vehicle::Vehicle;
 use serde::Serialize;
 
+/// One body (the base or a link) of the vehicle summary.
 #[derive(Debug, Serialize)]
 pub struct BodySummary {
+    /// Link name from the URDF.
     pub name: String,
     /// kg
     pub mass: f64,
@@ -17,12 +19,18 @@ pub struct BodySummary {
     pub inertia: [[f64; 3]; 3],
 }
 
+/// One arm joint of the vehicle summary.
 #[derive(Debug, Serialize)]
 pub struct JointSummary {
+    /// Joint name from the URDF.
     pub name: String,
+    /// Name of the parent body.
     pub parent: String,
+    /// Name of the child body.
     pub child: String,
+    /// Unit rotation axis in the joint frame.
     pub axis: [f64; 3],
+    /// Joint frame's origin in the parent link frame (m).
     pub origin_xyz: [f64; 3],
     /// rad
     pub lower: f64,
@@ -34,13 +42,18 @@ pub struct JointSummary {
     pub velocity: f64,
 }
 
+/// One rotor of the vehicle summary.
 #[derive(Debug, Serialize)]
 pub struct RotorSummary {
+    /// Rotor number 1..4.
     pub index: usize,
+    /// Rotor name.
     pub name: String,
     /// base frame (m)
     pub position: [f64; 3],
+    /// Unit thrust direction in the base frame.
     pub axis: [f64; 3],
+    /// Sense of rotation, seen from above along the thrust axis.
     pub spin: crate::vehicle::Spin,
     /// m
     pub yaw_moment_coefficient: f64,
@@ -50,10 +63,14 @@ pub struct RotorSummary {
     pub thrust_max: f64,
 }
 
+/// The vehicle summary of `inspect`.
 #[derive(Debug, Serialize)]
 pub struct VehicleSummary {
+    /// Vehicle name.
     pub name: String,
+    /// The vehicle's URDF path, as displayed.
     pub source: String,
+    /// Number of arm joints.
     pub n_joints: usize,
     /// m/s², along −Z
     pub gravity: f64,
@@ -65,8 +82,11 @@ pub struct VehicleSummary {
     pub hover_trim_inputs_arm_at_zero: Vec<f64>,
     /// composite CoM in the base frame at q = 0 (m)
     pub composite_com_at_zero: [f64; 3],
+    /// Every body, the base first.
     pub bodies: Vec<BodySummary>,
+    /// Every arm joint, from the base outwards.
     pub joints: Vec<JointSummary>,
+    /// Every rotor.
     pub rotors: Vec<RotorSummary>,
 }
 
@@ -75,6 +95,8 @@ fn arr(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
 }
 
 impl VehicleSummary {
+    /// The summary of `vehicle` under `gravity` (m/s²); fails if its static trim at q = 0 cannot be
+    /// found.
     pub fn new(vehicle: &Vehicle, gravity: f64) -> Result<Self, crate::control::trim::TrimError> {
         let model = Model::new(vehicle, gravity);
         let zeros = vec![0.0; vehicle.n_joints()];

@@ -18,9 +18,13 @@ use serde::Serialize;
 /// [start, start + duration).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Disturbance {
+    /// s: when the pulse starts.
     pub start: f64,
+    /// s: how long it lasts.
     pub duration: f64,
+    /// N: the force, world frame, at the base CoM.
     pub force: [f64; 3],
+    /// N·m: the torque, world frame.
     pub torque: [f64; 3],
 }
 
@@ -38,20 +42,25 @@ pub struct RotorDragSpec {
 /// What the plant has beyond the engine; everything off by default.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PlantEffects {
+    /// First-order lag of each rotor's thrust; none for the thrust as commanded.
     pub rotor_dynamics: Option<RotorDynamics>,
     /// Engine steps from a controller output to the actuators.
     pub actuator_delay_steps: usize,
     /// Engine steps from a measurement to the estimator, per sensor name.
     pub sensor_latency_steps: Vec<(String, usize)>,
+    /// Rotor drag; none for no rotor drag.
     pub rotor_drag: Option<RotorDragSpec>,
     /// N/(m/s)² per body axis.
     pub body_drag: Option<[f64; 3]>,
     /// m/s, world frame: the mean wind.
     pub wind: [f64; 3],
+    /// Dryden turbulence added to the mean wind; none for a steady wind.
     pub turbulence: Option<DrydenSpec>,
+    /// Whether each rotor's thrust is scaled by the ground-effect factor at its height.
     pub ground_effect: bool,
     /// Per joint: viscous (N·m·s/rad) and Coulomb (N·m) friction.
     pub joint_viscous_friction: Vec<f64>,
+    /// Per joint: Coulomb friction (N·m).
     pub joint_coulomb_friction: Vec<f64>,
 }
 
@@ -81,7 +90,9 @@ impl PlantEffects {
 /// ground effect, N) and the wind at the vehicle (m/s, world).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ActuatorSample {
+    /// N: the thrust each rotor delivers.
     pub thrust: [f64; ROTORS],
+    /// m/s, world frame: the wind at the vehicle.
     pub wind: [f64; 3],
 }
 
@@ -93,6 +104,7 @@ struct RotorGeometry {
 
 /// The engine with its actuators and environment (module documentation).
 pub struct ActuatedPlant<'a> {
+    /// The engine the actuators drive.
     pub plant: &'a mut EnginePlant,
     disturbances: &'a [Disturbance],
     limits: InputLimits,

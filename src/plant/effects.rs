@@ -29,6 +29,7 @@ use rand_distr::{Distribution, StandardNormal};
 pub struct RotorDynamics {
     /// s
     pub tau_up: f64,
+    /// s: spin-down time constant (commanded thrust not above the achieved one).
     pub tau_down: f64,
     /// N/s, none for no limit.
     pub rate_limit: Option<f64>,
@@ -63,6 +64,7 @@ pub struct DelayLine {
 }
 
 impl DelayLine {
+    /// A line of `delay` steps whose first `delay` outputs are `initial`.
     pub fn new(delay: usize, initial: &[f64]) -> Self {
         Self {
             buffer: std::iter::repeat_n(initial.to_vec(), delay).collect(),
@@ -122,9 +124,13 @@ pub fn ground_effect_factor(z: f64, r: f64) -> f64 {
 /// field).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct DrydenSpec {
+    /// m/s: intensities σ_u, σ_v, σ_w.
     pub intensity: [f64; 3],
+    /// m: scale lengths L_u, L_v, L_w.
     pub scale_length: [f64; 3],
+    /// m/s: the airspeed V that turns the scale lengths into time.
     pub airspeed: f64,
+    /// Seed of the white noise driving the shaping filters.
     pub seed: u64,
 }
 

@@ -70,27 +70,51 @@ impl Default for PlantConfig {
 /// Errors of the engine plant.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
+    /// The configured engine step is not positive and finite.
     #[error("engine step {dt} s must be positive and finite")]
-    BadStep { dt: f64 },
+    BadStep {
+        /// s: the configured step.
+        dt: f64,
+    },
+    /// The configured substeps are zero.
     #[error("engine substeps must be at least 1")]
     BadSubsteps,
+    /// A slice has the wrong length.
     #[error("{what} has length {got}, expected {expected}")]
     Dimension {
+        /// Which argument.
         what: &'static str,
+        /// The length given.
         got: usize,
+        /// The length the plant needs.
         expected: usize,
     },
+    /// An argument has a non-finite entry.
     #[error("{what} entry {index} is not finite")]
-    NonFinite { what: &'static str, index: usize },
+    NonFinite {
+        /// Which argument.
+        what: &'static str,
+        /// The entry's index.
+        index: usize,
+    },
+    /// The engine's generalized velocity became non-finite after a step.
     #[error("the engine state became non-finite at t = {time:.6} s")]
-    Diverged { time: f64 },
+    Diverged {
+        /// s: simulated time at the end of the failing step.
+        time: f64,
+    },
+    /// The engine rejected a multibody joint while the plant was built.
     #[error("the engine could not build the multibody joint '{joint}'")]
-    Build { joint: String },
+    Build {
+        /// The joint's name.
+        joint: String,
+    },
 }
 
 /// World-frame mass and motion of one engine link, read through the engine's own kinematics.
 #[derive(Clone, Copy, Debug)]
 pub struct LinkState {
+    /// kg: the link's mass.
     pub mass: f64,
     /// CoM position (world).
     pub com: Vector3<f64>,
@@ -110,6 +134,7 @@ pub struct LinkState {
 pub struct LimitContact {
     /// The joint's index in the arm and its name.
     pub joint: usize,
+    /// The joint's name.
     pub name: String,
     /// "lower" or "upper".
     pub side: &'static str,
@@ -118,6 +143,8 @@ pub struct LimitContact {
     /// s: the contact's start (the end of the step that reached the limit) and end (the end
     /// of the last step at it; the run's end for a contact still held).
     pub start: f64,
+    /// s: the contact's end (the end of the last step at it; the run's end for a contact
+    /// still held).
     pub end: f64,
     /// rad: the farthest the joint went past its limit.
     pub overshoot: f64,
@@ -406,10 +433,12 @@ impl EnginePlant {
         }
     }
 
+    /// The state layout of the plant's vehicle.
     pub fn layout(&self) -> StateLayout {
         self.layout
     }
 
+    /// The step, substeps and gravity the plant was built with.
     pub fn config(&self) -> PlantConfig {
         self.config
     }

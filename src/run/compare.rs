@@ -11,25 +11,38 @@ use serde::Serialize;
 /// One estimator's results, averaged over the seeds.
 #[derive(Clone, Debug, Serialize)]
 pub struct EstimatorRow {
+    /// The estimator's name.
     pub estimator: String,
+    /// Seeds flown.
     pub seeds: usize,
     /// Runs that diverged or whose filter failed.
     pub failures: usize,
     /// RMS over seeds of the per-seed RMSE, worst channel of each group (m, rad, m/s, rad/s).
     pub rmse_position: f64,
+    /// rad: attitude RMSE.
     pub rmse_attitude: f64,
+    /// rad: joint RMSE.
     pub rmse_joints: f64,
+    /// m/s: velocity RMSE.
     pub rmse_velocity: f64,
+    /// rad/s: RMSE of the attitude and joint rates (the worse of the two groups).
     pub rmse_rates: f64,
+    /// Mean NEES, averaged over the seeds that did not fail.
     pub mean_nees: f64,
+    /// Degrees of freedom of the NEES (nx).
     pub nees_dof: usize,
+    /// Mean NIS, averaged over the seeds that did not fail.
     pub mean_nis: f64,
+    /// Degrees of freedom of the NIS: mean measurement channels per update, from the last seed that
+    /// did not fail.
     pub nis_dof: f64,
     /// Seeds whose mean NIS lies inside its 95 % band.
     pub nis_in_band: usize,
     /// Worst over seeds of the closed-loop errors in the criteria window (m, rad, rad).
     pub control_position: f64,
+    /// rad: worst attitude error.
     pub control_attitude: f64,
+    /// rad: worst joint error.
     pub control_joints: f64,
     /// µs per predict + update (wall time, mean over seeds).
     pub step_micros: f64,

@@ -8,10 +8,15 @@ use serde::Serialize;
 /// One pass criterion, in the unit it is written in (degrees for angles).
 #[derive(Clone, Debug, Serialize)]
 pub struct CriterionResult {
+    /// The criterion's key, e.g. `max_attitude_error_deg`.
     pub name: String,
+    /// The bound, in `unit`.
     pub limit: f64,
+    /// What the run measured, in `unit`.
     pub value: f64,
+    /// m, deg or s.
     pub unit: String,
+    /// Whether the value is within the bound (at most a maximum, at least a minimum).
     pub passed: bool,
 }
 
@@ -19,8 +24,11 @@ pub struct CriterionResult {
 /// its joints spent at their hard stops (s).
 #[derive(Clone, Copy, Debug)]
 pub struct Clearances {
+    /// m: smallest arm-to-base clearance.
     pub arm: f64,
+    /// m: smallest ground clearance.
     pub ground: f64,
+    /// s: total time the joints spent at their hard stops.
     pub joint_limit_time: f64,
 }
 

@@ -9,7 +9,9 @@ use serde::Serialize;
 /// Per-channel tracking metrics of e(t) = x(t) − x*(t) (yaw wrapped).
 #[derive(Clone, Debug, Serialize)]
 pub struct ChannelMetrics {
+    /// Name of the pose channel.
     pub channel: String,
+    /// Unit of the channel: m or rad.
     pub unit: String,
     /// e at the last sample.
     pub final_error: f64,
@@ -25,6 +27,7 @@ pub struct ChannelMetrics {
 /// Whole-run metrics.
 #[derive(Clone, Debug, Serialize)]
 pub struct RunMetrics {
+    /// One entry per pose channel (p, Φ, q).
     pub channels: Vec<ChannelMetrics>,
     /// N
     pub peak_rotor_thrust: f64,
@@ -178,6 +181,7 @@ pub fn max_difference(layout: &StateLayout, a: &Trace, b: &Trace) -> Vec<(String
 /// Estimation quality of a run.
 #[derive(Clone, Debug, Serialize)]
 pub struct EstimationMetrics {
+    /// The estimator's name.
     pub estimator: String,
     /// s: RMSE window start
     pub from_time: f64,
@@ -185,18 +189,24 @@ pub struct EstimationMetrics {
     pub rmse: Vec<(String, f64)>,
     /// Mean NEES over the window and its degrees of freedom (nx)
     pub mean_nees: f64,
+    /// Degrees of freedom of the NEES (nx).
     pub nees_dof: usize,
     /// Mean NIS over the window, mean channels per update, and the 95 % band of the mean of
     /// that many chi-square samples (Wilson–Hilferty)
     pub mean_nis: f64,
+    /// Mean number of measurement channels per update.
     pub nis_dof: f64,
+    /// 95 % band (low, high) of the mean NIS.
     pub nis_band_95: (f64, f64),
+    /// Whether the mean NIS lies inside its 95 % band.
     pub nis_in_band: bool,
     /// Smallest eigenvalue of P and largest |P − Pᵀ| over the run
     pub min_covariance_eigenvalue: f64,
+    /// Largest |P − Pᵀ| over the run.
     pub max_covariance_asymmetry: f64,
     /// µs per predict + update (wall time, informative only)
     pub step_micros: f64,
+    /// Why the estimator stopped, if it failed.
     pub failure: Option<String>,
     /// The estimator's extra states (disturbance components, sensor biases), in its order;
     /// empty when it has none.
@@ -212,9 +222,11 @@ pub struct ExtraStateMetrics {
     pub unit: String,
     /// Mean and standard deviation of the estimate over the window (SI)
     pub window_mean: f64,
+    /// Standard deviation of the estimate over the window (SI).
     pub window_std: f64,
     /// The last estimate and its σ = √P (SI)
     pub final_value: f64,
+    /// σ = √P of the last estimate (SI).
     pub final_sigma: f64,
 }
 

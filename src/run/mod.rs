@@ -64,16 +64,22 @@ use crate::vehicle::clearance::{Clearance, ClearanceModel};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
+/// Why a run could not be built or flown.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
+    /// The controller could not be built or failed.
     #[error("{0}")]
     Controller(#[from] ControllerError),
+    /// The engine plant could not be built or failed.
     #[error("engine plant: {0}")]
     Plant(#[from] PlantError),
+    /// The closed loop failed.
     #[error("{0}")]
     Loop(#[from] LoopError),
+    /// The estimator could not be built or failed.
     #[error("estimator: {0}")]
     Estimator(#[from] EstimateError),
+    /// An estimator is needed (estimate feedback) but the experiment has no `[estimator]` section.
     #[error("feedback \"estimate\" needs an estimator ([estimator] section in the experiment)")]
     NoEstimator,
     /// The plant vehicle cannot be held at the initial pose, where its actuators start.
@@ -82,7 +88,9 @@ pub enum RunError {
     /// A user's component factory failed.
     #[error("{component}: {source}")]
     Component {
+        /// Which component failed, named with its experiment file.
         component: String,
+        /// The component's error.
         source: Box<dyn std::error::Error + Send + Sync>,
     },
 }
@@ -310,7 +318,9 @@ pub fn file_estimator(
 /// Engine-versus-model difference of the two closed loops.
 #[derive(Clone, Debug, Serialize)]
 pub struct ChannelDifference {
+    /// Name of the state channel.
     pub channel: String,
+    /// max_t |x_engine − x_model| on the channel (m, rad, m/s or rad/s).
     pub max_difference: f64,
 }
 
@@ -321,10 +331,15 @@ pub struct RunOutcome {
     pub engine: Trace,
     /// The analytic model's shadow run (true-state feedback), when asked for.
     pub shadow: Option<Trace>,
+    /// Tracking, thrust and saturation metrics of the engine run.
     pub metrics: RunMetrics,
+    /// Engine-versus-model difference per state channel (empty without the shadow run).
     pub engine_vs_model: Vec<ChannelDifference>,
+    /// Every criterion the experiment sets, judged.
     pub criteria: Vec<CriterionResult>,
+    /// Where and why the engine run left its bounds, if it did.
     pub diverged: Option<Divergence>,
+    /// Whether the run passed: not diverged, no estimator failure, every criterion met.
     pub passed: bool,
     /// Estimation quality, when a filter ran.
     pub estimation: Option<EstimationMetrics>,
@@ -333,6 +348,7 @@ pub struct RunOutcome {
     pub clearance: Vec<Clearance>,
     /// m: smallest arm-to-base and ground clearance over the run.
     pub min_arm_clearance: f64,
+    /// m: smallest ground clearance over the run (infinite without clearances).
     pub min_ground_clearance: f64,
 }
 

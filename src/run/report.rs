@@ -12,12 +12,19 @@ use std::fmt::Write;
 /// The documented JSON of `run --json`.
 #[derive(Debug, Serialize)]
 pub struct RunReport {
+    /// Name of the experiment.
     pub experiment: String,
+    /// The experiment file's path, as displayed.
     pub source: String,
+    /// What the controller was fed: the true state or the estimate.
     pub feedback: Feedback,
+    /// Whether the run passed: not diverged, no estimator failure, every criterion met.
     pub passed: bool,
+    /// Every criterion the experiment sets, judged.
     pub criteria: Vec<CriterionResult>,
+    /// Where and why the engine run left its bounds, if it did.
     pub diverged: Option<Divergence>,
+    /// Tracking, thrust and saturation metrics of the engine run.
     pub metrics: RunMetrics,
     /// max_t |x_engine − x_model| of the two closed loops, per state channel
     pub engine_vs_model: Vec<ChannelDifference>,
@@ -25,12 +32,14 @@ pub struct RunReport {
     pub estimation: Option<super::metrics::EstimationMetrics>,
     /// m: smallest arm-to-base (rotor disks included) and ground clearance over the run
     pub min_arm_clearance: f64,
+    /// m: smallest ground clearance over the run.
     pub min_ground_clearance: f64,
     /// Every contact of a joint with its hard stop on the engine (the plant vehicle's limits)
     pub joint_limit_contacts: Vec<crate::plant::LimitContact>,
 }
 
 impl RunReport {
+    /// The report of `outcome`, a run of `exp` with `feedback`.
     pub fn new(exp: &Experiment, feedback: Feedback, outcome: &RunOutcome) -> Self {
         Self {
             experiment: exp.name.clone(),

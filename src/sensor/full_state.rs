@@ -14,6 +14,7 @@ pub struct FullState {
 }
 
 impl FullState {
+    /// Every one of `layout`'s state channels, sampled every `period` seconds.
     pub fn new(layout: &StateLayout, period: f64) -> Self {
         Self {
             channels: (0..layout.nx())

@@ -53,9 +53,11 @@ pub struct ImuSpec {
     pub accel_bias_random_walk: f64,
     /// The true biases at t = 0: gyroscope (rad/s), accelerometer (m/s²).
     pub gyro_initial_bias: [f64; 3],
+    /// m/s²: the accelerometer's true bias at t = 0.
     pub accel_initial_bias: [f64; 3],
     /// Probability that a channel's sample is lost.
     pub dropout: f64,
+    /// Seed of the measurement noise, the dropouts and the bias random walks.
     pub seed: u64,
     /// How the filter's accelerometer model reads the estimated vertical force (see the
     /// module documentation). Not a property of the physical IMU: the plant never reads it.
@@ -181,6 +183,7 @@ impl Imu {
         }
     }
 
+    /// The IMU's physical parameters.
     pub fn spec(&self) -> &ImuSpec {
         &self.spec
     }

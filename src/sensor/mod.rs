@@ -50,11 +50,14 @@ use rand_distr::{Distribution, StandardNormal};
 /// One measured channel: its name and SI unit.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct Channel {
+    /// Channel name.
     pub name: String,
+    /// SI unit symbol.
     pub unit: &'static str,
 }
 
 impl Channel {
+    /// A channel named `name` in `unit`.
     pub fn new(name: impl Into<String>, unit: &'static str) -> Self {
         Self {
             name: name.into(),

@@ -32,6 +32,7 @@ pub trait LoopPlant {
     fn base_acceleration(&self) -> Option<[f64; 3]>;
     /// Gravity along −Z (m/s²).
     fn gravity(&self) -> f64;
+    /// Advances the plant one step with `inputs` held over it.
     fn step(&mut self, inputs: &[f64]) -> Result<(), LoopError>;
     /// Plant step (s).
     fn dt(&self) -> f64;
@@ -101,6 +102,7 @@ pub struct ModelPlant {
 }
 
 impl ModelPlant {
+    /// The model as a plant starting at state `x0`, stepped every `dt` seconds.
     pub fn new(model: &Model, x0: &[f64], dt: f64) -> Self {
         Self {
             model: model.clone(),
@@ -139,40 +141,56 @@ impl LoopPlant for ModelPlant {
     }
 }
 
+/// Why a closed-loop run could not be flown.
 #[derive(Debug, thiserror::Error)]
 pub enum LoopError {
+    /// The engine plant failed a step.
     #[error("engine plant: {0}")]
     Plant(PlantError),
+    /// The model plant failed a step.
     #[error("model plant: {0}")]
     Model(ModelError),
+    /// The controller failed.
     #[error("controller: {0}")]
     Controller(#[from] ControllerError),
+    /// A period is not a whole number of the period it is counted in.
     #[error(
         "the {what} period {period} s is not a whole number of {base} periods of {base_period} s"
     )]
     Rates {
+        /// What has the period ("control", "estimator", a sensor).
         what: String,
+        /// s: its period.
         period: f64,
+        /// What it is counted in ("engine step" or "estimator").
         base: &'static str,
+        /// s: the period of `base`.
         base_period: f64,
     },
+    /// The controller wrote the wrong number of inputs.
     #[error("controller '{controller}' wrote {got} inputs, the vehicle takes {expected}")]
     InputCount {
+        /// The controller's name.
         controller: String,
+        /// Inputs written.
         got: usize,
+        /// Inputs the vehicle takes, 4 + n.
         expected: usize,
     },
 }
 
 /// A filter and the estimate it starts from.
 pub struct EstimatorSetup {
+    /// The filter.
     pub estimator: Box<dyn Estimator>,
+    /// The estimate it starts from.
     pub initial: Estimate,
 }
 
 /// The components a run flies with. Build the default ones from an experiment with
 /// [`crate::run::FromFile`], or supply your own.
 pub struct Flight {
+    /// The controller that computes the inputs.
     pub controller: Box<dyn Controller>,
     /// Every sensor on the vehicle (the estimator's, in the order it was built for).
     pub sensors: Vec<Box<dyn Sensor>>,
@@ -180,6 +198,7 @@ pub struct Flight {
     pub estimator: Option<EstimatorSetup>,
     /// What the controller is fed: the filter's estimate, or the truth.
     pub feedback: Feedback,
+    /// The setpoints the controller tracks over time.
     pub reference: ReferenceSchedule,
     /// Per sensor: engine steps between taking a measurement and handing it to the
     /// estimator (a plant-side effect; empty for none).
@@ -228,6 +247,7 @@ pub struct LoopSample<'a> {
 /// Sees every sample of a run as it is flown (for runs too long to keep, or to stream
 /// them out); any `FnMut(&LoopSample)` is one.
 pub trait SampleObserver {
+    /// Called with each sample of the run, in time order.
     fn observe(&mut self, sample: &LoopSample<'_>);
 }
 

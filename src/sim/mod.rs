@@ -18,8 +18,11 @@ pub enum Feedback {
 /// An open-loop flight: time, state and the inputs held from that sample on.
 #[derive(Clone, Debug, Default)]
 pub struct OpenLoopTrace {
+    /// s: the time of each sample.
     pub time: Vec<f64>,
+    /// The plant state x at each sample (paper order).
     pub state: Vec<Vec<f64>>,
+    /// The inputs F at each sample (the constant inputs of the flight).
     pub inputs: Vec<Vec<f64>>,
 }
 

@@ -45,13 +45,16 @@ pub struct Divergence {
     pub channel: Option<String>,
     /// Its value (SI, rad), when a channel is named.
     pub value: Option<f64>,
+    /// Why the run was stopped.
     pub reason: DivergenceReason,
 }
 
 /// One sensor's measurements over a run.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct SensorTrace {
+    /// The sensor's name.
     pub sensor: String,
+    /// The sensor's channels, in the order of each row of `values`.
     pub channels: Vec<Channel>,
     /// s
     pub time: Vec<f64>,
@@ -62,6 +65,7 @@ pub struct SensorTrace {
 /// The estimator's side of a run, sampled with the run (one row per sample).
 #[derive(Clone, Debug, Default)]
 pub struct EstimationTrace {
+    /// The estimator's name.
     pub estimator: String,
     /// The plant-state part of the estimate x̂ (paper order).
     pub estimate: Vec<Vec<f64>>,
@@ -70,10 +74,12 @@ pub struct EstimationTrace {
     /// The estimator's extra states (disturbance, biases; see its augmentation) and their
     /// variances; empty rows when it has none.
     pub augmented: Vec<Vec<f64>>,
+    /// Variances of the extra states, one row per sample.
     pub augmented_variance: Vec<Vec<f64>>,
     /// Names of the extra states, and their units (a disturbance force's N, a torque's N m,
     /// a sensor bias its channel's unit).
     pub augmented_names: Vec<String>,
+    /// Units of the extra states.
     pub augmented_units: Vec<&'static str>,
     /// NIS summed over the updates of each sample, and the channels used (its dof).
     pub nis: Vec<(f64, usize)>,
@@ -82,6 +88,7 @@ pub struct EstimationTrace {
     pub nees: Vec<f64>,
     /// Smallest eigenvalue of P and |P − Pᵀ|max seen over the run.
     pub min_eigenvalue: f64,
+    /// Largest |P − Pᵀ|max seen over the run.
     pub max_asymmetry: f64,
     /// Why the estimator stopped, if it failed.
     pub failure: Option<String>,
@@ -108,6 +115,7 @@ pub struct Trace {
     pub uncancelled: Vec<f64>,
     /// s between samples.
     pub sample_period: f64,
+    /// Where and why the run was stopped early; none for a run that went to its end.
     pub diverged: Option<Divergence>,
     /// The filter's estimate, when one runs (in the loop or beside it).
     pub estimation: Option<EstimationTrace>,

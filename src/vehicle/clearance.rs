@@ -79,6 +79,7 @@ pub struct Clearance {
 }
 
 impl ClearanceModel {
+    /// Collects the collision shapes of every body of `vehicle` (a copy of the vehicle is kept).
     pub fn new(vehicle: &Vehicle) -> Self {
         // parry's cylinders and capsules run along Y; the URDF's along Z: turn Y onto Z.
         let y_to_z = Isometry3::from_parts(

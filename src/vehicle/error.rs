@@ -6,16 +6,38 @@ use std::path::PathBuf;
 /// A vehicle description that cannot be used.
 #[derive(Debug, thiserror::Error)]
 pub enum VehicleError {
+    /// The file could not be read.
     #[error("{}: cannot read the file: {reason}", path.display())]
-    Read { path: PathBuf, reason: String },
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What the reader reported.
+        reason: String,
+    },
+    /// The file is not well-formed XML.
     #[error("{}: malformed XML: {reason}", path.display())]
-    Xml { path: PathBuf, reason: String },
+    Xml {
+        /// The file.
+        path: PathBuf,
+        /// What the XML parser reported.
+        reason: String,
+    },
+    /// The XML is not a URDF the parser accepts.
     #[error("{}: not a URDF that urdf-rs can read: {reason}", path.display())]
-    Urdf { path: PathBuf, reason: String },
+    Urdf {
+        /// The file.
+        path: PathBuf,
+        /// What the URDF parser reported.
+        reason: String,
+    },
+    /// The URDF parses but an element is unusable.
     #[error("{}: {element}: {problem}", path.display())]
     Invalid {
+        /// The file.
         path: PathBuf,
+        /// The offending element.
         element: String,
+        /// What is wrong with it.
         problem: String,
     },
 }

@@ -5,7 +5,9 @@ use super::Vehicle;
 /// Bounds of every input, F = [T₁ … T₄, τ₁ … τ_n].
 #[derive(Clone, Debug, PartialEq)]
 pub struct InputLimits {
+    /// Lower bound of each input (N for rotors, N·m for joints).
     pub lower: Vec<f64>,
+    /// Upper bound of each input (N for rotors, N·m for joints).
     pub upper: Vec<f64>,
     /// Input names for messages ("rotor_1", "joint_2", …).
     pub names: Vec<String>,

@@ -31,9 +31,11 @@ pub struct Inertial {
 /// A drawable or collidable primitive, placed in its link frame.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Shape {
+    /// Name from the URDF `<visual>` or `<collision>` element, if it gave one.
     pub name: Option<String>,
     /// Pose of the primitive in the link frame.
     pub origin: Isometry3<f64>,
+    /// The primitive's shape and dimensions.
     pub geometry: Geometry,
     /// RGBA colour in 0..1, if the URDF gave one.
     pub rgba: Option<[f32; 4]>,
@@ -44,17 +46,26 @@ pub struct Shape {
 pub enum Geometry {
     /// Full edge lengths (m).
     Box {
+        /// Edge lengths along local X, Y, Z (m).
         size: Vector3<f64>,
     },
+    /// Cylinder along local Z.
     Cylinder {
+        /// Radius (m).
         radius: f64,
+        /// Length along Z (m).
         length: f64,
     },
+    /// Capsule along local Z: a cylinder with hemispherical caps.
     Capsule {
+        /// Radius of the cylinder and of the caps (m).
         radius: f64,
+        /// Length of the cylindrical segment between the cap centres (m).
         length: f64,
     },
+    /// Sphere centred on the primitive's origin.
     Sphere {
+        /// Radius (m).
         radius: f64,
     },
 }
@@ -62,9 +73,13 @@ pub enum Geometry {
 /// One rigid body of the vehicle: the base or an arm link.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Body {
+    /// Link name from the URDF.
     pub name: String,
+    /// Mass properties.
     pub inertial: Inertial,
+    /// Shapes for drawing.
     pub visuals: Vec<Shape>,
+    /// Shapes for collision and clearance checks.
     pub collisions: Vec<Shape>,
 }
 
@@ -73,6 +88,7 @@ pub struct Body {
 pub struct JointLimits {
     /// Lower and upper position limits (rad); infinite for a continuous joint.
     pub lower: f64,
+    /// Upper position limit (rad); infinite for a continuous joint.
     pub upper: f64,
     /// Largest torque magnitude the actuator gives (N·m).
     pub effort: f64,
@@ -83,12 +99,14 @@ pub struct JointLimits {
 /// A revolute arm joint: joint `j` connects body `j` (0 = base) to body `j + 1`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ArmJoint {
+    /// Joint name from the URDF.
     pub name: String,
     /// Pose of the joint frame in the parent link frame (URDF `<origin>`). The child link frame
     /// is the joint frame rotated by q about `axis`: X_child = origin · Rot(axis, q).
     pub origin: Isometry3<f64>,
     /// Unit rotation axis in the joint frame; positive q is right-handed about it.
     pub axis: Vector3<f64>,
+    /// Position, effort and velocity limits.
     pub limits: JointLimits,
 }
 
@@ -115,6 +133,7 @@ impl Spin {
 /// One rotor, fixed to the base.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rotor {
+    /// Rotor name, from its `<muav_rotor>` element.
     pub name: String,
     /// Rotor number 1..4, matching the columns of the paper's Ω matrix (eq. 28).
     pub index: usize,
@@ -122,11 +141,13 @@ pub struct Rotor {
     pub position: Vector3<f64>,
     /// Unit thrust direction in the base frame.
     pub axis: Vector3<f64>,
+    /// Sense of rotation, which sets the sign of the reaction torque.
     pub spin: Spin,
     /// Yaw-moment coefficient c = d/b (m): reaction torque magnitude per newton of thrust.
     pub yaw_moment_coefficient: f64,
     /// Thrust limits (N).
     pub thrust_min: f64,
+    /// Upper thrust limit (N).
     pub thrust_max: f64,
     /// Disk radius (m), for drawing and clearance.
     pub radius: f64,
@@ -147,11 +168,13 @@ impl Rotor {
 /// The validated vehicle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Vehicle {
+    /// Robot name from the URDF.
     pub name: String,
     /// The file it was loaded from (for messages).
     pub source: PathBuf,
     /// `bodies[0]` is the base, `bodies[j + 1]` the child of `joints[j]`.
     pub bodies: Vec<Body>,
+    /// The arm joints, from the base outwards; `joints[j]` connects `bodies[j]` to `bodies[j + 1]`.
     pub joints: Vec<ArmJoint>,
     /// Sorted by index 1..4.
     pub rotors: [Rotor; 4],
@@ -166,6 +189,7 @@ pub const ROTORS: usize = 4;
 /// Composite mass properties of the whole vehicle, in the base frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CompositeMass {
+    /// Total mass (kg).
     pub mass: f64,
     /// Centre of mass in the base frame (m).
     pub com: Vector3<f64>,
@@ -179,10 +203,12 @@ impl Vehicle {
         self.joints.len()
     }
 
+    /// The base body, `bodies[0]`.
     pub fn base(&self) -> &Body {
         &self.bodies[0]
     }
 
+    /// kg: sum of every body's mass.
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.inertial.mass).sum()
     }

@@ -8,15 +8,22 @@ use std::ops::Range;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Group {
+    /// Base position X, Y, Z (m).
     Position,
+    /// Base attitude roll φ, pitch θ, yaw ψ (rad).
     Attitude,
+    /// Arm joint angles q (rad).
     Joints,
+    /// Base linear velocity Ẋ, Ẏ, Ż (world, m/s).
     Velocity,
+    /// Euler-angle rates φ̇, θ̇, ψ̇ (rad/s).
     AttitudeRate,
+    /// Arm joint rates q̇ (rad/s).
     JointRates,
 }
 
 impl Group {
+    /// Every group, in state order.
     pub const ALL: [Group; 6] = [
         Group::Position,
         Group::Attitude,
@@ -36,10 +43,12 @@ impl Group {
 /// codegen units, and must cost nothing beyond the constant they return.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StateLayout {
+    /// Number of arm joints n.
     pub n_joints: usize,
 }
 
 impl StateLayout {
+    /// The layout for `n_joints` arm joints.
     #[inline]
     pub fn new(n_joints: usize) -> Self {
         Self { n_joints }
@@ -71,18 +80,22 @@ impl StateLayout {
     pub fn joint_input(&self, j: usize) -> usize {
         crate::vehicle::ROTORS + j
     }
+    /// Base position X, Y, Z (0..3).
     #[inline]
     pub fn position(&self) -> Range<usize> {
         0..3
     }
+    /// Base attitude φ, θ, ψ (3..6).
     #[inline]
     pub fn attitude(&self) -> Range<usize> {
         3..6
     }
+    /// Joint angles (6..nq).
     #[inline]
     pub fn joints(&self) -> Range<usize> {
         6..self.nq()
     }
+    /// All generalized coordinates ξ (0..nq).
     #[inline]
     pub fn coordinates(&self) -> Range<usize> {
         0..self.nq()
@@ -97,18 +110,22 @@ impl StateLayout {
     pub fn rotational(&self) -> Range<usize> {
         self.attitude().start..self.nq()
     }
+    /// All generalized velocities ξ̇ (nq..nx).
     #[inline]
     pub fn velocities(&self) -> Range<usize> {
         self.nq()..self.nx()
     }
+    /// Base linear velocity (nq..nq + 3).
     #[inline]
     pub fn linear_velocity(&self) -> Range<usize> {
         self.nq()..self.nq() + 3
     }
+    /// Euler-angle rates (nq + 3..nq + 6).
     #[inline]
     pub fn attitude_rate(&self) -> Range<usize> {
         self.nq() + 3..self.nq() + 6
     }
+    /// Joint rates (nq + 6..nx).
     #[inline]
     pub fn joint_rates(&self) -> Range<usize> {
         self.nq() + 6..self.nx()

@@ -6,6 +6,7 @@ use crate::model::{Model, PlantedDefects};
 use crate::vehicle::Vehicle;
 use serde::Serialize;
 
+/// A planted model defect: one typical mistake of a hand-derived model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlantedDefect {
@@ -26,6 +27,7 @@ pub enum PlantedDefect {
 }
 
 impl PlantedDefect {
+    /// Every planted defect, in declaration order.
     pub const ALL: [PlantedDefect; 7] = [
         PlantedDefect::PrintedRotation,
         PlantedDefect::InertiaWithoutTranspose,
@@ -36,6 +38,7 @@ impl PlantedDefect {
         PlantedDefect::LinkMassTenPercentOff,
     ];
 
+    /// A short human-readable description of the defect.
     pub fn description(self) -> &'static str {
         match self {
             PlantedDefect::PrintedRotation => "R_b as printed in eq. (4)",

@@ -20,11 +20,13 @@ use serde::Serialize;
 pub struct LadderConfig {
     /// Engine steps (s), largest first, each half the previous.
     pub engine_steps: Vec<f64>,
+    /// rapier substeps per engine step.
     pub substeps: usize,
     /// RK4 step of the model (s): small enough that its error is negligible (O(dt⁴)).
     pub model_step: f64,
     /// Comparison grid (s); a multiple of every step.
     pub sample_period: f64,
+    /// Gravity along −Z (m/s²).
     pub gravity: f64,
     /// What the engine plant has beyond the model (none for the agreement check proper; a
     /// planted structural defect otherwise).
@@ -44,18 +46,35 @@ impl Default for LadderConfig {
     }
 }
 
+/// Why an engine or model run of an input profile failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AgreementError {
+    /// The engine plant failed on `profile` at engine step `dt` (s).
     #[error("engine run '{profile}' at dt = {dt}: {source}")]
     Engine {
+        /// Name of the input profile.
         profile: String,
+        /// Engine step of the failed run (s).
         dt: f64,
+        /// The plant's error.
         source: PlantError,
     },
+    /// The model integration of `profile` failed with `source`.
     #[error("model run '{profile}': {source}")]
-    Model { profile: String, source: ModelError },
+    Model {
+        /// The profile's name.
+        profile: String,
+        /// The underlying error.
+        source: ModelError,
+    },
+    /// The model run of `profile` became non-finite at `time` (s).
     #[error("model run '{profile}' became non-finite at t = {time:.4} s")]
-    ModelDiverged { profile: String, time: f64 },
+    ModelDiverged {
+        /// The profile's name.
+        profile: String,
+        /// s: when the model's state became non-finite.
+        time: f64,
+    },
 }
 
 /// Why the inconclusive profiles are, one clause per profile.
@@ -76,7 +95,9 @@ pub fn inconclusive_summary(check: &AgreementCheck) -> String {
 /// States sampled on the comparison grid.
 #[derive(Clone, Debug, Default)]
 pub struct Trajectory {
+    /// Sample times (s), from 0.
     pub time: Vec<f64>,
+    /// State vector at each sample time.
     pub states: Vec<Vec<f64>>,
 }
 
@@ -199,7 +220,10 @@ pub fn simulate_model(
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Verdict {
+    /// The model describes the engine within the tolerances.
     Agree,
+    /// The model does not describe the engine: a discrepancy beyond tolerance, or a failed model
+    /// run.
     Mismatch,
     /// The comparison cannot decide: the engine's own trajectories do not converge with its
     /// step (the motion is too sensitive to compare at these steps). Never a pass.
@@ -224,7 +248,9 @@ impl Verdict {
 /// One channel of one profile.
 #[derive(Clone, Debug, Serialize)]
 pub struct ChannelAgreement {
+    /// Name of the state channel.
     pub channel: String,
+    /// Unit of the channel: m, rad, m/s or rad/s.
     pub unit: String,
     /// max_t |x_engine − x_model| at each engine step.
     pub discrepancy: Vec<f64>,
@@ -237,10 +263,12 @@ pub struct ChannelAgreement {
     pub extrapolated: f64,
     /// E: the extrapolation's own error on this channel ([`EngineLimit::error`]).
     pub extrapolation_error: f64,
+    /// Tolerance on the extrapolated discrepancy, in the channel's unit (`tolerance`).
     pub tolerance: f64,
     /// Fitted order of the engine's own successive differences max_t |x(dt_k) − x(dt_k+1)|
     /// (None below the noise floor): about one for a trajectory the engine resolves.
     pub engine_self_order: Option<f64>,
+    /// The channel's verdict from D₀, E and the tolerance.
     pub verdict: Verdict,
 }
 
@@ -265,23 +293,30 @@ impl ChannelAgreement {
 /// One profile.
 #[derive(Clone, Debug, Serialize)]
 pub struct ProfileAgreement {
+    /// Name of the input profile.
     pub profile: String,
     /// Why the model run could not be completed (a diverging or singular model), if it failed.
     pub failure: Option<String>,
     /// Why the profile is inconclusive, if it is.
     pub inconclusive: Option<String>,
+    /// Engine steps the profile was flown at (s).
     pub engine_steps: Vec<f64>,
     /// How the profile was conditioned for this vehicle ([`profiles::Conditioning`]).
     pub conditioning: Option<profiles::Conditioning>,
+    /// Per state channel, the comparison.
     pub channels: Vec<ChannelAgreement>,
+    /// The profile's verdict: the channels' combined.
     pub verdict: Verdict,
 }
 
 /// The whole check.
 #[derive(Clone, Debug, Serialize)]
 pub struct AgreementReport {
+    /// Combined verdict of every profile.
     pub verdict: Verdict,
+    /// RK4 step of the model runs (s).
     pub model_step: f64,
+    /// Per profile, the comparison.
     pub profiles: Vec<ProfileAgreement>,
     /// "profile/channel" of every channel that does not agree.
     pub mismatched_channels: Vec<String>,
@@ -338,6 +373,7 @@ fn neville_at_zero(h: &[f64], y: &mut [f64]) -> f64 {
 /// discrepancy changes sign.
 #[derive(Clone, Debug, Default)]
 pub struct EngineLimit {
+    /// The extrapolated state x*(t) at each sample.
     pub states: Vec<Vec<f64>>,
     /// Per channel: max_t |x*(t) − x*₋(t)|, where x*₋ is the polynomial of one degree less
     /// through the finest steps only. It is the standard estimate of the lower-order
@@ -598,9 +634,11 @@ pub fn engine_ladder(
 /// conditioned: computed once, reusable for every model of the vehicle.
 #[derive(Clone, Debug)]
 pub struct EngineRuns {
+    /// The input profiles, as finally conditioned.
     pub profiles: Vec<InputProfile>,
     /// Per profile, one trajectory per engine step.
     pub ladders: Vec<Vec<Trajectory>>,
+    /// Per profile, how it was conditioned.
     pub conditioning: Vec<profiles::Conditioning>,
 }
 
@@ -769,12 +807,17 @@ pub fn judge_model(model: &Model, runs: &EngineRuns, cfg: &LadderConfig) -> Agre
 pub struct PerTermAgreement {
     /// max ‖B_model − Gᵀ M G‖ / ‖B‖ over the sampled states
     pub mass_matrix_max_relative: f64,
+    /// Bound on `mass_matrix_max_relative`.
     pub mass_matrix_tolerance: f64,
+    /// Number of sampled states for the mass-matrix check.
     pub mass_matrix_states: usize,
     /// max |ξ̈_model − ξ̈_engine|∞ / max(1, |ξ̈|∞) over the sampled states and inputs
     pub acceleration_max_relative: f64,
+    /// Bound on `acceleration_max_relative`.
     pub acceleration_tolerance: f64,
+    /// Number of sampled states for the acceleration check.
     pub acceleration_states: usize,
+    /// Agree when both per-term discrepancies are below their tolerances.
     pub verdict: Verdict,
 }
 
@@ -783,7 +826,9 @@ pub struct PerTermAgreement {
 pub struct AgreementCheck {
     /// "agree" only if the per-term checks and every trajectory channel agree.
     pub verdict: Verdict,
+    /// The per-term checks (mass matrix and accelerations).
     pub per_term: PerTermAgreement,
+    /// The dt-ladder trajectory check.
     pub trajectories: AgreementReport,
     /// For each profile: the engine run at the finest step and the model run.
     #[serde(skip)]
@@ -849,12 +894,16 @@ pub fn check_against(
 /// Why the agreement check could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum CheckError {
+    /// The engine plant could not be built or run.
     #[error(transparent)]
     Plant(#[from] PlantError),
+    /// A trim could not be found.
     #[error(transparent)]
     Trim(#[from] crate::control::trim::TrimError),
+    /// An input profile could not be designed.
     #[error(transparent)]
     Profile(#[from] profiles::ProfileError),
+    /// An engine run of a profile failed.
     #[error(transparent)]
     Agreement(#[from] AgreementError),
 }

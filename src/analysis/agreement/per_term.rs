@@ -123,4 +123,5 @@ pub fn acceleration_discrepancy(
 /// Per-term bounds: B to 1e-9 relative (the bound; both sides are exact, rounding
 /// is ~1e-16), accelerations to 1e-6 relative (see [`acceleration_discrepancy`]).
 pub const MASS_MATRIX_TOLERANCE: f64 = 1e-9;
+/// Relative tolerance on the per-term acceleration discrepancy.
 pub const ACCELERATION_TOLERANCE: f64 = 1e-6;

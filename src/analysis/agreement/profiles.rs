@@ -53,7 +53,9 @@ const FEEDBACK_STEP: f64 = 1e-3;
 /// One open-loop experiment for the agreement check.
 #[derive(Clone, Debug)]
 pub struct InputProfile {
+    /// Profile name: `thrust_perturbation`, `arm_chirp` or `yaw_manoeuvre`.
     pub name: String,
+    /// What is added to the trim inputs over time.
     pub excitation: Excitation,
     /// Initial state (at rest, at the trim pose).
     pub initial_state: Vec<f64>,
@@ -73,7 +75,9 @@ pub struct InputProfile {
     /// Rotor thrusts (N) of a unit moment couple (N·m) about the first joint's axis, yaw
     /// and roll, with no net thrust (zero where the mixer cannot make it).
     pub couple_first_joint: [f64; 4],
+    /// Rotor pattern of a yaw couple, scaled to a largest entry of one (N per N of amplitude).
     pub couple_yaw: [f64; 4],
+    /// Rotor pattern of a roll couple, scaled to a largest entry of one (N per N of amplitude).
     pub couple_roll: [f64; 4],
 }
 
@@ -135,10 +139,13 @@ impl InputProfile {
 /// Why the profiles could not be generated for a vehicle.
 #[derive(Debug, thiserror::Error)]
 pub enum ProfileError {
+    /// The static trim of the initial pose could not be found.
     #[error(transparent)]
     Trim(#[from] TrimError),
+    /// Linearizing the model for the stabilizing feedback failed.
     #[error("the profiles' stabilizing feedback: {0}")]
     Linearize(#[from] LinearizeError),
+    /// The stabilizing feedback's Riccati equation could not be solved.
     #[error("the profiles' stabilizing feedback: {0}")]
     Riccati(#[from] RiccatiError),
 }
@@ -150,6 +157,7 @@ pub enum ProfileError {
 /// better stabilised ([`Conditioning`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ProfileLevel {
+    /// The level: 0 is the standard profile.
     pub level: usize,
     /// × the standard amplitudes: 2^−level.
     pub amplitude_scale: f64,
@@ -160,6 +168,7 @@ pub struct ProfileLevel {
 }
 
 impl ProfileLevel {
+    /// The scales of level `level` (the exponents capped at 30).
     pub fn new(level: usize) -> Self {
         let l = level.min(30) as i32;
         Self {
@@ -178,6 +187,7 @@ pub const MAX_LEVEL: usize = 4;
 /// refused (it left a bound, or the ladder did not resolve it to the tolerance).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Conditioning {
+    /// The level flown.
     pub level: ProfileLevel,
     /// One reason per refused level, lowest first.
     pub refused: Vec<String>,

@@ -41,16 +41,27 @@ pub enum Bound {
     /// The configuration fails even with the effect off: no margin.
     FailsWithout,
     /// Passed at `passing`, failed at `failing` (the margin lies between).
-    Between { passing: f64, failing: f64 },
+    Between {
+        /// The largest value that passed (in the effect's unit).
+        passing: f64,
+        /// The smallest value that failed (in the effect's unit).
+        failing: f64,
+    },
     /// Passed up to the search's cap.
-    AtLeast { passing: f64 },
+    AtLeast {
+        /// The largest value that passed (in the effect's unit).
+        passing: f64,
+    },
 }
 
 /// One effect's measured margin.
 #[derive(Clone, Debug, Serialize)]
 pub struct MeasuredMargin {
+    /// The effect searched along.
     pub effect: Effect,
+    /// Unit of the effect's values (s, m/s, ×, N·m·s/rad or N·m).
     pub unit: &'static str,
+    /// What bounds the margin.
     pub bound: Bound,
     /// Flights it took.
     pub trials: usize,
@@ -80,9 +91,15 @@ impl MeasuredMargin {
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum Limit {
     /// The loop loses stability at `value`.
-    At { value: f64 },
+    At {
+        /// The effect's value (in its unit).
+        value: f64,
+    },
     /// Stable up to the search's cap.
-    Beyond { cap: f64 },
+    Beyond {
+        /// The search's cap (in the effect's unit).
+        cap: f64,
+    },
 }
 
 impl Limit {
@@ -92,6 +109,7 @@ impl Limit {
         })
     }
 
+    /// The value where the loop loses stability; `None` when it is stable up to the cap.
     pub fn value(self) -> Option<f64> {
         match self {
             Limit::At { value } => Some(value),
@@ -103,12 +121,16 @@ impl Limit {
 /// One input channel's linear margins.
 #[derive(Clone, Debug, Serialize)]
 pub struct ChannelPrediction {
+    /// Name of the input (rotor or joint).
     pub input: String,
+    /// The loop transfer's crossover and margins at this input.
     #[serde(flatten)]
     pub loop_transfer: ChannelMargin,
     /// s: the delay on this input alone and the lag of this rotor alone (none for a joint) at
     /// which the linearized loop loses stability (closed-loop eigenvalues).
     pub delay_margin_eigen: Limit,
+    /// s: the lag of this rotor alone at which the linearized loop loses stability (`None` for a
+    /// joint).
     pub lag_margin_eigen: Option<Limit>,
 }
 
@@ -117,9 +139,12 @@ pub struct ChannelPrediction {
 pub struct LinearPrediction {
     /// s: the loop's tick (the control period for truth feedback, the estimator's otherwise).
     pub tick: f64,
+    /// Spectral radius of the nominal closed loop over one hyperperiod.
     pub spectral_radius: f64,
     /// s: every input delayed alike; every rotor lagged alike (what the engine's effects do).
     pub delay_margin: Limit,
+    /// s: the rotor time constant, alike on every rotor, at which the linearized loop loses
+    /// stability.
     pub lag_margin: Limit,
     /// Per input (single-rate loops only).
     pub channels: Option<Vec<ChannelPrediction>>,
@@ -128,18 +153,24 @@ pub struct LinearPrediction {
 /// A measured margin beside its linear prediction.
 #[derive(Clone, Debug, Serialize)]
 pub struct Comparison {
+    /// The effect compared (actuator delay or rotor time constant).
     pub effect: Effect,
     /// The measured margin (the midpoint of its bracket) and the linear stability limit.
     pub measured: f64,
+    /// The linear stability limit, in the effect's unit.
     pub predicted: f64,
     /// measured / predicted
     pub ratio: f64,
+    /// Whether the ratio is off one by more than `DISAGREEMENT`.
     pub disagrees: bool,
     /// The linear loop's slowest mode at the measured margin: its spectral radius per tick
     /// and time constant (s).
     pub radius_at_measured: f64,
+    /// s: the slowest mode's time constant at the measured margin (infinite when unstable).
     pub slowest_time_constant: f64,
+    /// s: the slowest mode's time constant of the nominal loop (infinite when unstable).
     pub nominal_slowest_time_constant: f64,
+    /// What explains the comparison, from how the flight at the failing value failed.
     pub note: String,
 }
 
@@ -157,36 +188,50 @@ pub enum Judgement {
 /// The `margins` report.
 #[derive(Clone, Debug, Serialize)]
 pub struct MarginsReport {
+    /// Name of the experiment.
     pub experiment: String,
+    /// What each flight was judged by.
     pub judgement: Judgement,
+    /// The experiment's file, as displayed.
     pub source: String,
+    /// What the controller is fed: the true state or the estimate.
     pub feedback: Feedback,
+    /// The estimator variant in the loop (estimate feedback only).
     pub estimator: Option<String>,
     /// s: the criteria's window starts here.
     pub criteria_from: f64,
     /// The criteria every flight is judged by (those of the experiment that apply to this
     /// configuration).
     pub criteria: Vec<String>,
+    /// One measured margin per effect.
     pub measured: Vec<MeasuredMargin>,
+    /// The linear predictions, when the linear loop could be built.
     pub linear: Option<LinearPrediction>,
     /// Why there is no linear prediction, when there is none.
     pub linear_unavailable: Option<String>,
+    /// Each measured margin beside its linear prediction, where there is one (delay and lag).
     pub comparisons: Vec<Comparison>,
+    /// Flights over every effect.
     pub trials: usize,
 }
 
+/// Why a margins search could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum MarginsError {
+    /// The experiment could not be configured, built or flown.
     #[error("{0}")]
     Run(#[from] RunError),
+    /// An estimator variant was asked for an experiment without an estimator.
     #[error(
         "--estimator applies to estimate feedback: the experiment needs an [estimator] section"
     )]
     NoEstimator,
+    /// An estimator variant was asked for together with truth feedback.
     #[error(
         "--estimator chooses the filter the controller is fed: it does not go with truth feedback"
     )]
     EstimatorWithTruth,
+    /// The thread pool could not be built.
     #[error("cannot start the worker threads: {0}")]
     Threads(String),
 }
@@ -223,7 +268,10 @@ pub fn configure(
 /// How the flights of a search are flown and judged: the experiment's criteria, or
 /// stability from a settled start ([`stability`]).
 pub enum Mode {
+    /// Each flight flown as the file says, judged by the experiment's criteria.
     Criteria,
+    /// Each flight started from a settled covariance at the first reference, judged by stability
+    /// only.
     Stability(stability::SettledStart),
 }
 

@@ -40,9 +40,12 @@ pub const DURATION: f64 = 60.0;
 /// every joint. Small enough that the loop stays linear, far above the engine's agreement
 /// with the model's trim (1e-7).
 pub const PERTURBATION_POSITION: f64 = 0.01;
+/// Degrees: the nudge off the trim in roll, pitch, yaw and on every joint.
 pub const PERTURBATION_ANGLE_DEG: f64 = 0.5;
 /// The bounds of a bounded flight: m and rad from the reference.
 pub const MAX_POSITION: f64 = 1.0;
+/// rad: the largest deviation of any attitude angle (yaw wrapped) from the reference of a bounded
+/// flight.
 pub const MAX_ATTITUDE: f64 = 0.5;
 /// The largest growth of the envelope from the first quarter to the last that a flight driven
 /// by turbulence is allowed: twice, seven times the spread of a stationary loop's (the two
@@ -96,6 +99,7 @@ pub fn stability_experiment(exp: &Experiment) -> Result<Experiment, RunError> {
 /// The components of a stability flight: the file's, with the filter started at the true
 /// state and the settled covariance.
 pub struct SettledStart {
+    /// The filter's initial covariance (`None`: the file's).
     pub covariance: Option<DMatrix<f64>>,
 }
 
@@ -167,6 +171,7 @@ pub struct EnvelopeTrend {
     /// The error's RMS (dimensionless: in cm and degrees, `scaled_error`) over the first
     /// and the last quarter of the flight.
     pub first: f64,
+    /// The error's RMS over the last quarter (same units as `first`).
     pub last: f64,
     /// last / first.
     pub growth: f64,
@@ -254,13 +259,29 @@ pub fn envelope_trend(layout: &StateLayout, trace: &Trace) -> Option<EnvelopeTre
 #[serde(rename_all = "snake_case", tag = "kind")]
 pub enum FlightFailure {
     /// The loop diverged (tilt, distance, a non-finite state, the plant failed).
-    Diverged { time: f64, reason: String },
+    Diverged {
+        /// s: when the loop diverged.
+        time: f64,
+        /// What went wrong.
+        reason: String,
+    },
     /// The estimator failed or handed back an estimate the loop cannot use.
-    Estimator { time: f64, reason: String },
+    Estimator {
+        /// s: when the estimator failed.
+        time: f64,
+        /// What went wrong.
+        reason: String,
+    },
     /// Stability mode: the flight left a bound without diverging.
-    Unbounded { what: String },
+    Unbounded {
+        /// What left its bound, and by how much.
+        what: String,
+    },
     /// Stability mode: the error envelope grows.
-    Growing { trend: EnvelopeTrend },
+    Growing {
+        /// The envelope's trend over the flight.
+        trend: EnvelopeTrend,
+    },
     /// The experiment's criteria were not met by a flight that neither diverged nor lost
     /// its estimator.
     Criteria,

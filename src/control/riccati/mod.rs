@@ -69,62 +69,93 @@ const SYM_RTOL: f64 = 1e-10;
 pub enum RiccatiError {
     /// `n = 0` or `m = 0`.
     #[error("empty problem: {matrix} has a zero dimension (need n >= 1 states and m >= 1 inputs)")]
-    Empty { matrix: &'static str },
+    Empty {
+        /// Which matrix.
+        matrix: &'static str,
+    },
     /// A matrix has the wrong shape.
     #[error(
         "dimension mismatch for {matrix}: expected {}x{}, got {}x{}",
         .expected.0, .expected.1, .actual.0, .actual.1
     )]
     DimensionMismatch {
+        /// Which matrix.
         matrix: &'static str,
+        /// The shape it must have (rows, columns).
         expected: (usize, usize),
+        /// Its shape (rows, columns).
         actual: (usize, usize),
     },
     /// A NaN or infinite entry.
     #[error("non-finite entry in {matrix} at (row {row}, col {col})")]
     NonFinite {
+        /// Which matrix.
         matrix: &'static str,
+        /// Row of the entry.
         row: usize,
+        /// Column of the entry.
         col: usize,
     },
     /// `Q` or `R` is not symmetric.
     #[error("{matrix} is not symmetric (max |M[i,j] - M[j,i]| = {max_asymmetry:e})")]
     NotSymmetric {
+        /// Which matrix.
         matrix: &'static str,
+        /// Largest |M_ij − M_ji|.
         max_asymmetry: f64,
     },
     /// `Q` has a negative eigenvalue.
     #[error("{matrix} is not positive semidefinite (smallest eigenvalue {min_eigenvalue:e})")]
     NotPositiveSemidefinite {
+        /// Which matrix.
         matrix: &'static str,
+        /// Its smallest eigenvalue.
         min_eigenvalue: f64,
     },
     /// `R` is not (numerically) positive definite.
     #[error("{matrix} is not positive definite (smallest eigenvalue {min_eigenvalue:e})")]
     NotPositiveDefinite {
+        /// Which matrix.
         matrix: &'static str,
+        /// Its smallest eigenvalue.
         min_eigenvalue: f64,
     },
     /// PBH test: `rank [A − λI, B] < n` for an eigenvalue that is not strictly stable.
     #[error("(A, B) is not stabilizable: PBH rank test fails at eigenvalue {re} + {im}i")]
-    NotStabilizable { re: f64, im: f64 },
+    NotStabilizable {
+        /// Real part of the eigenvalue.
+        re: f64,
+        /// Imaginary part of the eigenvalue.
+        im: f64,
+    },
     /// PBH test: `rank [A − λI; Q^{1/2}] < n` for an eigenvalue that is not strictly stable.
     #[error("(A, Q^(1/2)) is not detectable: PBH rank test fails at eigenvalue {re} + {im}i")]
-    NotDetectable { re: f64, im: f64 },
+    NotDetectable {
+        /// Real part of the eigenvalue.
+        re: f64,
+        /// Imaginary part of the eigenvalue.
+        im: f64,
+    },
     /// The iteration did not reach its tolerance.
     #[error(
         "{algorithm} did not converge after {iterations} iterations (last relative residual {residual:e})"
     )]
     NotConverged {
+        /// Which algorithm.
         algorithm: &'static str,
+        /// Iterations run.
         iterations: usize,
+        /// The last relative residual.
         residual: f64,
     },
     /// A singular matrix, overflow, or failed decomposition inside the algorithm.
     #[error("{algorithm} broke down at iteration {iteration}: {reason}")]
     Breakdown {
+        /// Which algorithm.
         algorithm: &'static str,
+        /// The iteration it failed at.
         iteration: usize,
+        /// What failed.
         reason: &'static str,
     },
 }
