@@ -2,12 +2,8 @@
 //! determinant scaling, then Newton (defect-correction) refinement whose Lyapunov equations
 //! are solved by [`super::schur`].
 
-#[allow(unused_imports)]
-use super::checks::*;
-#[allow(unused_imports)]
-use super::dare::*;
-#[allow(unused_imports)]
-use super::schur::*;
+use super::checks::{check_pbh, shapes_ok, validate};
+use super::schur::solve_lyapunov;
 use super::*;
 
 /// Continuous ARE: `AᵀP + PA − P B R⁻¹ Bᵀ P + Q = 0`; `K = R⁻¹ Bᵀ P` (u = −Kx).

@@ -1,12 +1,6 @@
 //! What both solvers check before iterating: shapes, finite and symmetric data, and the
 //! PBH rank tests for stabilizability of (A, B) and detectability of (A, Q^{1/2}).
 
-#[allow(unused_imports)]
-use super::care::*;
-#[allow(unused_imports)]
-use super::dare::*;
-#[allow(unused_imports)]
-use super::schur::*;
 use super::*;
 
 pub(super) struct Problem {

@@ -1,12 +1,9 @@
 //! The discrete ARE: the structure-preserving doubling algorithm (SDA), then Newton (Hewer)
 //! refinement whose Stein equations are solved by [`super::schur`].
 
-#[allow(unused_imports)]
-use super::care::*;
-#[allow(unused_imports)]
-use super::checks::*;
-#[allow(unused_imports)]
-use super::schur::*;
+use super::care::balance_factor;
+use super::checks::{check_pbh, shapes_ok, validate};
+use super::schur::solve_stein;
 use super::*;
 
 /// Discrete ARE: `P = AᵀPA − AᵀPB (R + BᵀPB)⁻¹ BᵀPA + Q`; `K = (R + BᵀPB)⁻¹ BᵀPA`.

@@ -2,12 +2,6 @@
 //! eigenvalues and the spectral radius, and the Bartels–Stewart solvers of the Lyapunov
 //! (A X + X Aᴴ = C) and Stein (X − A X Aᴴ = C) equations on it.
 
-#[allow(unused_imports)]
-use super::care::*;
-#[allow(unused_imports)]
-use super::checks::*;
-#[allow(unused_imports)]
-use super::dare::*;
 use super::*;
 
 /// Complex Schur form `M = U T Uᴴ` (T upper triangular), from nalgebra's real
