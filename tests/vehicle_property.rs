@@ -5,10 +5,14 @@
 //!   main command runs (per term and along the conditioned profiles; Inconclusive fails);
 //! - the lightest link's mass +5 % and every joint's axis sign flipped, each in turn, are a
 //!   Mismatch with D₀ ≥ 10 × (tolerance + the extrapolation's error) on some channel;
-//! - every planted defect of `agreement::defects` is a Mismatch too (their detection ratio
-//!   depends on the vehicle: eq. (14) without the transpose barely changes a single link
-//!   turning about Y, whose Y-Y inertia the error leaves alone, so it is printed, not bounded;
-//!   `tests/planted_defects.rs` holds each at ≥ 10× on the shipped vehicles).
+//! - every planted defect of `agreement::defects` is a Mismatch too, caught at ≥ 10× its
+//!   tolerance by the check that sees it best: along the trajectories (× (tolerance + E)) or
+//!   per term (B against the engine's mass matrix at 1e-9, ξ̈ at 1e-6). Both ratios are
+//!   printed. The trajectories alone cannot hold 10× for every vehicle: eq. (14) without the
+//!   transpose barely changes the motion of a single link turning about Y, whose Y-Y inertia
+//!   the error leaves alone (1.5× on seeds 2 and 5), while it changes B's other entries far
+//!   beyond the per-term tolerance. `tests/planted_defects.rs` holds each at ≥ 10× along the
+//!   trajectories on the shipped vehicles.
 //!
 //! CI checks 20 vehicles (seeds 0–19, in four tests that run in parallel); more by hand:
 //! `MUAV_RANDOM_VEHICLES=200 cargo test --release --test vehicle_property -- --ignored`.
@@ -17,6 +21,10 @@ mod common;
 
 use common::random_vehicle::random_vehicle;
 use muav_validate::analysis::agreement::defects::PlantedDefect;
+use muav_validate::analysis::agreement::per_term::{
+    acceleration_discrepancy, mass_matrix_discrepancy, ACCELERATION_TOLERANCE,
+    MASS_MATRIX_TOLERANCE,
+};
 use muav_validate::analysis::agreement::{
     check_against, engine_runs, judge_model, AgreementReport, EngineRuns, LadderConfig, Verdict,
 };
@@ -38,6 +46,14 @@ struct Outcome {
 
 fn judged(model: &Model, runs: &EngineRuns) -> AgreementReport {
     judge_model(model, runs, &LadderConfig::default())
+}
+
+/// The per-term check's discrepancy for `model` against the engine's `v`, in units of its
+/// tolerance: the larger of B's (100 states) and ξ̈'s (30 states), as `agree` counts them.
+fn per_term_ratio(v: &Vehicle, model: &Model) -> f64 {
+    let b = mass_matrix_discrepancy(v, model, 100, 1).expect("the engine builds the vehicle");
+    let a = acceleration_discrepancy(v, model, 30, 2).expect("the engine steps the vehicle");
+    (b / MASS_MATRIX_TOLERANCE).max(a / ACCELERATION_TOLERANCE)
 }
 
 fn the_lightest_link_heavier(v: &Vehicle) -> (String, Model) {
@@ -114,14 +130,23 @@ fn check_vehicle(seed: u64) -> Outcome {
         structural = structural.min(ratio);
     }
     let mut planted = f64::INFINITY;
+    let mut planted_best = f64::INFINITY;
     for d in PlantedDefect::ALL {
-        let r = judged(&d.model(&v, 9.81), &runs);
+        let model = d.model(&v, 9.81);
+        let r = judged(&model, &runs);
         assert_eq!(
             r.verdict,
             Verdict::Mismatch,
             "seed {seed}: {d:?} went unnoticed"
         );
-        planted = planted.min(r.largest_detection_ratio());
+        let (along, per_term) = (r.largest_detection_ratio(), per_term_ratio(&v, &model));
+        assert!(
+            along.max(per_term) >= DETECTION,
+            "seed {seed}: {d:?} caught at only {along:.2}× along the trajectories and \
+             {per_term:.2}× per term"
+        );
+        planted = planted.min(along);
+        planted_best = planted_best.min(along.max(per_term));
     }
     let levels = t
         .profiles
@@ -137,13 +162,15 @@ fn check_vehicle(seed: u64) -> Outcome {
     };
     println!(
         "seed {}: {} joints, Agree (worst (D0 + E)/tol {:.2e}), profile levels {:?}, mass and \
-         axis defects caught at ≥ {:.3e}×, planted defects at ≥ {:.3e}× (tolerance + E)",
+         axis defects caught at ≥ {:.3e}×, planted defects at ≥ {:.3e}× (tolerance + E) along \
+         the trajectories, ≥ {:.3e}× by the check that sees each best",
         o.seed,
         o.joints,
         t.largest_bound_ratio(),
         o.levels,
         o.structural,
-        o.planted
+        o.planted,
+        planted_best
     );
     o
 }
