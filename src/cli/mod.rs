@@ -399,16 +399,13 @@ fn check_writable_file(path: &Path) -> Result<(), Failure> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let probe = dir.join(format!(".muav-validate-write-test-{}", std::process::id()));
-    std::fs::write(&probe, b"").map_err(|e| {
+    crate::output::probe::probe_writable(&dir).map_err(|e| {
         Failure::BadInput(format!(
             "{}: cannot write into {}: {e}",
             path.display(),
             dir.display()
         ))
-    })?;
-    let _ = std::fs::remove_file(&probe);
-    Ok(())
+    })
 }
 
 fn print_json<T: Serialize>(value: &T) -> Result<(), Failure> {

@@ -194,16 +194,33 @@ impl Experiment {
     pub fn check_schedule(
         &self,
     ) -> Result<crate::control::schedule::ScheduleCheck, crate::control::ControllerError> {
-        let model = crate::model::Model::new(&self.model_vehicle, self.plant.gravity);
-        let controller = self.controller(&model)?;
+        let (model, limits, controller) = self.designed_controller()?;
         crate::control::schedule::check_schedule(
             &model,
-            &crate::control::trim::InputLimits::from_vehicle(&self.model_vehicle),
+            &limits,
             &self.reference,
             controller.designs(),
             controller.kind(),
             controller.dt(),
         )
+    }
+
+    /// The model vehicle's model, its input limits and the experiment's controller designed on
+    /// them: what the linear checks of the design take.
+    fn designed_controller(
+        &self,
+    ) -> Result<
+        (
+            crate::model::Model,
+            crate::vehicle::limits::InputLimits,
+            crate::control::controller::LqrController,
+        ),
+        crate::control::ControllerError,
+    > {
+        let model = crate::model::Model::new(&self.model_vehicle, self.plant.gravity);
+        let controller = self.controller(&model)?;
+        let limits = crate::vehicle::limits::InputLimits::from_vehicle(&self.model_vehicle);
+        Ok((model, limits, controller))
     }
 
     /// The tracking error the experiment's linear design predicts over its duration, from its
@@ -212,11 +229,10 @@ impl Experiment {
     pub fn linear_response(
         &self,
     ) -> Result<crate::control::schedule::LinearResponse, crate::control::ControllerError> {
-        let model = crate::model::Model::new(&self.model_vehicle, self.plant.gravity);
-        let controller = self.controller(&model)?;
+        let (model, limits, controller) = self.designed_controller()?;
         crate::control::schedule::linear_response(
             &model,
-            &crate::control::trim::InputLimits::from_vehicle(&self.model_vehicle),
+            &limits,
             &self.reference,
             controller.designs(),
             controller.kind(),

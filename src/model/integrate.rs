@@ -98,24 +98,16 @@ impl<T: Real> Rk4<T> {
         let [k1, k2, k3, k4] = &mut self.k;
         feedback(t, x, &mut self.u);
         model.derivative(x, &self.u, data, k1)?;
-        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k1.iter()) {
-            *s = *xi + half_dt * *ki;
-        }
+        stage_point(&mut self.stage, x, k1, half_dt);
         feedback(t + 0.5 * dt, &self.stage, &mut self.u);
         model.derivative(&self.stage, &self.u, data, k2)?;
-        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k2.iter()) {
-            *s = *xi + half_dt * *ki;
-        }
+        stage_point(&mut self.stage, x, k2, half_dt);
         feedback(t + 0.5 * dt, &self.stage, &mut self.u);
         model.derivative(&self.stage, &self.u, data, k3)?;
-        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k3.iter()) {
-            *s = *xi + full_dt * *ki;
-        }
+        stage_point(&mut self.stage, x, k3, full_dt);
         feedback(t + dt, &self.stage, &mut self.u);
         model.derivative(&self.stage, &self.u, data, k4)?;
-        for (i, xi) in x.iter_mut().enumerate() {
-            *xi += sixth_dt * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
-        }
+        combine_stages(x, [k1, k2, k3, k4], sixth_dt, two);
         Ok(())
     }
 
@@ -137,28 +129,20 @@ impl<T: Real> Rk4<T> {
             (c(0.5 * dt), c(dt), c(dt / 6.0), c(2.0));
         let [k1, k2, k3, k4] = &mut self.k;
         model.derivative_forced(x, inputs[0], forcing, data, k1)?;
-        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k1.iter()) {
-            *s = *xi + half_dt * *ki;
-        }
+        stage_point(&mut self.stage, x, k1, half_dt);
         model.derivative_forced(&self.stage, inputs[1], forcing, data, k2)?;
-        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k2.iter()) {
-            *s = *xi + half_dt * *ki;
-        }
+        stage_point(&mut self.stage, x, k2, half_dt);
         model.derivative_forced(&self.stage, inputs[1], forcing, data, k3)?;
-        for ((s, xi), ki) in self.stage.iter_mut().zip(x.iter()).zip(k3.iter()) {
-            *s = *xi + full_dt * *ki;
-        }
+        stage_point(&mut self.stage, x, k3, full_dt);
         model.derivative_forced(&self.stage, inputs[2], forcing, data, k4)?;
-        for (i, xi) in x.iter_mut().enumerate() {
-            *xi += sixth_dt * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
-        }
+        combine_stages(x, [k1, k2, k3, k4], sixth_dt, two);
         Ok(())
     }
 }
 
 impl<T: Real> Rk4<T> {
-    /// One step of a wide scalar's states ([`crate::math::batch::LANES`] sigma points as a `crate::math::batch::Batch`, or a value
-    /// with its tangents for the EKF's Jacobian; inputs, disturbance and payload held, as in
+    /// One step of a wide scalar's states ([`crate::math::batch::LANES`] sigma points as a
+    /// `crate::math::batch::Batch`, or a value with its tangents for the EKF's Jacobian; inputs, disturbance and payload held, as in
     /// [`Rk4::step_disturbed`]; no disturbance: [`Rk4::step`]), compiled for AVX when the
     /// processor has it: four f64 lanes in one register instead of two. The arithmetic is
     /// IEEE lane by lane either way (no fused multiply-add: Rust does not contract), so the
@@ -194,6 +178,22 @@ impl<T: Real> Rk4<T> {
         // `step_with` itself, not `step_forced`: only an always-inlined body is compiled
         // here with AVX.
         self.step_with(model, data, x, [inputs; 3], forcing, dt)
+    }
+}
+
+/// An RK4 stage's point: `stage = x + h k`.
+#[inline(always)]
+fn stage_point<T: Real>(stage: &mut [T], x: &[T], k: &[T], h: T) {
+    for ((s, xi), ki) in stage.iter_mut().zip(x).zip(k) {
+        *s = *xi + h * *ki;
+    }
+}
+
+/// The RK4 update `x += dt/6 (k₁ + 2k₂ + 2k₃ + k₄)`, in that order of operations.
+#[inline(always)]
+fn combine_stages<T: Real>(x: &mut [T], [k1, k2, k3, k4]: [&[T]; 4], sixth_dt: T, two: T) {
+    for (i, xi) in x.iter_mut().enumerate() {
+        *xi += sixth_dt * (k1[i] + two * k2[i] + two * k3[i] + k4[i]);
     }
 }
 

@@ -457,13 +457,11 @@ fn prepare_output_dir(dir: &Path, what: &str) -> Result<(), ValidateError> {
             "cannot create the output directory for the {what}: {e}"
         ))
     })?;
-    let probe = dir.join(format!(".muav-validate-write-test-{}", std::process::id()));
-    std::fs::write(&probe, b"").map_err(|e| {
+    crate::output::probe::probe_writable(dir).map_err(|e| {
         fail(format!(
             "cannot write the {what} into the output directory: {e}"
         ))
     })?;
-    let _ = std::fs::remove_file(&probe);
     Ok(())
 }
 
