@@ -24,6 +24,8 @@ pub mod integrate;
 mod block_solve;
 pub mod christoffel;
 pub mod jacobian;
+pub mod regressor;
+pub mod terms;
 
 use crate::math::rotation::{
     axis_angle_from, congruence3, cross, euler_rate_axes_from, lift, lift3, mat_vec, mul3,
