@@ -40,6 +40,12 @@ pub enum Excitation {
     /// A pure yaw couple of 26 % of the hover thrust at 0.3 Hz plus a 0.26 % roll couple at
     /// 0.9 Hz.
     YawManoeuvre,
+    /// For identification (`analysis::diagnosis`): every rotor its own sum of three sines
+    /// (no two rotors share a frequency, so that each rotor's thrust is told from the others'),
+    /// roll and pitch couples of two sines each, a yaw couple of two sines, and on each joint a two-sine torque sized for a 0.5 rad swing
+    /// (the arm through much of its range), the first joint's reaction cancelled as in
+    /// [`Excitation::ArmChirp`].
+    Identification,
 }
 
 /// Chirp bands (Hz) of the joints, in turn.
@@ -68,7 +74,8 @@ pub struct InputProfile {
     pub feedback: DMatrix<f64>,
     /// N: amplitude of the thrust perturbation (per rotor) or of the yaw couple.
     pub thrust_amplitude: f64,
-    /// N: amplitude of the roll couple of the yaw manoeuvre.
+    /// N: amplitude of the second couple: the roll couple of the yaw manoeuvre, the yaw couple
+    /// of the identification profile.
     pub roll_amplitude: f64,
     /// N·m, per joint: the chirp torques.
     pub joint_amplitudes: Vec<f64>,
@@ -79,6 +86,8 @@ pub struct InputProfile {
     pub couple_yaw: [f64; 4],
     /// Rotor pattern of a roll couple, scaled to a largest entry of one (N per N of amplitude).
     pub couple_roll: [f64; 4],
+    /// Rotor pattern of a pitch couple, scaled to a largest entry of one (N per N of amplitude).
+    pub couple_pitch: [f64; 4],
 }
 
 fn chirp(t: f64, f0: f64, f1: f64, duration: f64) -> f64 {
@@ -132,9 +141,59 @@ impl InputProfile {
                     *o += yaw * cy + roll * cr;
                 }
             }
+            Excitation::Identification => self.identification_at(t, out),
+        }
+    }
+
+    /// [`Excitation::Identification`]'s perturbation added into `out`.
+    fn identification_at(&self, t: f64, out: &mut [f64]) {
+        let rotors = self.couple_yaw.len();
+        for (i, o) in out[..rotors].iter_mut().enumerate() {
+            let spread = 1.0 + 0.13 * i as f64;
+            *o += self.thrust_amplitude
+                * IDENTIFICATION_FREQUENCIES
+                    .iter()
+                    .enumerate()
+                    .map(|(k, f)| (TAU * f * spread * t + (i + 2 * k) as f64).sin())
+                    .sum::<f64>()
+                / IDENTIFICATION_FREQUENCIES.len() as f64;
+        }
+        let yaw = self.roll_amplitude
+            * (0.6 * (TAU * 0.27 * t).sin() + 0.4 * (TAU * 0.71 * t + 1.0).sin());
+        // Roll and pitch couples at frequencies high enough that the base barely tilts: each
+        // pair of opposite rotors thrusts differentially, so that each rotor's coefficient is
+        // told from its opposite's (their mean thrusts are alike).
+        let roll = self.thrust_amplitude * ((TAU * 1.53 * t).sin() + (TAU * 2.29 * t + 0.7).sin());
+        let pitch =
+            self.thrust_amplitude * ((TAU * 1.79 * t + 1.3).sin() + (TAU * 2.61 * t + 2.1).sin());
+        for (o, (cy, (cr, cp))) in out[..rotors].iter_mut().zip(
+            self.couple_yaw
+                .iter()
+                .zip(self.couple_roll.iter().zip(&self.couple_pitch)),
+        ) {
+            *o += yaw * cy + roll * cr + pitch * cp;
+        }
+        for (j, a) in self.joint_amplitudes.iter().enumerate() {
+            let (f0, f1) = BANDS[j % BANDS.len()];
+            let phase = j as f64;
+            let tau = a * 0.5 * ((TAU * f0 * t + phase).sin() + (TAU * f1 * t + 2.0 * phase).sin());
+            out[rotors + j] += tau;
+            if j == 0 {
+                for (o, c) in out.iter_mut().zip(&self.couple_first_joint) {
+                    *o += tau * c;
+                }
+            }
         }
     }
 }
+
+/// Hz: the identification profile's three rotor frequencies (each rotor's scaled by
+/// 1 + 0.13 i, so that no two rotors share one).
+const IDENTIFICATION_FREQUENCIES: [f64; 3] = [0.23, 0.61, 1.37];
+
+/// rad: the swing the identification profile's joint torques aim at, at the low end of each
+/// joint's band.
+const IDENTIFICATION_SWING: f64 = 0.5;
 
 /// Why the profiles could not be generated for a vehicle.
 #[derive(Debug, thiserror::Error)]
@@ -363,7 +422,43 @@ pub fn profile(
         couple_first_joint: couple(model, first_axis),
         couple_yaw: unit_pattern(couple(model, Vector3::z())),
         couple_roll: unit_pattern(couple(model, Vector3::x())),
+        couple_pitch: unit_pattern(couple(model, Vector3::y())),
     })
+}
+
+/// The identification profile at pose `which` (the poses of the standard profiles: 0, 1, 2)
+/// for `vehicle` at `level`: [`Excitation::Identification`], 6 s, rotor sines of 5 % of the
+/// hover thrust, roll and pitch couples of up to 10 % at 1.5–2.6 Hz, a yaw couple of 15 %, joint torques sized for a 0.5 rad swing at the low end
+/// of each joint's band (at most half its effort), with the standard profiles' stabilizing
+/// feedback.
+pub fn identification_profile(
+    vehicle: &Vehicle,
+    model: &Model,
+    which: usize,
+    level: ProfileLevel,
+) -> Result<InputProfile, ProfileError> {
+    let mut p = profile(vehicle, model, which, level)?;
+    let hover = vehicle.hover_thrust_per_rotor(model.gravity());
+    let layout = model.layout();
+    let mut d = model.data::<f64>();
+    let b = model.mass_matrix(&p.initial_state[..layout.nq()], &mut d);
+    p.joint_amplitudes = vehicle
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(j, joint)| {
+            let w = TAU * BANDS[j % BANDS.len()].0;
+            let row = layout.joint(j);
+            level.amplitude_scale
+                * (b[(row, row)] * IDENTIFICATION_SWING * w * w).min(0.5 * joint.limits.effort)
+        })
+        .collect();
+    p.name = format!("identification_{which}");
+    p.excitation = Excitation::Identification;
+    p.duration = 6.0;
+    p.thrust_amplitude = level.amplitude_scale * 0.05 * hover;
+    p.roll_amplitude = level.amplitude_scale * 0.15 * hover;
+    Ok(p)
 }
 
 /// The three standard profiles (level 0), generated for `vehicle` on its reference `model`
