@@ -9,8 +9,10 @@ pub mod limits;
 pub mod state;
 
 mod urdf;
+mod urdf_patch;
 
 pub use urdf::{load_urdf, parse_urdf};
+pub use urdf_patch::write_corrected_urdf;
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use std::path::PathBuf;
