@@ -4,6 +4,7 @@
 
 pub mod agreement;
 pub mod claims;
+pub mod diagnosis;
 pub mod hover;
 pub mod margins;
 pub mod prediction;
