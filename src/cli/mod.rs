@@ -66,6 +66,7 @@ impl Cli {
 
 mod agree;
 mod campaign_cmd;
+mod diagnose_cmd;
 mod margins_cmd;
 mod model_cmd;
 mod run_cmd;
@@ -89,6 +90,30 @@ enum Command {
         /// model with other parameters compares with the engine built from --urdf.
         #[arg(long, value_name = "PATH")]
         model_urdf: Option<PathBuf>,
+    },
+    /// Say what is wrong in a model URDF: fly identification profiles on the engine plant of
+    /// --urdf, fit the model's inertial parameters and rotor coefficients, test structural
+    /// hypotheses (flipped axes, swapped spins, misplaced joints and rotors), and name each
+    /// defect with the model's and the identified value. Exit 0 when nothing is found, 1 when
+    /// the model is wrong.
+    Diagnose {
+        /// The plant's URDF (the engine is built from it).
+        #[arg(long, value_name = "PATH")]
+        urdf: PathBuf,
+        /// The model's URDF (same arm topology): what is diagnosed.
+        #[arg(long, value_name = "PATH")]
+        model_urdf: PathBuf,
+        /// Print the diagnosis as JSON (top-level "verdict": "no_finding", "explained" or
+        /// "unexplained").
+        #[arg(long)]
+        json: bool,
+        /// Write the model URDF with every correction applied to this file.
+        #[arg(long, value_name = "FIXED.urdf")]
+        write_urdf: Option<PathBuf>,
+        /// Add the pose sensor's noise (the paper's R on X, Y, Z, ψ and the joints), seeded,
+        /// to the recorded states.
+        #[arg(long, value_name = "SEED")]
+        pose_noise: Option<u64>,
     },
     /// Fly an experiment on the engine plant (and its shadow on the analytic model); exit 0 if
     /// its pass criteria hold, 1 otherwise.
@@ -298,6 +323,19 @@ where
             save,
             model_urdf,
         }) => agree::agree(&urdf, model_urdf.as_deref(), json, save.as_deref()),
+        Some(Command::Diagnose {
+            urdf,
+            model_urdf,
+            json,
+            write_urdf,
+            pose_noise,
+        }) => diagnose_cmd::diagnose_cmd(&diagnose_cmd::DiagnoseOptions {
+            urdf: &urdf,
+            model_urdf: &model_urdf,
+            json,
+            write_urdf: write_urdf.as_deref(),
+            pose_noise,
+        }),
         Some(Command::Model {
             urdf,
             state,
