@@ -20,7 +20,7 @@
 //! and Q = Σ_k J_v,o,kᵀ f_k + J_ω,kᵀ n_k, which is linear in (m, h, I_o). The kinematics (the
 //! origins' Jacobians and bias accelerations) come from the model's own recursion run on the
 //! vehicle with every centre of mass at its frame origin, so that they are the origins'.
-//! The two are checked against each other at random states ([`tests`]): at a vehicle's own
+//! The two are checked against each other at random states (the unit tests below): at a vehicle's own
 //! parameters Y π − b equals the model's B ξ̈ + C ξ̇ + g − u to rounding. A model whose
 //! equations differ from the rigid-body ones (a dropped term, a printed typo) is told from
 //! one whose parameters are wrong by exactly this comparison (`analysis::diagnosis`).
