@@ -349,16 +349,20 @@ fn noisy_seeds(rotor: usize) -> (usize, usize, usize) {
     (found, within, total)
 }
 
-/// With the pose sensor's noise on the recorded states, the +5 % mass and rotor_1's ×1.2 yaw
+/// With the pose sensor's noise on the recorded states, the +5 % mass and a ×1.2 yaw
 /// coefficient are found in every seed, and at least 90 % of the 40 estimates' errors lie
-/// within 2σ. (Rotors 2 and 4, whose mean thrusts are alike and whose difference only the roll
-/// couple excites, are told apart less well: their figures are printed, not asserted.)
+/// within 2σ: on rotor_1, and on rotor_2 (rotors 2 and 4 have alike mean thrusts, and only the
+/// roll couple tells their coefficients apart; at half its amplitude they were not).
 #[test]
 fn noisy_findings_are_found_and_their_errors_are_covered() {
-    let (found, within, total) = noisy_seeds(0);
-    assert_eq!(found, 20);
-    assert!(within as f64 >= 0.9 * total as f64, "{within} of {total}");
-    noisy_seeds(1);
+    for rotor in [0, 1] {
+        let (found, within, total) = noisy_seeds(rotor);
+        assert_eq!(found, 20, "rotor {rotor}");
+        assert!(
+            within as f64 >= 0.9 * total as f64,
+            "rotor {rotor}: {within} of {total}"
+        );
+    }
 }
 
 /// `diagnose --write-urdf` writes a model URDF that `agree` accepts, for a parametric, a spin

@@ -162,8 +162,12 @@ impl InputProfile {
             * (0.6 * (TAU * 0.27 * t).sin() + 0.4 * (TAU * 0.71 * t + 1.0).sin());
         // Roll and pitch couples at frequencies high enough that the base barely tilts: each
         // pair of opposite rotors thrusts differentially, so that each rotor's coefficient is
-        // told from its opposite's (their mean thrusts are alike).
-        let roll = self.thrust_amplitude * ((TAU * 1.53 * t).sin() + (TAU * 2.29 * t + 0.7).sin());
+        // told from its opposite's (their mean thrusts are alike). The roll couple is twice
+        // the pitch couple: with both at the smaller amplitude, or both at the larger, the
+        // coefficients of rotors 2 and 4 (on the Y axis) were not told apart under the pose
+        // noise (tests/diagnosis.rs); with this pair they are.
+        let roll =
+            2.0 * self.thrust_amplitude * ((TAU * 1.53 * t).sin() + (TAU * 2.29 * t + 0.7).sin());
         let pitch =
             self.thrust_amplitude * ((TAU * 1.79 * t + 1.3).sin() + (TAU * 2.61 * t + 2.1).sin());
         for (o, (cy, (cr, cp))) in out[..rotors].iter_mut().zip(
@@ -428,7 +432,7 @@ pub fn profile(
 
 /// The identification profile at pose `which` (the poses of the standard profiles: 0, 1, 2)
 /// for `vehicle` at `level`: [`Excitation::Identification`], 6 s, rotor sines of 5 % of the
-/// hover thrust, roll and pitch couples of up to 10 % at 1.5–2.6 Hz, a yaw couple of 15 %, joint torques sized for a 0.5 rad swing at the low end
+/// hover thrust, roll and pitch couples of up to 20 % and 10 % at 1.5–2.6 Hz, a yaw couple of 15 %, joint torques sized for a 0.5 rad swing at the low end
 /// of each joint's band (at most half its effort), with the standard profiles' stabilizing
 /// feedback.
 pub fn identification_profile(
