@@ -57,7 +57,10 @@ use muav_validate::output::run_recording::record_run;
 use muav_validate::run::criteria::CriterionResult;
 use muav_validate::run::{run_experiment_with, Components, RunError, RunOptions};
 use muav_validate::vehicle::state::StateLayout;
-use muav_validate::vehicle::{Vehicle, ROTORS};
+use muav_validate::vehicle::Vehicle;
+
+/// This example allocates for a quadcopter: four rotors, their 4 × 4 mixer inverted.
+const ROTORS: usize = 4;
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 use std::error::Error;
 use std::fmt::Write as _;
@@ -186,6 +189,12 @@ fn invalid(what: impl Into<String>) -> RunError {
 /// The rotor allocation A: [thrust along body Z; moments about the base origin] = A T.
 /// Every rotor must thrust along body +Z (Lee's controller commands a thrust along b₃).
 pub fn rotor_allocation(vehicle: &Vehicle) -> Result<Matrix4<f64>, String> {
+    if vehicle.n_rotors() != ROTORS {
+        return Err(format!(
+            "this example's allocation is a quadcopter's: {} rotors, it needs {ROTORS}",
+            vehicle.n_rotors()
+        ));
+    }
     let mut a = Matrix4::zeros();
     for (col, rotor) in vehicle.rotors.iter().enumerate() {
         if (rotor.axis - Vector3::z()).norm() > 1e-9 {

@@ -430,7 +430,7 @@ fn a_campaign_over_rotor_lag_splits_at_the_margin() {
     }
     assert!(seen.0 && seen.1, "both sides of the margin sampled");
     let csv = muav_validate::campaign::report::trials_csv(
-        &muav_validate::vehicle::state::StateLayout::new(2),
+        &muav_validate::vehicle::state::StateLayout::new(4, 2),
         &trials,
     );
     assert!(csv

@@ -64,7 +64,7 @@ fn mismatch_run(kind: ControllerKind) -> (f64, f64) {
     }
     let out = run_experiment(&exp, Feedback::Truth, false).unwrap();
     assert!(out.diverged.is_none());
-    let layout = StateLayout::new(2);
+    let layout = StateLayout::new(4, 2);
     let last = out.engine.time.len() - 1;
     let pos = (0..3)
         .map(|i| tracking_error(&layout, &out.engine, last, i).powi(2))
@@ -98,7 +98,7 @@ fn integral_action_removes_the_steady_state_error_of_a_heavier_payload() {
 fn time_varying_reference_is_tracked() {
     let exp = experiment("waypoint_tour.toml");
     let out = run_experiment(&exp, Feedback::Truth, false).unwrap();
-    let layout = StateLayout::new(2);
+    let layout = StateLayout::new(4, 2);
     let mut worst_pos = 0.0f64;
     let mut worst_ang = 0.0f64;
     for k in 0..out.engine.time.len() {
@@ -169,7 +169,7 @@ fn gust_and_arm_swing_are_rejected() {
     for (name, bound) in [("hover_gust.toml", 0.1), ("arm_swing.toml", 0.03)] {
         let exp = experiment(name);
         let out = run_experiment(&exp, Feedback::Truth, true).unwrap();
-        let layout = StateLayout::new(2);
+        let layout = StateLayout::new(4, 2);
         let worst = (0..out.engine.time.len())
             .map(|k| {
                 (0..3)

@@ -225,7 +225,7 @@ fn worst(out: &RunOutcome, g: Group) -> f64 {
     out.estimation
         .as_ref()
         .unwrap()
-        .worst_rmse(&StateLayout::new(2), g)
+        .worst_rmse(&StateLayout::new(4, 2), g)
 }
 
 /// What the disturbance states cost when nothing is wrong (nominal paper case, 10 seeds,

@@ -29,12 +29,12 @@ fn with(kind: EstimatorKind, sqrt: SqrtMethod, seed: u64) -> Experiment {
 
 fn worst_rmse(out: &RunOutcome, group: Group) -> f64 {
     let m = out.estimation.as_ref().unwrap();
-    m.worst_rmse(&StateLayout::new(2), group)
+    m.worst_rmse(&StateLayout::new(4, 2), group)
 }
 
 #[test]
 fn sensor_noise_is_seeded_and_dropouts_read_nan() {
-    let layout = StateLayout::new(2);
+    let layout = StateLayout::new(4, 2);
     let x: Vec<f64> = (0..layout.nx()).map(|i| i as f64).collect();
     let truth = PlantSample::at_rest(0.0, &x, 9.81);
     let measured = pose_channels(&layout);

@@ -103,5 +103,13 @@ fn the_allocation_is_the_models_rotor_mixer() {
     let exp = common::experiment("paper_case.toml");
     let model = muav_validate::model::Model::new(&exp.model_vehicle, exp.plant.gravity);
     let a = geometric_controller::rotor_allocation(&exp.model_vehicle).unwrap();
-    assert!((a - model.rotor_mixer()).abs().max() < 1e-15, "{a}");
+    // The model's allocation matrix, rows Fz Mx My Mz.
+    let mixer = model.allocation_matrix().select_rows(&[2, 3, 4, 5]);
+    assert!(
+        (nalgebra::DMatrix::from_column_slice(4, 4, a.as_slice()) - mixer)
+            .abs()
+            .max()
+            < 1e-15,
+        "{a}"
+    );
 }

@@ -97,7 +97,7 @@ fn the_engine_stops_a_joint_at_its_limit_and_the_run_reports_it() {
     assert_eq!((c.joint, c.name.as_str(), c.side), (1, "joint_2", "upper"));
     assert_eq!(c.limit, 1.4);
     // The stop holds: past it by at most the solver's constraint softness (a few mrad).
-    let q2 = muav_validate::vehicle::state::StateLayout::new(2)
+    let q2 = muav_validate::vehicle::state::StateLayout::new(4, 2)
         .joints()
         .nth(1)
         .unwrap();

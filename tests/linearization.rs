@@ -219,7 +219,19 @@ fn paper_case_is_controllable_plain_and_augmented() {
 
 #[test]
 fn uncontrollable_yaw_is_reported_with_its_mode() {
-    let v = load_urdf(&file("tests/data/no_yaw_moment.urdf")).unwrap();
+    // The loader refuses the vehicle: no rotor command makes a yaw moment.
+    let refused = load_urdf(&file("tests/data/no_yaw_moment.urdf")).unwrap_err();
+    let msg = refused.to_string();
+    assert!(
+        msg.contains("not controllable") && msg.contains("Mz"),
+        "{msg}"
+    );
+    // Built in code (the loader's check bypassed), the same vehicle reaches the design, which
+    // must then say what is wrong.
+    let mut v = load_urdf(&file("urdf/muav.urdf")).unwrap();
+    for r in &mut v.rotors {
+        r.yaw_moment_coefficient = 0.0;
+    }
     let m = Model::new(&v, 9.81);
     // static_trim refuses this vehicle (its input map is singular: rank 5 of 6) ...
     let err = static_trim(

@@ -258,7 +258,7 @@ fn stability_flights_pass_inside_the_linear_delay_margin_and_fail_outside() {
         let settled = SettledStart {
             covariance: settled_covariance(&stab).unwrap(),
         };
-        let layout = muav_validate::vehicle::state::StateLayout::new(stab.model_vehicle.n_joints());
+        let layout = stab.model_vehicle.layout();
         for (factor, stable) in [(0.9, true), (1.1, false)] {
             // Whole engine steps, rounded away from the margin.
             let steps = factor * margin / stab.plant.dt;

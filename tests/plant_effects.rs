@@ -144,7 +144,7 @@ fn ground_effect_thrust_equals_the_formula() {
 fn drag_decelerates_a_coasting_vehicle_as_its_ode_predicts() {
     let v = vehicle();
     let m = v.total_mass();
-    let layout = StateLayout::new(2);
+    let layout = StateLayout::new(4, 2);
     let com_velocity_x = |plant: &mut EnginePlant| -> f64 {
         let links = plant.link_states();
         links.iter().map(|l| l.mass * l.velocity.x).sum::<f64>() / m
@@ -283,7 +283,7 @@ fn dryden_turbulence_has_the_dryden_spectrum() {
 #[test]
 fn joint_friction_decays_a_free_swing_at_the_predicted_rate() {
     let v = vehicle();
-    let layout = StateLayout::new(2);
+    let layout = StateLayout::new(4, 2);
     let model = Model::new(&v, 0.0);
     let mut x = vec![0.0; 16];
     x[layout.joint(1)] = 0.5;
@@ -451,7 +451,7 @@ fn a_sensor_latency_of_k_steps_reads_the_state_of_k_steps_ago() {
     let (pa, pb) = (&a.measurements[0], &b.measurements[0]);
     assert_eq!(pa.sensor, "pose");
     // The pose sensor measures X, Y, Z, ψ and the joints.
-    let layout = muav_validate::vehicle::state::StateLayout::new(2);
+    let layout = muav_validate::vehicle::state::StateLayout::new(4, 2);
     let rows: Vec<usize> = [0, 1, 2, layout.yaw()]
         .into_iter()
         .chain(layout.joints())

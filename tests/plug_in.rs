@@ -208,7 +208,7 @@ fn a_user_sensor_bias_shows_in_the_estimation_error() {
     .unwrap();
     let tr = out.engine.estimation.as_ref().unwrap();
     assert_eq!(out.engine.measurements[0].sensor, "biased-pose");
-    let layout = StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let mean_error = |i: usize| {
         let window: Vec<usize> = (0..out.engine.time.len())
             .filter(|&k| out.engine.time[k] >= 5.0)

@@ -13,7 +13,6 @@ use common::experiment;
 use muav_validate::experiment::{Experiment, Feedback};
 use muav_validate::run::metrics::tracking_error;
 use muav_validate::run::run_experiment;
-use muav_validate::vehicle::state::StateLayout;
 
 /// Measured over predicted RMS that counts as agreement: the 25 %. The comparisons
 /// below average 60-150 s of flight per configuration, some hundreds of the loop's sub-second
@@ -38,7 +37,7 @@ fn noise_free(e: &Experiment) -> Experiment {
 
 /// Measured (control, estimation) RMS per channel over `seeds`, from `from`.
 fn measured(exp: &Experiment, seeds: u64, from: f64) -> (Vec<f64>, Vec<f64>) {
-    let layout = StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let nx = layout.nx();
     let (mut ctl, mut est, mut n) = (vec![0.0; nx], vec![0.0; nx], 0.0);
     for seed in 1..=seeds {
@@ -64,7 +63,7 @@ fn measured(exp: &Experiment, seeds: u64, from: f64) -> (Vec<f64>, Vec<f64>) {
 fn compare(exp: &Experiment, seeds: u64, from: f64) {
     let p = muav_validate::analysis::prediction::noise_floor(exp).unwrap();
     let (ctl, est) = measured(exp, seeds, from);
-    let layout = StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let mut misses = Vec::new();
     for i in layout.coordinates() {
         let c = &p.channels[i];
@@ -110,7 +109,7 @@ fn the_noise_floor_with_the_imu_is_predicted() {
 #[test]
 fn the_unmodelled_payload_joint_loop_flies_at_its_noise_floor() {
     let tuned = experiment("unmodelled_payload.toml");
-    let layout = StateLayout::new(tuned.model_vehicle.n_joints());
+    let layout = tuned.model_vehicle.layout();
     let ratios = |e: &Experiment, seeds: u64| -> Vec<f64> {
         let mut known = e.clone();
         known.model_vehicle = known.plant_vehicle.clone();

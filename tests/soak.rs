@@ -97,7 +97,7 @@ impl SampleObserver for SettledError {
         if !(25.0..=29.99).contains(&(s.time % 30.0)) {
             return;
         }
-        let e = StateLayout::new(2)
+        let e = StateLayout::new(4, 2)
             .position()
             .map(|i| (s.truth[i] - s.setpoint[i]).powi(2))
             .sum::<f64>()

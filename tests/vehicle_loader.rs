@@ -107,6 +107,55 @@ fn physical_errors_name_the_link() {
 
 #[test]
 fn rotor_errors_name_the_rotor() {
-    rejects("three_rotors.urdf", &["exactly four rotors", "found 3"]);
+    rejects("three_rotors.urdf", &["at least four rotors", "found 3"]);
     rejects("bad_rotor_spin.urdf", &["rotor_2", "spin=\"sideways\""]);
+}
+
+/// The shipped hexacopters load with their rotor layouts: six rotors, the Firefly's under-
+/// actuated (rank 4) and the tilted one fully actuated (rank 6).
+#[test]
+fn hexacopters_load_with_their_allocation() {
+    use muav_validate::vehicle::allocation::Actuation;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let firefly = load_urdf(&root.join("urdf/hexa_firefly.urdf")).unwrap();
+    assert_eq!((firefly.n_rotors(), firefly.n_joints()), (6, 3));
+    let a = Actuation::of(&firefly, 9.81);
+    assert_eq!((a.rank, a.class()), (4, "under-actuated"));
+    assert!(a.hover.as_ref().unwrap().controllable());
+    // The alternating hexacopter loses yaw with any one rotor stopped (the published result:
+    // with positive thrusts the remaining five cannot make both yaw senses at hover).
+    for (name, m) in &a.single_failure {
+        let m = m.as_ref().expect("five rotors still hold the weight");
+        assert!(
+            !m.controllable() && m.controllable_without_yaw(),
+            "{name}: {m:?}"
+        );
+    }
+    let tilted = load_urdf(&root.join("urdf/hexa_tilted.urdf")).unwrap();
+    let t = Actuation::of(&tilted, 9.81);
+    assert_eq!((t.rank, t.class()), (6, "fully actuated"));
+    // Tilted rotors make yaw from their tangential thrust: the tilted hexacopter keeps every
+    // direction with any one rotor stopped (the fail-safe property of tilted hexarotors).
+    for (name, m) in &t.single_failure {
+        assert!(
+            m.as_ref().is_some_and(|m| m.controllable()),
+            "{name}: {m:?}"
+        );
+    }
+    let axis = tilted.rotors[0].axis;
+    assert!((axis.z - 30f64.to_radians().cos()).abs() < 1e-6, "{axis}");
+}
+
+#[test]
+fn rotor_layouts_that_cannot_fly_are_refused() {
+    rejects(
+        "hexa_one_spin.urdf",
+        &["not controllable", "every rotor spins the same way", "Mz"],
+    );
+    rejects("hexa_cannot_hover.urdf", &["cannot hover", "15.000 N"]);
+    rejects(
+        "rotor_axis_not_unit.urdf",
+        &["rotor_3", "<axis xyz=\"0 0.5 2\">", "unit vector"],
+    );
+    rejects("rotor_index_gap.urdf", &["rotor_6", "index 6 is missing"]);
 }

@@ -29,7 +29,7 @@ fn unchanged(_: &mut Experiment) {}
 /// yaw-coefficient error of this vehicle exerts at a hover (see
 /// `experiments/campaigns/paper_case_mismatch.toml`).
 pub fn disturbance_aware(exp: &mut Experiment) {
-    let l = StateLayout::new(exp.model_vehicle.n_joints());
+    let l = exp.model_vehicle.layout();
     let [_, _, z] = l.position_axes();
     if let Some(spec) = exp.estimator.as_mut() {
         spec.disturbance.selection =
@@ -196,11 +196,7 @@ pub fn measure(experiments: &[&Experiment]) -> Result<Vec<ClaimRow>, RunError> {
             }
             runs.push(run_experiment(&e, Feedback::Estimate, false)?);
         }
-        columns.push((
-            col.name,
-            runs,
-            StateLayout::new(base.model_vehicle.n_joints()),
-        ));
+        columns.push((col.name, runs, base.model_vehicle.layout()));
     }
     // Without the paper case there is nothing to set beside the paper's claims.
     let claims = if columns.is_empty() {
@@ -247,7 +243,7 @@ fn integral_action(experiments: &[&Experiment]) -> Result<Option<ClaimRow>, RunE
     let mut plain = (*exp).clone();
     plain.controller.kind = ControllerKind::Lqr;
     plain.controller.weights.integral.clear();
-    let layout = StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let last = |o: &RunOutcome| {
         o.metrics
             .channels

@@ -8,7 +8,7 @@ use crate::model::Model;
 use crate::output::rrd::{Blueprint, Layout, RecordError, Recording, View, ViewKind};
 use crate::plant::{EnginePlant, PlantConfig, PlantError};
 use crate::sim::{fly_constant_inputs, OpenLoopTrace};
-use crate::vehicle::{world_poses, Vehicle, ROTORS, STANDARD_GRAVITY};
+use crate::vehicle::{world_poses, Vehicle, STANDARD_GRAVITY};
 use std::path::{Path, PathBuf};
 
 /// Seconds of hover flown.
@@ -116,7 +116,7 @@ pub fn record_hover(
     vehicle: &Vehicle,
     check: &HoverCheck,
 ) -> Result<PathBuf, RecordError> {
-    let l = crate::vehicle::state::StateLayout::new(vehicle.n_joints());
+    let l = vehicle.layout();
     let limits = InputLimits::from_vehicle(vehicle);
     let recording = Recording::create(path, "muav-validate")?;
     recording.log_vehicle_shapes("world/engine", vehicle, None);
@@ -127,7 +127,7 @@ pub fn record_hover(
         for i in l.position() {
             recording.log_scalar(&format!("plots/position/{}", l.channel_name(i)), x[i]);
         }
-        for (name, thrust) in limits.names.iter().zip(u).take(ROTORS) {
+        for (name, thrust) in limits.names.iter().zip(u).take(l.n_rotors) {
             recording.log_scalar(&format!("plots/thrust/{name}"), *thrust);
         }
     }

@@ -413,7 +413,7 @@ impl LoopGains {
 /// The LQG noise floor of `exp` with its own components (built from the file).
 pub fn noise_floor(exp: &Experiment) -> Result<NoiseFloorReport, RunError> {
     let l = linear_loop(exp)?;
-    let layout = crate::vehicle::state::StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let nx = layout.nx();
     let NoiseFloor {
         control_rms,
@@ -461,7 +461,7 @@ pub const GENERATED_FLOOR: f64 = 1e-6;
 /// estimate-fed one's RMS figures the LQG noise floor's with the linear response's own RMS
 /// added in quadrature, each times [`GENERATED_MARGIN`] and at least [`GENERATED_FLOOR`].
 pub fn generated_bounds(exp: &Experiment) -> Result<Bounds, RunError> {
-    let layout = crate::vehicle::state::StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let response = exp.linear_response()?;
     let from = exp.criteria.from_time;
     if exp.estimator.is_none() {

@@ -69,7 +69,7 @@ pub fn run_campaign_journaled(
     journal: Option<&journal::Journal>,
     mut done: std::collections::BTreeMap<usize, TrialResult>,
 ) -> Result<Vec<TrialResult>, CampaignError> {
-    let layout = crate::vehicle::state::StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let points = trial::study_points(spec, &layout);
     let total = spec.trial_count();
     let indices: Vec<usize> = match shard {

@@ -140,7 +140,7 @@ pub fn build_report(
     fingerprint: &str,
     trials: &[TrialResult],
 ) -> CampaignReport {
-    let layout = StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let studies = spec.flown_studies();
     let labels: Vec<String> = spec.configurations.iter().map(|c| c.label()).collect();
     let mut outcomes: Vec<OutcomeCounts> = labels

@@ -287,7 +287,7 @@ impl CampaignSpec {
             key: format!("campaign.{key}"),
             problem,
         };
-        let layout = StateLayout::new(exp.model_vehicle.n_joints());
+        let layout = exp.model_vehicle.layout();
         let (bins, duration) = sample_counts(&raw, exp, &invalid)?;
         let configurations = configurations(&raw, exp, &invalid)?;
         let offset_range = offset_ranges(&raw.offset, &layout, &invalid)?;

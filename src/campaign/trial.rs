@@ -214,7 +214,7 @@ pub fn trial_experiment(
     e.campaign = None;
     // LQR flies the experiment's weights without the integral ones; LQR-I from an LQR
     // experiment adds the default integral weights.
-    let layout = StateLayout::new(e.model_vehicle.n_joints());
+    let layout = e.model_vehicle.layout();
     let integral = &mut e.controller.weights.integral;
     match (base.controller.kind, configuration.controller) {
         (ControllerKind::LqrI, ControllerKind::Lqr) => integral.clear(),
@@ -303,7 +303,7 @@ pub fn run_trial(
     index: usize,
     components: &dyn Components,
 ) -> Result<TrialResult, RunError> {
-    let layout = StateLayout::new(base.model_vehicle.n_joints());
+    let layout = base.model_vehicle.layout();
     let plan = plan(spec, &layout, points, index);
     let configuration = spec.configurations[plan.configuration];
     let exp = trial_experiment(base, spec, &configuration, &plan);
@@ -392,6 +392,6 @@ pub fn run_trial(
 /// offset.
 pub fn initial_position(base: &Experiment, plan: &TrialPlan) -> [f64; 3] {
     let p = base.reference.waypoints[0].pose.position;
-    let offset = &plan.offset[StateLayout::new(base.model_vehicle.n_joints()).position()];
+    let offset = &plan.offset[base.model_vehicle.layout().position()];
     std::array::from_fn(|k| p[k] + plan.reference_position[k] + offset[k])
 }

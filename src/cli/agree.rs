@@ -150,7 +150,7 @@ pub fn table(check: &AgreementCheck) -> String {
 fn save_recording(vehicle: &Vehicle, check: &AgreementCheck, path: &Path) -> Result<(), Failure> {
     let rec = Recording::create(path, "muav-validate-agree")
         .map_err(|e| Failure::BadInput(e.to_string()))?;
-    let layout = crate::vehicle::state::StateLayout::new(vehicle.n_joints());
+    let layout = vehicle.layout();
     for (profile, engine, model) in &check.runs {
         let root = &profile.name;
         rec.log_vehicle_shapes(&format!("{root}/world/engine"), vehicle, None);

@@ -155,7 +155,7 @@ fn finish(
     json: bool,
 ) -> Result<(), Failure> {
     let report = build_report(exp, spec, fingerprint, &trials);
-    let layout = crate::vehicle::state::StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let stem = out.join(&exp.name);
     let with = |ext: &str| PathBuf::from(format!("{}.{ext}", stem.display()));
     let results = CampaignResults {

@@ -239,7 +239,7 @@ enum Command {
         /// State x = [p, Φ, q, ṗ, Φ̇, q̇] as comma-separated numbers (SI units, radians; 12 + 2n).
         #[arg(long, value_name = "x1,x2,…", allow_hyphen_values = true)]
         state: String,
-        /// Inputs F = [T1..T4, τ1..τn] (N, N·m); zero if omitted.
+        /// Inputs F = [T1..Tnr, τ1..τn] (N, N·m); zero if omitted.
         #[arg(long, value_name = "F1,F2,…", allow_hyphen_values = true)]
         input: Option<String>,
         /// Print as JSON (fields B, C_xi_dot, g, u, xi_ddot).

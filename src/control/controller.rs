@@ -3,11 +3,12 @@
 //! with the yaw error wrapped to (−π, π].
 //!
 //! Saturation keeps what matters to stay airborne: when the commanded rotor thrusts leave
-//! their limits, the body wrench they stand for, [T, τx, τy, τz] = M F_rotors (the rotor
-//! mixer), is given up in order of importance: first the yaw moment is scaled down (yaw
-//! authority is the rotors' weak drag torque), then roll and pitch, and only then are the
-//! thrusts clipped. Clipping each rotor on its own would turn a large yaw demand into lost
-//! roll control. Joint torques clip at ±effort. The integrator is frozen while any input is
+//! their limits, the body wrench they stand for, w = A F_rotors (the allocation matrix), is
+//! given up in order of importance ([`crate::control::allocation`]): first the yaw moment is
+//! scaled down (yaw authority is the rotors' weak drag torque), then roll and pitch (and a
+//! fully actuated vehicle's lateral force), and only then are the thrusts clipped. Clipping
+//! each rotor on its own would turn a large yaw demand into lost roll control. Joint torques
+//! clip at ±effort. The integrator is frozen while any input is
 //! limited (conditional integration anti-windup).
 //!
 //! Offset-free control ([`LqrController::with_disturbance_cancellation`]): when the estimator
@@ -18,6 +19,7 @@
 //! [`ControlStatus::uncancelled`]; LQR-I's integrators hold the position against it by
 //! tilting.
 
+use crate::control::allocation::PrioritisedAllocation;
 use crate::control::lqr::{design_lqr, ControllerKind, DesignDomain, LqrDesign, LqrWeights};
 use crate::control::reference::{Interpolation, ReferenceSchedule};
 use crate::control::trim::{static_trim, InputLimits, Trim};
@@ -37,8 +39,8 @@ pub struct LqrController {
     dt: f64,
     integral: Vec<f64>,
     saturated: bool,
-    /// Rotor mixer and its inverse (None when the rotor layout is singular: plain clipping).
-    mixer: Option<(nalgebra::Matrix4<f64>, nalgebra::Matrix4<f64>)>,
+    /// The rotors' prioritised allocation under their thrust limits.
+    allocation: PrioritisedAllocation,
     /// Current setpoint (x*, F*).
     x_star: Vec<f64>,
     f_star: Vec<f64>,
@@ -113,6 +115,12 @@ impl LqrController {
         } else {
             layout.nx()
         };
+        let rotors = layout.rotor_inputs();
+        let allocation = PrioritisedAllocation::new(
+            &model.allocation_matrix(),
+            &limits.lower[rotors.clone()],
+            &limits.upper[rotors],
+        );
         Ok(Self {
             model: model.clone(),
             limits,
@@ -125,10 +133,7 @@ impl LqrController {
             dt,
             integral: vec![0.0; ny],
             saturated: false,
-            mixer: {
-                let m = model.rotor_mixer();
-                m.try_inverse().map(|inv| (m, inv))
-            },
+            allocation,
             error: vec![0.0; na],
             cancellation: None,
         })
@@ -248,7 +253,9 @@ impl Controller for LqrController {
                 uncancelled = uncancelled.max(left.abs());
             }
         }
-        let mut saturated = self.limit_rotors(out);
+        let mut saturated = self
+            .allocation
+            .limit(&mut out[self.model.layout().rotor_inputs()]);
         // The joint torques (the rotor thrusts are limited above).
         for (r, o) in out
             .iter_mut()
@@ -270,61 +277,6 @@ impl Controller for LqrController {
             saturated,
             uncancelled,
         })
-    }
-}
-
-impl LqrController {
-    /// Brings the rotor thrusts `out[0..4]` within their limits by giving up yaw, then roll
-    /// and pitch, then clipping (module doc). Returns whether anything was limited.
-    fn limit_rotors(&self, out: &mut [f64]) -> bool {
-        let (lo, hi) = (&self.limits.lower[..4], &self.limits.upper[..4]);
-        let within = |t: &nalgebra::Vector4<f64>| {
-            (0..4).all(|i| t[i] >= lo[i] - 1e-12 && t[i] <= hi[i] + 1e-12)
-        };
-        let t = nalgebra::Vector4::new(out[0], out[1], out[2], out[3]);
-        if within(&t) {
-            return false;
-        }
-        if let Some((m, inv)) = &self.mixer {
-            let w = m * t;
-            // Largest s in [0, 1] with inv [w0, w1, w2, s w3] within limits, if any.
-            let largest_scale =
-                |base: nalgebra::Vector4<f64>, dir: nalgebra::Vector4<f64>| -> Option<f64> {
-                    let a = inv * base;
-                    let b = inv * dir;
-                    let (mut s_lo, mut s_hi) = (0.0f64, 1.0f64);
-                    for i in 0..4 {
-                        if b[i].abs() < 1e-15 {
-                            if a[i] < lo[i] - 1e-12 || a[i] > hi[i] + 1e-12 {
-                                return None;
-                            }
-                            continue;
-                        }
-                        let (p, q) = ((lo[i] - a[i]) / b[i], (hi[i] - a[i]) / b[i]);
-                        s_lo = s_lo.max(p.min(q));
-                        s_hi = s_hi.min(p.max(q));
-                    }
-                    (s_lo <= s_hi).then_some(s_hi)
-                };
-            let yaw_free = nalgebra::Vector4::new(w[0], w[1], w[2], 0.0);
-            let yaw = nalgebra::Vector4::new(0.0, 0.0, 0.0, w[3]);
-            if let Some(s) = largest_scale(yaw_free, yaw) {
-                let t = inv * (yaw_free + yaw * s);
-                out[..4].copy_from_slice(t.as_slice());
-                return true;
-            }
-            let thrust_only = nalgebra::Vector4::new(w[0], 0.0, 0.0, 0.0);
-            let tilt = nalgebra::Vector4::new(0.0, w[1], w[2], 0.0);
-            if let Some(s) = largest_scale(thrust_only, tilt) {
-                let t = inv * (thrust_only + tilt * s);
-                out[..4].copy_from_slice(t.as_slice());
-                return true;
-            }
-        }
-        for i in 0..4 {
-            out[i] = out[i].clamp(lo[i], hi[i]);
-        }
-        true
     }
 }
 

@@ -3,7 +3,7 @@
 //!
 //! A controller is sampled: every [`Controller::period`] seconds the loop hands it the state
 //! it is fed (the estimate, or the truth), the estimated disturbance when the estimator has
-//! one, and the reference; it writes the inputs F = [T₁ … T₄, τ₁ … τ_n], which the loop holds
+//! one, and the reference; it writes the inputs F = [T₁ … T_{n_r}, τ₁ … τ_n], which the loop holds
 //! until the next update (zero-order hold).
 //!
 //! ```
@@ -30,6 +30,7 @@
 
 pub mod reference;
 
+pub mod allocation;
 pub mod controller;
 pub mod linearize;
 pub mod lqg;
@@ -103,7 +104,7 @@ pub trait Controller {
     fn name(&self) -> &str;
     /// Control period (s): a whole number of engine steps (and of estimator periods).
     fn period(&self) -> f64;
-    /// The inputs for this update into `out` (4 + n values).
+    /// The inputs for this update into `out` (n_r + n values).
     fn update(
         &mut self,
         input: &ControlInput,

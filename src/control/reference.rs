@@ -168,7 +168,7 @@ mod tests {
 
     #[test]
     fn a_linear_segment_moves_at_its_rate_and_rests_at_the_last_waypoint() {
-        let l = StateLayout::new(2);
+        let l = StateLayout::new(4, 2);
         let s = ReferenceSchedule {
             waypoints: vec![
                 Waypoint {

@@ -1,7 +1,12 @@
 //! Static trim: for a pose ξ* = [p, 0, 0, ψ, q] at rest, the inputs F* with f(x*, F*) = 0,
 //! i.e. u(ξ*, F*) = g(ξ*) (ξ̇ = 0 removes C ξ̇). u is linear in F, so F* solves
-//! G(ξ*) F = g(ξ*) with G = ∂u/∂F, by least squares; a pose that cannot be held (a residual
-//! left over) or that needs inputs beyond their limits is an error naming the input.
+//! G(ξ*) F = g(ξ*) with G = ∂u/∂F. With more rotors than the wrench needs (a hexacopter)
+//! the solutions form an affine set, and the trim is the one of least thrust: minimise
+//! ½ |F|² subject to G F = g within the limits. The minimum-norm least-squares solution is
+//! that minimiser whenever it is within the limits (for four rotors it is the only solution);
+//! otherwise the quadratic programme is solved ([`crate::math::qp`]). A pose that cannot be
+//! held (a residual left over) or that no inputs within the limits hold is an error naming
+//! the input.
 
 use crate::model::Model;
 use crate::vehicle::state::StateLayout;
@@ -45,12 +50,13 @@ pub enum TrimError {
         /// That unbalanced generalized force (N or N·m).
         residual: f64,
     },
-    /// The input map G(ξ*) has rank below the number of inputs.
+    /// The input map G(ξ*) has rank below 4 + n: the rotors do not actuate thrust and the
+    /// three moments.
     #[error("infeasible trim: the input map is singular (rank {rank} of {needed})")]
     SingularInputMap {
         /// Rank of G(ξ*).
         rank: usize,
-        /// The number of inputs, 4 + n.
+        /// The rank needed, 4 + n.
         needed: usize,
     },
     /// The pose has a different number of joint angles than the vehicle has joints.
@@ -97,18 +103,13 @@ pub fn static_trim(
     let svd = gmap.clone().svd(true, true);
     let tol = 1e-12 * svd.singular_values.max();
     let rank = svd.rank(tol);
-    if rank < layout.nu() {
-        return Err(TrimError::SingularInputMap {
-            rank,
-            needed: layout.nu(),
-        });
+    let needed = 4 + layout.n_joints;
+    if rank < needed {
+        return Err(TrimError::SingularInputMap { rank, needed });
     }
     let f = svd
         .solve(&g, tol)
-        .map_err(|_| TrimError::SingularInputMap {
-            rank,
-            needed: layout.nu(),
-        })?;
+        .map_err(|_| TrimError::SingularInputMap { rank, needed })?;
     let residual_vec = &gmap * &f - &g;
     // Relative tolerance: rounding of an O(50 N) balance is ~1e-14 N; 1e-9 relative leaves room
     // and still rejects any physically unbalanced pose.
@@ -125,21 +126,18 @@ pub fn static_trim(
             });
         }
     }
-    for (i, &value) in f.iter().enumerate() {
-        let (lo, hi) = (limits.lower[i], limits.upper[i]);
-        if value < lo || value > hi {
-            return Err(TrimError::InputOutOfRange {
-                input: limits.names[i].clone(),
-                value,
-                lower: lo,
-                upper: hi,
-                excess: if value < lo { lo - value } else { value - hi },
-            });
+    let mut f: Vec<f64> = f.iter().copied().collect();
+    if let Some(err) = out_of_range(&f, limits) {
+        // With a null space (rank below the inputs) other solutions exist: the least-thrust
+        // one within the limits, if any. Otherwise the least-squares one's excess is the error.
+        if rank == layout.nu() {
+            return Err(err);
         }
+        f = least_thrust_within_limits(&gmap, &g, limits, &svd, tol).ok_or(err)?;
     }
     let mut state = xi.clone();
     state.extend(std::iter::repeat_n(0.0, layout.nq()));
-    let inputs: Vec<f64> = f.iter().copied().collect();
+    let inputs = f;
     let mut xdot = vec![0.0; layout.nx()];
     model.derivative(&state, &inputs, &mut data, &mut xdot)?;
     let residual = xdot.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -148,4 +146,86 @@ pub fn static_trim(
         inputs,
         residual,
     })
+}
+
+/// The first input beyond its limits, as the error, if any is.
+fn out_of_range(f: &[f64], limits: &InputLimits) -> Option<TrimError> {
+    let excess = |i: usize| (limits.lower[i] - f[i]).max(f[i] - limits.upper[i]);
+    let i = (0..f.len()).find(|&i| excess(i) > 0.0)?;
+    Some(TrimError::InputOutOfRange {
+        input: limits.names[i].clone(),
+        value: f[i],
+        lower: limits.lower[i],
+        upper: limits.upper[i],
+        excess: excess(i),
+    })
+}
+
+/// min ½ |F|² subject to G F = g, lower ≤ F ≤ upper, with the equalities on an orthonormal
+/// basis of G's range (independent rows for the solver). The result is checked against the
+/// balance to 1e-9 relative, as the least-squares trim is.
+fn least_thrust_within_limits(
+    gmap: &DMatrix<f64>,
+    g: &DVector<f64>,
+    limits: &InputLimits,
+    svd: &nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    tol: f64,
+) -> Option<Vec<f64>> {
+    let u = svd.u.as_ref()?;
+    let keep: Vec<usize> = (0..svd.singular_values.len())
+        .filter(|&i| svd.singular_values[i] > tol)
+        .collect();
+    let basis = u.select_columns(&keep).transpose();
+    let e = &basis * gmap;
+    let rhs: Vec<f64> = (&basis * g).iter().copied().collect();
+    let n = gmap.ncols();
+    let f = crate::math::qp::solve(&crate::math::qp::BoxQp {
+        hessian_diagonal: &vec![1.0; n],
+        linear: &vec![0.0; n],
+        eq_matrix: &e,
+        eq_rhs: &rhs,
+        lower: &limits.lower,
+        upper: &limits.upper,
+    })
+    .ok()?;
+    let f = polish(gmap, g, limits, &f).unwrap_or(f);
+    let residual = gmap * DVector::from_column_slice(&f) - g;
+    (residual.amax() <= 1e-9 * g.amax().max(1.0)).then_some(f)
+}
+
+/// The interior-point solution made exact: the inputs it put on a limit (within 1e-6 of the
+/// limits' span) are fixed there, and the others are the minimum-norm solution of the
+/// balance that remains. None if that leaves a limit (then the solver's point stands).
+fn polish(
+    gmap: &DMatrix<f64>,
+    g: &DVector<f64>,
+    limits: &InputLimits,
+    f: &[f64],
+) -> Option<Vec<f64>> {
+    let n = f.len();
+    let mut out = f.to_vec();
+    let mut free = Vec::new();
+    for i in 0..n {
+        let (lo, hi) = (limits.lower[i], limits.upper[i]);
+        let near = 1e-6 * (hi - lo).abs().max(1.0);
+        if (f[i] - lo).abs() < near {
+            out[i] = lo;
+        } else if (f[i] - hi).abs() < near {
+            out[i] = hi;
+        } else {
+            free.push(i);
+        }
+    }
+    let mut rhs = g.clone();
+    for i in (0..n).filter(|i| !free.contains(i)) {
+        rhs -= gmap.column(i) * out[i];
+    }
+    let sub = gmap.select_columns(&free);
+    let svd = sub.svd(true, true);
+    let tol = 1e-12 * svd.singular_values.max().max(f64::MIN_POSITIVE);
+    let x = svd.solve(&rhs, tol).ok()?;
+    for (k, &i) in free.iter().enumerate() {
+        out[i] = x[k];
+    }
+    out_of_range(&out, limits).is_none().then_some(out)
 }

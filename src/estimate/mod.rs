@@ -19,7 +19,7 @@
 //! use muav_validate::vehicle::state::StateLayout;
 //! use nalgebra::{DMatrix, DVector};
 //!
-//! let layout = StateLayout::new(2);
+//! let layout = StateLayout::new(4, 2);
 //! let mut sensor = FullState::new(&layout, 0.01);
 //! let truth: Vec<f64> = (0..16).map(|i| i as f64).collect();
 //! let mut y = vec![0.0; 16];

@@ -158,7 +158,7 @@ pub(super) fn estimator_spec(
     engine_dt: f64,
     duration: f64,
 ) -> Result<EstimatorSpec, ExperimentError> {
-    let layout = &StateLayout::new(vehicle.n_joints());
+    let layout = &vehicle.layout();
     let nx = layout.nx();
     let ny = pose_channels(layout).len();
     let default_rate = imu.map_or(1.0 / control_dt, |i| i.rate);

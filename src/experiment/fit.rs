@@ -8,7 +8,6 @@
 use super::Criteria;
 use crate::control::reference::{pose_state_into, ReferenceSchedule};
 use crate::vehicle::clearance::ClearanceModel;
-use crate::vehicle::state::StateLayout;
 use crate::vehicle::Vehicle;
 
 /// A pose that does not fit: the key it was written under and what is wrong.
@@ -33,7 +32,7 @@ pub(super) fn joint_limits(
     reference: &ReferenceSchedule,
     waypoints_written: bool,
 ) -> Result<(), Misfit> {
-    let layout = StateLayout::new(vehicle.n_joints());
+    let layout = vehicle.layout();
     let initial_joints: Vec<f64> = layout.joints().map(|i| initial[i]).collect();
     let poses = std::iter::once(("initial".to_string(), &initial_joints[..])).chain(
         reference
@@ -79,7 +78,7 @@ pub(super) fn geometry(
     if !shapes.has_arm_and_base_shapes() {
         return Ok(());
     }
-    let layout = StateLayout::new(plant.n_joints());
+    let layout = plant.layout();
     let ground = criteria.min_ground_clearance.unwrap_or(0.0);
     let arm = criteria.min_arm_clearance.unwrap_or(0.0);
     let mut x = vec![0.0; layout.nx()];

@@ -22,7 +22,6 @@ use crate::control::lqr::{ControllerKind, DesignDomain, LqrWeights};
 use crate::control::reference::ReferenceSchedule;
 use crate::plant::PlantConfig;
 use crate::vehicle::error::VehicleError;
-use crate::vehicle::state::StateLayout;
 use crate::vehicle::Vehicle;
 use raw::{RawExperiment, Weight};
 use std::path::{Path, PathBuf};
@@ -436,7 +435,7 @@ pub fn parse_experiment_for(
     let ctx = Ctx { path };
     let (model_vehicle, plant_vehicle, substituted) = sections::vehicles(&ctx, &raw, vehicle)?;
     let n = model_vehicle.n_joints();
-    let layout = StateLayout::new(n);
+    let layout = model_vehicle.layout();
     let initial_state = sections::initial_state(&ctx, &raw.initial, &layout)?;
     let sim = sections::simulation(&ctx, &raw.simulation)?;
     let (duration, engine_dt) = (sim.duration, sim.plant.dt);

@@ -375,7 +375,7 @@ pub(super) fn controller(
         "controller.r.thrust",
         rw.thrust.as_ref(),
         dw::THRUST,
-        4,
+        layout.n_rotors,
         true,
     )?;
     input.extend(ctx.weight(

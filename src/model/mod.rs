@@ -261,7 +261,7 @@ impl Model {
             })
             .collect();
         let total_mass: f64 = bodies.iter().map(|b| b.mass).sum();
-        let layout = StateLayout::new(vehicle.n_joints());
+        let layout = vehicle.layout();
         Self {
             zeros: vec![0.0; layout.nq()],
             defects: PlantedDefects::default(),
@@ -504,7 +504,7 @@ impl Model {
             (self.bodies.len(), self.layout)
         } else {
             debug_assert_eq!(self.bodies.len(), NB);
-            (NB, StateLayout::new(NB - 1))
+            (NB, StateLayout::new(self.layout.n_rotors, NB - 1))
         }
     }
 
@@ -1133,18 +1133,19 @@ impl Model {
         (p, l)
     }
 
-    /// The body-frame rotor mixer M (4 × 4): [thrust along body Z; moments about the base
-    /// origin x, y, z] = M [T₁ … T₄] (for the paper vehicle, rows 3–6 of Ω in eq. 28).
-    pub fn rotor_mixer(&self) -> nalgebra::Matrix4<f64> {
-        let mut m = nalgebra::Matrix4::zeros();
+    /// The model's allocation matrix A (6 × n_r): body wrench [F; M] = A T, force in the base
+    /// frame and moment about the base origin (as [`crate::vehicle::Vehicle::allocation_matrix`],
+    /// from the model's own rotor parameters; for the paper vehicle rows 3–6 are Ω of eq. 28).
+    pub fn allocation_matrix(&self) -> DMatrix<f64> {
+        let mut a = DMatrix::zeros(6, self.rotors.len());
         for (c, r) in self.rotors.iter().enumerate() {
             let moment = cross(&r.position, &r.axis) + r.torque_per_thrust;
-            m[(0, c)] = r.axis.z;
-            m[(1, c)] = moment.x;
-            m[(2, c)] = moment.y;
-            m[(3, c)] = moment.z;
+            for k in 0..3 {
+                a[(k, c)] = r.axis[k];
+                a[(3 + k, c)] = moment[k];
+            }
         }
-        m
+        a
     }
 
     /// The input matrix G = ∂u/∂F at ξ ((n+6) × (n+4)); u = G F is linear in F.

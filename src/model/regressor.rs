@@ -81,7 +81,7 @@ impl Regressor {
         }
         Self {
             kinematic: Model::new(&origins, gravity),
-            layout: StateLayout::new(vehicle.n_joints()),
+            layout: vehicle.layout(),
             gravity,
             bodies: vehicle.bodies.len(),
             rotors: vehicle
@@ -110,7 +110,7 @@ impl Regressor {
     /// The parameter vector π of `vehicle` (its bodies' standard parameters, then its rotors'
     /// signed reaction coefficients σ c).
     pub fn parameters_of(vehicle: &Vehicle) -> Vec<f64> {
-        let mut p = Vec::with_capacity(BODY_PARAMETERS * vehicle.bodies.len() + 4);
+        let mut p = Vec::with_capacity(BODY_PARAMETERS * vehicle.bodies.len() + vehicle.n_rotors());
         for b in &vehicle.bodies {
             let i = &b.inertial;
             p.extend(standard_parameters(i.mass, &i.com, &i.inertia));

@@ -6,13 +6,12 @@
 use crate::control::trim::InputLimits;
 use crate::experiment::Experiment;
 use crate::run::RunOutcome;
-use crate::vehicle::state::StateLayout;
 use std::io::Write;
 use std::path::Path;
 
 /// Writes the CSV of `outcome` to `path`.
 pub fn write_csv(exp: &Experiment, outcome: &RunOutcome, path: &Path) -> std::io::Result<()> {
-    let layout = StateLayout::new(exp.plant_vehicle.n_joints());
+    let layout = exp.plant_vehicle.layout();
     let limits = InputLimits::from_vehicle(&exp.plant_vehicle);
     let est = outcome.engine.estimation.as_ref();
     // Measurements taken at every sample (sensors at the sample rate), one column each.

@@ -376,7 +376,7 @@ struct Trails {
 
 impl<'a> RunLog<'a> {
     fn new(exp: &'a Experiment, outcome: &'a RunOutcome) -> Self {
-        let layout = StateLayout::new(exp.plant_vehicle.n_joints());
+        let layout = exp.plant_vehicle.layout();
         let groups = Group::ALL
             .iter()
             .map(|g| (group_plot(*g), layout.group(*g)))
@@ -481,7 +481,7 @@ impl<'a> RunLog<'a> {
             rec.log_scalar(&format!("{root}/{name}/upper"), limits.upper[j]);
         }
         if let Some(a) = tr.actuators.get(k) {
-            for (name, thrust) in limits.names.iter().zip(a.thrust) {
+            for (name, &thrust) in limits.names.iter().zip(&a.thrust) {
                 rec.log_scalar(&format!("plots/thrust/{name}/achieved"), thrust);
             }
             if self.has_wind {

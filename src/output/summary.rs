@@ -45,7 +45,7 @@ pub struct JointSummary {
 /// One rotor of the vehicle summary.
 #[derive(Debug, Serialize)]
 pub struct RotorSummary {
-    /// Rotor number 1..4.
+    /// Rotor number 1..n_r (its column of the allocation matrix).
     pub index: usize,
     /// Rotor name.
     pub name: String,
@@ -76,9 +76,11 @@ pub struct VehicleSummary {
     pub gravity: f64,
     /// kg
     pub total_mass: f64,
-    /// N: total weight shared equally by the four rotors, m g / 4
+    /// Number of rotors n_r.
+    pub n_rotors: usize,
+    /// N: total weight shared equally by the rotors, m g / n_r
     pub hover_thrust_per_rotor: f64,
-    /// N and N·m: static trim F* = [T₁..T₄, τ₁..τ_n] for the arm at q = 0, level, at rest
+    /// N and N·m: static trim F* = [T₁..T_{n_r}, τ₁..τ_n] for the arm at q = 0, level, at rest
     pub hover_trim_inputs_arm_at_zero: Vec<f64>,
     /// composite CoM in the base frame at q = 0 (m)
     pub composite_com_at_zero: [f64; 3],
@@ -88,6 +90,10 @@ pub struct VehicleSummary {
     pub joints: Vec<JointSummary>,
     /// Every rotor.
     pub rotors: Vec<RotorSummary>,
+    /// The allocation matrix A (6 × n_r, rows Fx Fy Fz Mx My Mz): body wrench = A T.
+    pub allocation_matrix: Vec<[f64; 6]>,
+    /// What A actuates, its margins at hover and with each rotor stopped.
+    pub actuation: crate::vehicle::allocation::Actuation,
 }
 
 fn arr(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
@@ -111,6 +117,7 @@ impl VehicleSummary {
             name: vehicle.name.clone(),
             source: vehicle.source.display().to_string(),
             n_joints: vehicle.n_joints(),
+            n_rotors: vehicle.n_rotors(),
             gravity,
             total_mass: vehicle.total_mass(),
             hover_thrust_per_rotor: vehicle.hover_thrust_per_rotor(gravity),
@@ -158,6 +165,13 @@ impl VehicleSummary {
                     thrust_max: r.thrust_max,
                 })
                 .collect(),
+            allocation_matrix: {
+                let a = vehicle.allocation_matrix();
+                (0..a.ncols())
+                    .map(|c| std::array::from_fn(|r| a[(r, c)]))
+                    .collect()
+            },
+            actuation: crate::vehicle::allocation::Actuation::of(vehicle, gravity),
         })
     }
 
@@ -169,8 +183,8 @@ impl VehicleSummary {
         let _ = writeln!(s, "  total mass            {:.4} kg", self.total_mass);
         let _ = writeln!(
             s,
-            "  hover thrust / rotor  {:.4} N  (m g / 4, g = {} m/s²)",
-            self.hover_thrust_per_rotor, self.gravity
+            "  hover thrust / rotor  {:.4} N  (m g / {}, g = {} m/s²)",
+            self.hover_thrust_per_rotor, self.n_rotors, self.gravity
         );
         let _ = writeln!(s, "  arm joints            {}", self.n_joints);
         let _ = writeln!(s, "  bodies:");
@@ -210,6 +224,48 @@ impl VehicleSummary {
                 .collect::<Vec<_>>()
                 .join(", ")
         );
+        self.write_actuation(&mut s);
         s
+    }
+
+    /// The allocation matrix, its rank and directions, and the rotor-failure table.
+    fn write_actuation(&self, s: &mut String) {
+        use crate::vehicle::allocation::WRENCH_AXES;
+        use std::fmt::Write;
+        let act = &self.actuation;
+        let _ = writeln!(
+            s,
+            "  allocation matrix A (body wrench = A T; columns rotor 1..{}):",
+            self.n_rotors
+        );
+        for (r, axis) in WRENCH_AXES.iter().enumerate() {
+            let row: Vec<String> = self
+                .allocation_matrix
+                .iter()
+                .map(|c| format!("{:+.4}", c[r]))
+                .collect();
+            let _ = writeln!(s, "    {axis:<3} [{}]", row.join(" "));
+        }
+        let _ = writeln!(
+            s,
+            "  rank {} ({}): actuated wrench directions (Fx Fy Fz Mx My Mz):",
+            act.rank,
+            act.class()
+        );
+        for d in &act.directions {
+            let v: Vec<String> = d.iter().map(|x| format!("{x:+.3}")).collect();
+            let _ = writeln!(s, "    ({})", v.join(", "));
+        }
+        let verdict = |m: &Option<crate::vehicle::allocation::HoverMargins>| match m {
+            None => "cannot hover".to_string(),
+            Some(m) if m.controllable() => "controllable".to_string(),
+            Some(m) if m.controllable_without_yaw() => "controllable only with yaw given up".into(),
+            Some(_) => "not controllable".to_string(),
+        };
+        let _ = writeln!(s, "  at hover, every rotor: {}", verdict(&act.hover));
+        let _ = writeln!(s, "  with one rotor stopped:");
+        for (name, m) in &act.single_failure {
+            let _ = writeln!(s, "    {name:<10} {}", verdict(m));
+        }
     }
 }

@@ -10,7 +10,7 @@ use super::effects::{
 };
 use super::EnginePlant;
 use crate::vehicle::limits::InputLimits;
-use crate::vehicle::{Vehicle, ROTORS};
+use crate::vehicle::Vehicle;
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -88,10 +88,10 @@ impl PlantEffects {
 
 /// The actuators' state of one sample: the thrust each rotor delivers (after lag, delay and
 /// ground effect, N) and the wind at the vehicle (m/s, world).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ActuatorSample {
-    /// N: the thrust each rotor delivers.
-    pub thrust: [f64; ROTORS],
+    /// N: the thrust each rotor delivers, one per rotor.
+    pub thrust: Vec<f64>,
     /// m/s, world frame: the wind at the vehicle.
     pub wind: [f64; 3],
 }
@@ -116,8 +116,8 @@ pub struct ActuatedPlant<'a> {
     clipped: Vec<f64>,
     delayed: Vec<f64>,
     applied: Vec<f64>,
-    /// The rotors' delivered thrust (their lag's state).
-    thrust: [f64; ROTORS],
+    /// The rotors' delivered thrust (their lag's state), one per rotor.
+    thrust: Vec<f64>,
     wind: Vector3<f64>,
 }
 
@@ -158,7 +158,9 @@ impl<'a> ActuatedPlant<'a> {
             clipped: Vec::with_capacity(nu),
             delayed: vec![0.0; nu],
             applied: vec![0.0; nu],
-            thrust: std::array::from_fn(|i| initial_inputs.get(i).copied().unwrap_or(0.0)),
+            thrust: (0..vehicle.n_rotors())
+                .map(|i| initial_inputs.get(i).copied().unwrap_or(0.0))
+                .collect(),
             wind: Vector3::from(effects.wind),
             effects: effects.clone(),
             limits,
@@ -216,7 +218,7 @@ impl<'a> ActuatedPlant<'a> {
             None => self.delayed.copy_from_slice(&self.clipped),
         }
         self.applied.copy_from_slice(&self.delayed);
-        for i in 0..ROTORS {
+        for i in 0..self.thrust.len() {
             self.thrust[i] = match &self.effects.rotor_dynamics {
                 Some(r) => r.step(self.thrust[i], self.delayed[i], dt),
                 None => self.delayed[i],
@@ -256,7 +258,7 @@ impl<'a> ActuatedPlant<'a> {
     /// The delivered thrust and the wind, when any effect is configured.
     pub fn actuator_sample(&self) -> Option<ActuatorSample> {
         (!self.effects.is_none()).then(|| ActuatorSample {
-            thrust: std::array::from_fn(|i| self.applied.get(i).copied().unwrap_or(0.0)),
+            thrust: self.applied[..self.thrust.len()].to_vec(),
             wind: [self.wind.x, self.wind.y, self.wind.z],
         })
     }

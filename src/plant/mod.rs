@@ -17,7 +17,7 @@
 //!
 //! The root rigid body sits at the base centre of mass (rapier integrates a free root's
 //! position with its CoM velocity); [`EnginePlant::state`] converts back to the base frame.
-//! Inputs F = [T₁ … T₄, τ₁ … τ_n] are held over a step: thrust T_i along the rotor axis at the
+//! Inputs F = [T₁ … T_{n_r}, τ₁ … τ_n] are held over a step: thrust T_i along the rotor axis at the
 //! rotor position, its reaction torque σ_i c T_i about the axis, and each joint torque as
 //! +τ z on the child and −τ z on the parent.
 
@@ -347,7 +347,7 @@ impl EnginePlant {
         };
         let mut plant = Self {
             world,
-            layout: StateLayout::new(vehicle.n_joints()),
+            layout: vehicle.layout(),
             config,
             bodies,
             multibody,
@@ -601,7 +601,7 @@ impl EnginePlant {
         self.external_wrench = (force, torque);
     }
 
-    /// Advances one engine step with the inputs held: F = [T₁ … T₄, τ₁ … τ_n].
+    /// Advances one engine step with the inputs held: F = [T₁ … T_{n_r}, τ₁ … τ_n].
     pub fn step(&mut self, inputs: &[f64]) -> Result<(), PlantError> {
         check(inputs, self.layout.nu(), "input")?;
         for &h in &self.bodies {
@@ -634,7 +634,7 @@ impl EnginePlant {
             rb.add_torque(v(&torque), true);
         }
         // Joint torques: +τ z on the child, −τ z on the parent.
-        for (j, &tau) in inputs[4..].iter().enumerate() {
+        for (j, &tau) in inputs[self.layout.n_rotors..].iter().enumerate() {
             let parent = self.bodies[j];
             let child = self.bodies[j + 1];
             let pr = self.world.bodies[parent].rotation();

@@ -66,7 +66,7 @@ pub fn compare_estimators(
     mut progress: impl FnMut(&str, u64),
 ) -> Result<Vec<EstimatorRow>, RunError> {
     let base = exp.estimator.clone().ok_or(RunError::NoEstimator)?;
-    let layout = crate::vehicle::state::StateLayout::new(exp.model_vehicle.n_joints());
+    let layout = exp.model_vehicle.layout();
     let mut rows = Vec::new();
     for (kind, sqrt) in variants() {
         let mut e = exp.clone();

@@ -107,7 +107,7 @@ pub fn run_metrics(layout: &StateLayout, trace: &Trace, from_time: f64) -> RunMe
     let thrusts = trace
         .inputs
         .iter()
-        .flat_map(|u| u[..crate::vehicle::ROTORS].iter().copied());
+        .flat_map(|u| u[layout.rotor_inputs()].iter().copied());
     let (min_t, max_t) = thrusts.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
         (a.min(v), b.max(v))
     });

@@ -174,7 +174,7 @@ pub enum LoopError {
         controller: String,
         /// Inputs written.
         got: usize,
-        /// Inputs the vehicle takes, 4 + n.
+        /// Inputs the vehicle takes, n_r + n.
         expected: usize,
     },
 }
@@ -808,6 +808,7 @@ impl HeldCommand {
             flight.controller.as_ref(),
             t,
             &self.inputs,
+            layout.n_rotors,
         ))
     }
 }
@@ -842,9 +843,9 @@ fn check_inputs(controller: &dyn Controller, inputs: &[f64], nu: usize) -> Resul
     Ok(())
 }
 
-/// Name of input `j` of F = [T₁ … T₄, τ₁ … τ_n].
-fn input_name(j: usize) -> String {
-    match j.checked_sub(crate::vehicle::ROTORS) {
+/// Name of input `j` of F = [T₁ … T_{n_r}, τ₁ … τ_n].
+fn input_name(j: usize, n_rotors: usize) -> String {
+    match j.checked_sub(n_rotors) {
         None => format!("rotor_{}", j + 1),
         Some(k) => format!("joint_{}", k + 1),
     }
@@ -852,17 +853,22 @@ fn input_name(j: usize) -> String {
 
 /// A controller's non-finite input as the fault that stops the run (None when every input
 /// is a number).
-fn non_finite_input(controller: &dyn Controller, time: f64, inputs: &[f64]) -> Option<Divergence> {
+fn non_finite_input(
+    controller: &dyn Controller,
+    time: f64,
+    inputs: &[f64],
+    n_rotors: usize,
+) -> Option<Divergence> {
     let j = inputs.iter().position(|v| !v.is_finite())?;
     Some(Divergence {
         time,
-        channel: Some(input_name(j)),
+        channel: Some(input_name(j, n_rotors)),
         value: Some(inputs[j]),
         reason: DivergenceReason::Fault(format!(
             "controller '{}' returned {} for input {}, not a finite number",
             controller.name(),
             inputs[j],
-            input_name(j)
+            input_name(j, n_rotors)
         )),
     })
 }

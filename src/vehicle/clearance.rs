@@ -203,7 +203,7 @@ mod tests {
     }
 
     fn state(z: f64, q: [f64; 2]) -> Vec<f64> {
-        let l = StateLayout::new(q.len());
+        let l = StateLayout::new(4, q.len());
         let mut x = vec![0.0; l.nx()];
         x[l.position()].copy_from_slice(&[0.0, 0.0, z]);
         x[l.joints()].copy_from_slice(&q);
@@ -263,7 +263,7 @@ mod tests {
     /// included) and tilted attitudes, plus states within a millimetre of contact.
     fn random_states() -> Vec<Vec<f64>> {
         let mut u = crate::test_rng::xorshift_uniform(0x5eed_c1ea);
-        let l = StateLayout::new(2);
+        let l = StateLayout::new(4, 2);
         let mut states = Vec::new();
         for k in 0..2000 {
             let mut x = vec![0.0; l.nx()];

@@ -2,7 +2,7 @@
 
 use super::Vehicle;
 
-/// Bounds of every input, F = [T₁ … T₄, τ₁ … τ_n].
+/// Bounds of every input, F = [T₁ … T_{n_r}, τ₁ … τ_n].
 #[derive(Clone, Debug, PartialEq)]
 pub struct InputLimits {
     /// Lower bound of each input (N for rotors, N·m for joints).

@@ -1,8 +1,10 @@
 //! The validated vehicle description: a free-floating base, a serial arm of `n ≥ 0` revolute
-//! joints and four rotors, all in SI units and radians, in the frames documented in
+//! joints and `n_r ≥ 4` rotors of any position and thrust axis (their allocation matrix,
+//! [`Vehicle::allocation_matrix`], is the one place the layout lives), all in SI units and radians, in the frames documented in
 //! `urdf/muav.urdf`. It is the only source of physical parameters for the engine plant and the
 //! analytic model; [`load_urdf`] is the only way to make one from a file.
 
+pub mod allocation;
 pub mod clearance;
 pub mod error;
 pub mod limits;
@@ -137,7 +139,8 @@ impl Spin {
 pub struct Rotor {
     /// Rotor name, from its `<muav_rotor>` element.
     pub name: String,
-    /// Rotor number 1..4, matching the columns of the paper's Ω matrix (eq. 28).
+    /// Rotor number 1..n_r, its column in the allocation matrix (for the paper's vehicle, the
+    /// columns of its Ω matrix, eq. 28).
     pub index: usize,
     /// Thrust point in the base frame (m).
     pub position: Vector3<f64>,
@@ -147,7 +150,7 @@ pub struct Rotor {
     pub spin: Spin,
     /// Yaw-moment coefficient c = d/b (m): reaction torque magnitude per newton of thrust.
     pub yaw_moment_coefficient: f64,
-    /// Thrust limits (N).
+    /// Lower thrust limit (N); negative for a reversible rotor.
     pub thrust_min: f64,
     /// Upper thrust limit (N).
     pub thrust_max: f64,
@@ -178,15 +181,12 @@ pub struct Vehicle {
     pub bodies: Vec<Body>,
     /// The arm joints, from the base outwards; `joints[j]` connects `bodies[j]` to `bodies[j + 1]`.
     pub joints: Vec<ArmJoint>,
-    /// Sorted by index 1..4.
-    pub rotors: [Rotor; 4],
+    /// Sorted by index 1..n_r, n_r ≥ 4.
+    pub rotors: Vec<Rotor>,
 }
 
 /// Standard gravity (m/s²), the default for every plant and model.
 pub const STANDARD_GRAVITY: f64 = 9.81;
-
-/// Rotors of the vehicle (a quadcopter): the inputs are F = [T₁ … T₄, τ₁ … τ_n].
-pub const ROTORS: usize = 4;
 
 /// Composite mass properties of the whole vehicle, in the base frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -203,6 +203,16 @@ impl Vehicle {
     /// Number of arm joints n.
     pub fn n_joints(&self) -> usize {
         self.joints.len()
+    }
+
+    /// Number of rotors n_r.
+    pub fn n_rotors(&self) -> usize {
+        self.rotors.len()
+    }
+
+    /// The state and input layout: x = [ξ; ξ̇] with ξ = [p; Φ; q], F = [T₁ … T_{n_r}, τ₁ … τ_n].
+    pub fn layout(&self) -> state::StateLayout {
+        state::StateLayout::new(self.n_rotors(), self.n_joints())
     }
 
     /// The base body, `bodies[0]`.
@@ -259,9 +269,9 @@ impl Vehicle {
         CompositeMass { mass, com, inertia }
     }
 
-    /// Hover thrust per rotor (N) when the whole weight is shared equally: m g / 4.
+    /// Hover thrust per rotor (N) when the whole weight is shared equally: m g / n_r.
     pub fn hover_thrust_per_rotor(&self, gravity: f64) -> f64 {
-        self.total_mass() * gravity / 4.0
+        self.total_mass() * gravity / self.n_rotors() as f64
     }
 }
 
@@ -273,7 +283,7 @@ pub fn rotation_from_rpy(rpy: [f64; 3]) -> Rotation3<f64> {
 /// World poses of every body frame at state x (base, then links).
 pub fn world_poses(vehicle: &Vehicle, x: &[f64]) -> Vec<nalgebra::Isometry3<f64>> {
     use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-    let layout = crate::vehicle::state::StateLayout::new(vehicle.n_joints());
+    let layout = vehicle.layout();
     let [phi, theta] = layout.tilt().map(|i| x[i]);
     let r = crate::math::rotation::rotation_zyx(phi, theta, x[layout.yaw()]);
     let p = layout.position();

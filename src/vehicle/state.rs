@@ -38,27 +38,31 @@ impl Group {
     }
 }
 
-/// Index layout of the state for a vehicle with `n_joints` arm joints.
+/// Index layout of the state and the inputs for a vehicle with `n_rotors` rotors and
+/// `n_joints` arm joints.
 /// Every index method is `#[inline]`: they are called in the model's inner loops, across
 /// codegen units, and must cost nothing beyond the constant they return.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct StateLayout {
+    /// Number of rotors n_r (0 in a layout made from a state length alone, [`Self::from_nq`]).
+    pub n_rotors: usize,
     /// Number of arm joints n.
     pub n_joints: usize,
 }
 
 impl StateLayout {
-    /// The layout for `n_joints` arm joints.
+    /// The layout for `n_rotors` rotors and `n_joints` arm joints.
     #[inline]
-    pub fn new(n_joints: usize) -> Self {
-        Self { n_joints }
+    pub fn new(n_rotors: usize, n_joints: usize) -> Self {
+        Self { n_rotors, n_joints }
     }
-    /// The layout with `nq` = 6 + n generalized coordinates, for code handed only a length
-    /// (a state of length nx has `from_nq(nx / 2)`). `nq` must be at least 6.
+    /// The state layout with `nq` = 6 + n generalized coordinates, for code handed only a state
+    /// (a state of length nx has `from_nq(nx / 2)`). `nq` must be at least 6. It knows no
+    /// rotors: its input indices ([`Self::nu`], [`Self::joint_input`]) are not to be used.
     #[inline]
     pub fn from_nq(nq: usize) -> Self {
         debug_assert!(nq >= 6, "a state has at least the base's 6 coordinates");
-        Self::new(nq.wrapping_sub(6))
+        Self::new(0, nq.wrapping_sub(6))
     }
     /// Generalized coordinates: 6 + n.
     #[inline]
@@ -70,15 +74,22 @@ impl StateLayout {
     pub fn nx(&self) -> usize {
         2 * self.nq()
     }
-    /// Inputs F = [T₁ T₂ T₃ T₄ τ₁ … τ_n]: 4 + n.
+    /// Inputs F = [T₁ … T_{n_r} τ₁ … τ_n]: n_r + n.
     #[inline]
     pub fn nu(&self) -> usize {
-        crate::vehicle::ROTORS + self.n_joints
+        debug_assert!(self.n_rotors > 0, "a state-only layout has no inputs");
+        self.n_rotors + self.n_joints
+    }
+    /// The rotor thrusts' indices in F (0..n_r).
+    #[inline]
+    pub fn rotor_inputs(&self) -> Range<usize> {
+        0..self.n_rotors
     }
     /// Index of the input of arm joint `j` in F.
     #[inline]
     pub fn joint_input(&self, j: usize) -> usize {
-        crate::vehicle::ROTORS + j
+        debug_assert!(self.n_rotors > 0, "a state-only layout has no inputs");
+        self.n_rotors + j
     }
     /// Base position X, Y, Z (0..3).
     #[inline]
@@ -237,12 +248,13 @@ mod tests {
 
     #[test]
     fn paper_layout_has_sixteen_states() {
-        let l = StateLayout::new(2);
+        let l = StateLayout::new(4, 2);
         assert_eq!((l.nq(), l.nx(), l.nu()), (8, 16, 6));
+        assert_eq!(StateLayout::new(6, 3).nu(), 9);
         assert_eq!(l.joints(), 6..8);
         assert_eq!(l.joint_rates(), 14..16);
         assert_eq!((l.base(), l.rotational()), (0..6, 3..8));
-        assert_eq!(StateLayout::from_nq(8), l);
+        assert_eq!(StateLayout::from_nq(8).nq(), l.nq());
         assert!(l.position().eq(l.position_axes()));
         assert_eq!(l.channel_name(7), "q2");
         assert_eq!(l.channel_name(13), "dpsi");

@@ -73,13 +73,65 @@ pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
             path,
         )?);
     }
-    Ok(Vehicle {
+    let vehicle = Vehicle {
         name: robot.name.clone(),
         source: path.to_path_buf(),
         bodies,
         joints,
         rotors: rotors_on_base(rotors, base_name, path)?,
-    })
+    };
+    check_layout(&vehicle, path)?;
+    Ok(vehicle)
+}
+
+/// Refuses a rotor layout that cannot fly: one whose thrust and moments span fewer than the
+/// four directions a multirotor commands, or whose thrust limits cannot hold its weight level
+/// (at standard gravity, joints at zero or their nearest limit).
+fn check_layout(vehicle: &Vehicle, path: &Path) -> Result<(), VehicleError> {
+    use super::allocation::{hover_margins_of, rank, HOVER_ROWS, WRENCH_AXES};
+    let a = vehicle.allocation_matrix();
+    let hover = a.select_rows(&HOVER_ROWS);
+    let r = rank(&hover);
+    if r < 4 {
+        // The direction no rotor combination reaches: the left null vector of the rows.
+        let svd = hover.clone().svd(true, false);
+        let u = svd.u.expect("SVD computed with U");
+        let k = svd.singular_values.imin();
+        let missing: Vec<String> = (0..4)
+            .filter(|&i| u[(i, k)].abs() > 1e-6)
+            .map(|i| format!("{:+.4} {}", u[(i, k)], WRENCH_AXES[HOVER_ROWS[i]]))
+            .collect();
+        let same_spin = vehicle
+            .rotors
+            .iter()
+            .all(|x| x.spin == vehicle.rotors[0].spin);
+        let hint = if same_spin {
+            " (every rotor spins the same way)"
+        } else {
+            ""
+        };
+        return Err(invalid(
+            path,
+            "<muav_rotor>".into(),
+            format!(
+                "the layout is not controllable: its thrust and moments span {r} of the 4 directions a multirotor needs; every wrench the rotors make has {} = 0{hint}",
+                missing.join(" ")
+            ),
+        ));
+    }
+    if !hover_margins_of(vehicle, super::STANDARD_GRAVITY).is_some_and(|h| h.can_hover()) {
+        let w = vehicle.hover_wrench(&vehicle.reference_joint_angles(), super::STANDARD_GRAVITY);
+        let most: f64 = vehicle.rotors.iter().map(|r| r.thrust_max.max(0.0)).sum();
+        return Err(invalid(
+            path,
+            "<muav_rotor>".into(),
+            format!(
+                "the layout cannot hover: no thrusts within the rotors' limits hold the weight {:.3} N level (the rotors' thrust_max sum to {most:.3} N)",
+                w[2]
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn invalid(path: &Path, element: String, problem: String) -> VehicleError {
@@ -217,12 +269,12 @@ fn base_link<'r>(
     }
 }
 
-/// The four rotors, each fixed to the base link.
+/// The rotors (four or more), each fixed to the base link.
 fn rotors_on_base(
     rotors: Vec<(Rotor, String)>,
     base_name: &str,
     path: &Path,
-) -> Result<[Rotor; 4], VehicleError> {
+) -> Result<Vec<Rotor>, VehicleError> {
     for rotor in &rotors {
         if rotor.1 != base_name {
             return Err(invalid(
@@ -235,14 +287,17 @@ fn rotors_on_base(
             ));
         }
     }
-    let rotors: Vec<Rotor> = rotors.into_iter().map(|(r, _)| r).collect();
-    rotors.try_into().map_err(|v: Vec<Rotor>| {
-        invalid(
+    if rotors.len() < 4 {
+        return Err(invalid(
             path,
             "<muav_rotor>".into(),
-            format!("exactly four rotors are modelled, found {}", v.len()),
-        )
-    })
+            format!(
+                "at least four rotors are needed (thrust and three moments), found {}",
+                rotors.len()
+            ),
+        ));
+    }
+    Ok(rotors.into_iter().map(|(r, _)| r).collect())
 }
 
 fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
@@ -469,8 +524,12 @@ fn parse_rotors(root: &roxmltree::Node, path: &Path) -> Result<Vec<(Rotor, Strin
             .trim()
             .parse()
             .ok()
-            .filter(|i| (1..=4).contains(i))
-            .ok_or_else(|| err(format!("index=\"{index_raw}\" must be 1, 2, 3 or 4")))?;
+            .filter(|&i| i >= 1)
+            .ok_or_else(|| {
+                err(format!(
+                    "index=\"{index_raw}\" must be a whole number from 1 (the rotor's column in the allocation matrix)"
+                ))
+            })?;
         let spin = match attr("spin")? {
             "ccw" => Spin::Ccw,
             "cw" => Spin::Cw,
@@ -485,9 +544,10 @@ fn parse_rotors(root: &roxmltree::Node, path: &Path) -> Result<Vec<(Rotor, Strin
                 "yaw_moment_coefficient=\"{c}\" must not be negative"
             )));
         }
-        if thrust_min < 0.0 || thrust_max <= thrust_min {
+        // A negative minimum is a reversible rotor (it can pull as well as push).
+        if thrust_max <= thrust_min || thrust_max <= 0.0 {
             return Err(err(format!(
-                "thrust limits [{thrust_min}, {thrust_max}] N: need 0 ≤ thrust_min < thrust_max"
+                "thrust limits [{thrust_min}, {thrust_max}] N: need thrust_min < thrust_max and thrust_max > 0"
             )));
         }
         if radius <= 0.0 {
@@ -513,7 +573,7 @@ fn parse_rotors(root: &roxmltree::Node, path: &Path) -> Result<Vec<(Rotor, Strin
         };
         let xyz = triple("xyz")?;
         let rpy = triple("rpy")?;
-        let axis = rotation_from_rpy(rpy) * Vector3::z();
+        let axis = thrust_axis(&node, rpy, &err)?;
         rotors.push((
             Rotor {
                 name,
@@ -539,5 +599,60 @@ fn parse_rotors(root: &roxmltree::Node, path: &Path) -> Result<Vec<(Rotor, Strin
             });
         }
     }
+    if let Some((k, (r, _))) = rotors
+        .iter()
+        .enumerate()
+        .find(|(k, (r, _))| r.index != k + 1)
+    {
+        return Err(VehicleError::Invalid {
+            path: path.to_path_buf(),
+            element: format!("<muav_rotor name=\"{}\">", r.name),
+            problem: format!(
+                "index=\"{}\": the rotors must be numbered 1..{} without a gap, and index {} is missing",
+                r.index,
+                rotors.len(),
+                k + 1
+            ),
+        });
+    }
     Ok(rotors)
+}
+
+/// The thrust axis of a rotor, in the base frame: its `<axis xyz>` if it has one (a unit
+/// vector, as PX4's CA_ROTORn_AX/AY/AZ), else the +Z axis of its `<origin rpy>` frame.
+fn thrust_axis(
+    node: &roxmltree::Node,
+    rpy: [f64; 3],
+    err: &dyn Fn(String) -> VehicleError,
+) -> Result<Vector3<f64>, VehicleError> {
+    let Some(element) = node.children().find(|n| n.has_tag_name("axis")) else {
+        return Ok(rotation_from_rpy(rpy) * Vector3::z());
+    };
+    let raw = element.attribute("xyz").unwrap_or("");
+    let v: Vec<f64> = raw
+        .split_whitespace()
+        .map(|s| s.parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| err(format!("<axis xyz=\"{raw}\">: not three numbers")))?;
+    let [x, y, z] = v.as_slice() else {
+        return Err(err(format!("<axis xyz=\"{raw}\">: need three numbers")));
+    };
+    let axis = Vector3::new(*x, *y, *z);
+    if !finite(axis.as_slice()) {
+        return Err(err(format!("<axis xyz=\"{raw}\">: not finite")));
+    }
+    // Printed to six or more digits a unit vector's norm is within 1e-6 of one; a looser
+    // vector is a mistake (a thrust constant folded into the axis, or a typo), not rounding.
+    if (axis.norm() - 1.0).abs() > 1e-6 {
+        return Err(err(format!(
+            "<axis xyz=\"{raw}\">: the thrust axis must be a unit vector (its norm is {:.6})",
+            axis.norm()
+        )));
+    }
+    if rpy.iter().any(|a| *a != 0.0) {
+        return Err(err(
+            "give the thrust axis by <origin rpy> or by <axis xyz>, not both".into(),
+        ));
+    }
+    Ok(axis.normalize())
 }

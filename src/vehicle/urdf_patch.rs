@@ -285,7 +285,14 @@ mod tests {
         c.bodies[1].inertial.com.x = 0.01;
         c.bodies[0].inertial.inertia[(2, 2)] = 0.15147;
         c.rotors[1].yaw_moment_coefficient = 9.6048e-4;
-        c.rotors[2].spin = Spin::Cw;
+        // Every spin reversed (one reversed alone leaves a quadcopter without yaw control,
+        // which the loader refuses).
+        for r in &mut c.rotors {
+            r.spin = match r.spin {
+                Spin::Ccw => Spin::Cw,
+                Spin::Cw => Spin::Ccw,
+            };
+        }
         c.rotors[0].position.y = -0.01;
         c.joints[1].axis = -c.joints[1].axis;
         c.joints[0].origin.translation.vector.x = 0.01;
@@ -296,6 +303,7 @@ mod tests {
         assert_eq!(back.bodies[0].inertial.inertia[(2, 2)], 0.15147);
         assert_eq!(back.rotors[1].yaw_moment_coefficient, 9.6048e-4);
         assert_eq!(back.rotors[2].spin, Spin::Cw);
+        assert_eq!(back.rotors[1].spin, Spin::Ccw);
         assert_eq!(back.rotors[0].position.y, -0.01);
         assert_eq!(back.joints[1].axis, c.joints[1].axis);
         assert_eq!(back.joints[0].origin.translation.vector.x, 0.01);

@@ -922,7 +922,7 @@ mod tests {
     }
 
     fn layout() -> StateLayout {
-        StateLayout::new(1)
+        StateLayout::new(4, 1)
     }
 
     /// An engine that converges at first order (error 0.5·dt·t) onto the model's motion.

@@ -3,7 +3,6 @@
 
 use crate::model::Model;
 use crate::plant::{EnginePlant, PlantConfig, PlantError};
-use crate::vehicle::state::StateLayout;
 use crate::vehicle::Vehicle;
 use rand::{rngs::StdRng, Rng, SeedableRng};
 
@@ -12,7 +11,7 @@ use rand::{rngs::StdRng, Rng, SeedableRng};
 /// limits less 0.01 rad (±3 rad for a continuous one: the engine's stops are not what is
 /// checked here), rates within ±2.
 pub fn random_state(rng: &mut StdRng, vehicle: &Vehicle) -> Vec<f64> {
-    let l = StateLayout::new(vehicle.n_joints());
+    let l = vehicle.layout();
     let nq = l.nq();
     let joint_range = |i: usize| {
         let j = l.joints().position(|k| k == i)?;

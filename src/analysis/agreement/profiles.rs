@@ -24,8 +24,8 @@ use crate::control::riccati::{solve_dare, RiccatiError};
 use crate::control::trim::{static_trim, InputLimits, TrimError};
 use crate::model::Model;
 use crate::vehicle::Vehicle;
+use nalgebra::Vector3;
 use nalgebra::{DMatrix, DVector};
-use nalgebra::{Vector3, Vector4};
 use serde::Serialize;
 use std::f64::consts::TAU;
 
@@ -81,13 +81,13 @@ pub struct InputProfile {
     pub joint_amplitudes: Vec<f64>,
     /// Rotor thrusts (N) of a unit moment couple (N·m) about the first joint's axis, yaw
     /// and roll, with no net thrust (zero where the mixer cannot make it).
-    pub couple_first_joint: [f64; 4],
+    pub couple_first_joint: Vec<f64>,
     /// Rotor pattern of a yaw couple, scaled to a largest entry of one (N per N of amplitude).
-    pub couple_yaw: [f64; 4],
+    pub couple_yaw: Vec<f64>,
     /// Rotor pattern of a roll couple, scaled to a largest entry of one (N per N of amplitude).
-    pub couple_roll: [f64; 4],
+    pub couple_roll: Vec<f64>,
     /// Rotor pattern of a pitch couple, scaled to a largest entry of one (N per N of amplitude).
-    pub couple_pitch: [f64; 4],
+    pub couple_pitch: Vec<f64>,
 }
 
 fn chirp(t: f64, f0: f64, f1: f64, duration: f64) -> f64 {
@@ -113,7 +113,9 @@ impl InputProfile {
         let rotors = self.couple_yaw.len();
         match self.excitation {
             Excitation::ThrustPerturbation => {
-                for (i, f) in [0.7, 1.1, 1.3, 1.7].iter().enumerate() {
+                for (i, f) in THRUST_FREQUENCIES.iter().cycle().take(rotors).enumerate() {
+                    // Past eight rotors the frequencies repeat, a quarter-hertz apart.
+                    let f = f + 0.25 * (i / THRUST_FREQUENCIES.len()) as f64;
                     out[i] += self.thrust_amplitude * (TAU * f * t + i as f64).sin();
                 }
             }
@@ -190,6 +192,9 @@ impl InputProfile {
         }
     }
 }
+
+/// Hz: the thrust perturbation's frequency for each rotor (no two rotors share one).
+const THRUST_FREQUENCIES: [f64; 8] = [0.7, 1.1, 1.3, 1.7, 1.9, 2.3, 0.9, 1.5];
 
 /// Hz: the identification profile's three rotor frequencies (each rotor's scaled by
 /// 1 + 0.13 i, so that no two rotors share one).
@@ -294,7 +299,7 @@ fn stabilizing_feedback(
     level: ProfileLevel,
 ) -> Result<DMatrix<f64>, ProfileError> {
     let layout = model.layout();
-    let (nu, rotors) = (layout.nu(), crate::vehicle::ROTORS);
+    let (nu, rotors) = (layout.nu(), layout.n_rotors);
     let lin = linearize(model, x_star, f_star)?;
     let d = discretize(&lin.a, &lin.b, FEEDBACK_STEP)?;
     let q = DMatrix::from_diagonal(&DVector::from_vec(
@@ -322,24 +327,20 @@ fn stabilizing_feedback(
     Ok(feedback)
 }
 
-/// Rotor thrusts of the moment couple `moment` (base frame, N·m) with no net thrust, from
-/// the rotor mixer; zero if the mixer is singular.
-fn couple(model: &Model, moment: Vector3<f64>) -> [f64; 4] {
-    model
-        .rotor_mixer()
-        .try_inverse()
-        .map(|m| {
-            let t = m * Vector4::new(0.0, moment.x, moment.y, moment.z);
-            [t[0], t[1], t[2], t[3]]
-        })
-        .unwrap_or([0.0; 4])
+/// Rotor thrusts of the moment couple `moment` (base frame, N·m) with no net force: the
+/// least-norm thrusts of that wrench through the allocation matrix; zero if no thrusts make it.
+fn couple(model: &Model, moment: Vector3<f64>) -> Vec<f64> {
+    let a = model.allocation_matrix();
+    let wrench = [0.0, 0.0, 0.0, moment.x, moment.y, moment.z];
+    crate::control::allocation::least_norm_thrusts(&a, &wrench)
+        .unwrap_or_else(|| vec![0.0; a.ncols()])
 }
 
 /// The pattern of `c` scaled to a largest entry of one (N per N of amplitude).
-fn unit_pattern(c: [f64; 4]) -> [f64; 4] {
+fn unit_pattern(c: Vec<f64>) -> Vec<f64> {
     let m = c.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     if m > 0.0 {
-        c.map(|v| v / m)
+        c.into_iter().map(|v| v / m).collect()
     } else {
         c
     }
@@ -590,10 +591,11 @@ mod tests {
     fn the_couples_are_pure_moments() {
         let v = paper();
         let model = Model::new(&v, 9.81);
-        let mixer = model.rotor_mixer();
+        let a = model.allocation_matrix();
         let c = couple(&model, Vector3::new(0.0, 1.0, 0.0));
-        let w = mixer * Vector4::from(c);
-        assert!((w - Vector4::new(0.0, 0.0, 1.0, 0.0)).amax() < 1e-12, "{w}");
+        let w = a * nalgebra::DVector::from_vec(c);
+        let want = nalgebra::DVector::from_vec(vec![0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+        assert!((&w - want).amax() < 1e-12, "{w}");
         // The paper vehicle's yaw couple alternates with the spins.
         let yaw = unit_pattern(couple(&model, Vector3::z()));
         assert!(yaw.iter().all(|t| (t.abs() - 1.0).abs() < 1e-9), "{yaw:?}");

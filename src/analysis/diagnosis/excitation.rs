@@ -147,7 +147,7 @@ fn fly(
 
 /// The flight record of a trajectory.
 fn summarize(vehicle: &Vehicle, traj: &Trajectory) -> (Vec<f64>, f64) {
-    let layout = StateLayout::new(vehicle.n_joints());
+    let layout = vehicle.layout();
     let sweep = (0..vehicle.n_joints())
         .map(|j| {
             let q = traj.states.iter().map(|x| x[layout.joint(j)]);

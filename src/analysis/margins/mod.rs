@@ -302,7 +302,7 @@ fn fly(exp: &Experiment, mode: &Mode) -> Result<Flown, RunError> {
         },
     )?;
     if let Mode::Stability(_) = mode {
-        let layout = crate::vehicle::state::StateLayout::new(exp.model_vehicle.n_joints());
+        let layout = exp.model_vehicle.layout();
         let verdict = stability::judge(&layout, &out.engine, stability::driven(exp));
         return Ok(Flown {
             passed: verdict.is_none(),
@@ -434,7 +434,7 @@ pub fn measure_in(
 /// The linear loop of the configuration (truth: state feedback at the control period;
 /// estimate: the LQG loop at the estimator period).
 pub fn linear_feedback(exp: &Experiment) -> Result<LinearFeedback, MarginsError> {
-    let rotors = crate::vehicle::ROTORS;
+    let rotors = exp.model_vehicle.n_rotors();
     match exp.feedback {
         Feedback::Truth => {
             let model = Model::new(&exp.model_vehicle, exp.plant.gravity);
@@ -496,7 +496,7 @@ pub fn linear_prediction(
                         input: names.get(i).cloned().unwrap_or_else(|| format!("u{i}")),
                         loop_transfer: m,
                         delay_margin_eigen: Limit::of(f.delay_margin(Some(i), LINEAR_CAP)?),
-                        lag_margin_eigen: (i < crate::vehicle::ROTORS)
+                        lag_margin_eigen: (i < exp.model_vehicle.n_rotors())
                             .then(|| f.lag_margin(Some(i), LINEAR_CAP).map(Limit::of))
                             .transpose()?,
                     })
