@@ -152,3 +152,30 @@ fn every_planted_defect_is_caught_on_a_three_joint_arm() {
         );
     }
 }
+
+/// The rotor-layout defects on the multirotors: a flipped tilt (on the tilted hexacopter, the
+/// only one with a tilt to flip), exchanged spins and a misplaced rotor each move the model's
+/// accelerations at least 10× the per-term tolerance, while the vehicle's own model agrees.
+#[test]
+fn rotor_layout_defects_are_caught_on_the_hexacopters() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (file, defects) in [
+        (
+            "urdf/hexa_firefly.urdf",
+            &[PlantedDefect::SpinSwapped, PlantedDefect::RotorMisplaced][..],
+        ),
+        ("urdf/hexa_tilted.urdf", &PlantedDefect::ROTOR_LAYOUT[..]),
+    ] {
+        let v = load_urdf(&root.join(file)).unwrap();
+        let own = acceleration_discrepancy(&v, &Model::new(&v, 9.81), 10, 12).unwrap();
+        assert!(own < ACCELERATION_TOLERANCE, "{file}: own model {own:.3e}");
+        for &d in defects {
+            let e = acceleration_discrepancy(&v, &d.model(&v, 9.81), 10, 12).unwrap();
+            println!("{file} {d:?}: acceleration discrepancy {e:.3e} (own model {own:.1e})");
+            assert!(
+                e > 10.0 * ACCELERATION_TOLERANCE,
+                "{file} {d:?}: acceleration discrepancy {e:.3e}"
+            );
+        }
+    }
+}

@@ -24,10 +24,24 @@ pub enum PlantedDefect {
     YawCoefficientDoubled,
     /// The first link's mass 10 % high.
     LinkMassTenPercentOff,
+    /// Rotor 1's tilt flipped: its thrust axis mirrored about the base Z, (a_x, a_y, a_z) →
+    /// (−a_x, −a_y, a_z) (a no-op on a rotor along the base Z).
+    RotorTiltFlipped,
+    /// Rotors 1 and 2 with their spin senses exchanged.
+    SpinSwapped,
+    /// Rotor 1 placed 2 cm further out along its arm.
+    RotorMisplaced,
 }
 
 impl PlantedDefect {
-    /// Every planted defect, in declaration order.
+    /// The defects of the rotor layout (the allocation matrix), checked on the multirotors.
+    pub const ROTOR_LAYOUT: [PlantedDefect; 3] = [
+        PlantedDefect::RotorTiltFlipped,
+        PlantedDefect::SpinSwapped,
+        PlantedDefect::RotorMisplaced,
+    ];
+
+    /// Every planted defect of the model's terms and parameters, in declaration order.
     pub const ALL: [PlantedDefect; 7] = [
         PlantedDefect::PrintedRotation,
         PlantedDefect::InertiaWithoutTranspose,
@@ -48,6 +62,9 @@ impl PlantedDefect {
             PlantedDefect::PrintedPotentialSign => "potential with the printed sign",
             PlantedDefect::YawCoefficientDoubled => "yaw coefficient doubled",
             PlantedDefect::LinkMassTenPercentOff => "link mass 10 % off",
+            PlantedDefect::RotorTiltFlipped => "rotor 1's tilt flipped",
+            PlantedDefect::SpinSwapped => "spins of rotors 1 and 2 exchanged",
+            PlantedDefect::RotorMisplaced => "rotor 1 2 cm out along its arm",
         }
     }
 
@@ -69,6 +86,21 @@ impl PlantedDefect {
             PlantedDefect::LinkMassTenPercentOff => {
                 if let Some(link) = v.bodies.get_mut(1) {
                     link.inertial.mass *= 1.1;
+                }
+            }
+            PlantedDefect::RotorTiltFlipped => {
+                let a = &mut v.rotors[0].axis;
+                (a.x, a.y) = (-a.x, -a.y);
+            }
+            PlantedDefect::SpinSwapped => {
+                let (s0, s1) = (v.rotors[0].spin, v.rotors[1].spin);
+                (v.rotors[0].spin, v.rotors[1].spin) = (s1, s0);
+            }
+            PlantedDefect::RotorMisplaced => {
+                let r = &mut v.rotors[0].position;
+                let radial = nalgebra::Vector3::new(r.x, r.y, 0.0);
+                if radial.norm() > 0.0 {
+                    *r += radial.normalize() * 0.02;
                 }
             }
         }
