@@ -1,6 +1,7 @@
 //! Control hot paths (issue 4 targets): CARE and DARE on the 22-state LQR-I problem
 //! (≤ 2 ms each), one controller update, and a whole 20 s paper-case run with true-state
-//! feedback, engine at 1 kHz and control at 100 Hz (≤ 0.3 s).
+//! feedback, engine at 1 kHz and control at 100 Hz (≤ 0.3 s). Issue 37: the prioritised
+//! allocation under thrust limits for eight rotors (≤ 20 µs), and for four (the closed form).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use muav_validate::control::linearize::{discretize, linearize};
@@ -64,5 +65,63 @@ fn control(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, control);
+/// A coaxial octocopter's allocation matrix: four arms of 0.3 m, two rotors on each (upper
+/// and lower, opposite spins), rows Fx Fy Fz Mx My Mz.
+fn coaxial_octocopter() -> DMatrix<f64> {
+    let mut a = DMatrix::zeros(6, 8);
+    for k in 0..8 {
+        let angle = (45.0 + 90.0 * (k / 2) as f64).to_radians();
+        let (x, y) = (0.3 * angle.cos(), 0.3 * angle.sin());
+        let sigma = if (k + k / 2) % 2 == 0 { -1.0 } else { 1.0 };
+        a[(2, k)] = 1.0;
+        a[(3, k)] = y;
+        a[(4, k)] = -x;
+        a[(5, k)] = sigma * 0.016;
+    }
+    a
+}
+
+fn allocation(c: &mut Criterion) {
+    use muav_validate::control::allocation::PrioritisedAllocation;
+    let a = coaxial_octocopter();
+    let alloc = PrioritisedAllocation::new(&a, &[0.0; 8], &[10.0; 8]);
+    // A hover at 5 N per rotor with a yaw demand that pushes four rotors past their limit:
+    // the first level (yaw scaled) decides.
+    let command: Vec<f64> = (0..8)
+        .map(|k| if (k + k / 2) % 2 == 0 { 11.0 } else { 1.0 })
+        .collect();
+    c.bench_function("allocation under limits (8 rotors, yaw saturated)", |b| {
+        b.iter(|| {
+            let mut t = command.clone();
+            alloc.limit(black_box(&mut t));
+            t
+        })
+    });
+    let mut quad = DMatrix::zeros(6, 4);
+    for (k, (x, y, sigma)) in [
+        (0.33, 0.0, -1.0),
+        (0.0, -0.33, 1.0),
+        (-0.33, 0.0, -1.0),
+        (0.0, 0.33, 1.0),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        quad[(2, k)] = 1.0;
+        quad[(3, k)] = y;
+        quad[(4, k)] = -x;
+        quad[(5, k)] = sigma * 8e-4;
+    }
+    let alloc4 = PrioritisedAllocation::new(&quad, &[0.0; 4], &[25.0; 4]);
+    let command4 = [26.0, 10.0, 26.0, 10.0];
+    c.bench_function("allocation under limits (4 rotors, closed form)", |b| {
+        b.iter(|| {
+            let mut t = command4;
+            alloc4.limit(black_box(&mut t));
+            t
+        })
+    });
+}
+
+criterion_group!(benches, control, allocation);
 criterion_main!(benches);

@@ -173,9 +173,14 @@ impl<'a, T> Forcing<'a, T> {
 }
 
 /// The body count the model's evaluation is compiled for with its sizes known (the base and
-/// two arm links, the paper's vehicle); any other count runs the same code with them read
-/// at run time.
+/// two arm links, the paper's vehicle); any other count but [`SIZED_BODIES_THREE_JOINTS`]
+/// runs the same code with them read at run time.
 const SIZED_BODIES: usize = 3;
+
+/// The second body count compiled with its sizes known: a three-joint arm (the shipped
+/// hexacopter's). Without it f costs it 1.8× the paper vehicle's instructions, with it
+/// less (issue 37's target: 1.5×).
+const SIZED_BODIES_THREE_JOINTS: usize = 4;
 
 /// The immutable analytic model.
 #[derive(Clone, Debug)]
@@ -358,6 +363,9 @@ impl Model {
     pub fn kinematics<T: Real>(&self, xi: &[T], xi_dot: &[T], d: &mut ModelData<T>) {
         match self.bodies.len() {
             SIZED_BODIES => self.kinematics_sized::<T, SIZED_BODIES>(xi, xi_dot, d),
+            SIZED_BODIES_THREE_JOINTS => {
+                self.kinematics_sized::<T, SIZED_BODIES_THREE_JOINTS>(xi, xi_dot, d)
+            }
             _ => self.kinematics_sized::<T, 0>(xi, xi_dot, d),
         }
     }
@@ -520,6 +528,9 @@ impl Model {
     fn assemble_mass_matrix<T: Real>(&self, d: &mut ModelData<T>) {
         match self.bodies.len() {
             SIZED_BODIES => self.assemble_mass_matrix_sized::<T, SIZED_BODIES>(d),
+            SIZED_BODIES_THREE_JOINTS => {
+                self.assemble_mass_matrix_sized::<T, SIZED_BODIES_THREE_JOINTS>(d)
+            }
             _ => self.assemble_mass_matrix_sized::<T, 0>(d),
         }
     }
@@ -625,6 +636,13 @@ impl Model {
             SIZED_BODIES => {
                 self.bias_and_gravity_sized::<T, SIZED_BODIES>(d, with_velocity, with_gravity, out)
             }
+            SIZED_BODIES_THREE_JOINTS => self
+                .bias_and_gravity_sized::<T, SIZED_BODIES_THREE_JOINTS>(
+                    d,
+                    with_velocity,
+                    with_gravity,
+                    out,
+                ),
             _ => self.bias_and_gravity_sized::<T, 0>(d, with_velocity, with_gravity, out),
         }
     }
