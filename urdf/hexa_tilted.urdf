@@ -113,9 +113,9 @@
       <geometry><cylinder radius="0.01" length="0.15"/></geometry>
     </collision>
   </link>
-  <!-- The shoulder sits 90 mm below the base origin, under the hub. -->
+  <!-- The shoulder sits 120 mm below the base origin, 40 mm under the hub. -->
   <joint name="joint_1" type="revolute">
-    <origin xyz="0 0 -0.09" rpy="0 0 0"/>
+    <origin xyz="0 0 -0.12" rpy="0 0 0"/>
     <parent link="base_link"/>
     <child link="link_1"/>
     <axis xyz="0 1 0"/>
