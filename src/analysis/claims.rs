@@ -230,7 +230,41 @@ pub fn measure(experiments: &[&Experiment]) -> Result<Vec<ClaimRow>, RunError> {
     if let Some(row) = integral_action(experiments)? {
         rows.push(row);
     }
+    if let Some(row) = lateral_push(experiments)? {
+        rows.push(row);
+    }
     Ok(rows)
+}
+
+/// "A fully actuated vehicle holds a lateral force with its base level" (not a claim of the
+/// paper, whose quadcopter cannot): `lateral_push` (only loaded for a vehicle whose allocation
+/// has rank 6) flown with true-state feedback; it holds when the run passes and roll and pitch
+/// stay within 0.5° over the whole flight.
+fn lateral_push(experiments: &[&Experiment]) -> Result<Option<ClaimRow>, RunError> {
+    let Some(exp) = experiments.iter().find(|e| e.name == "lateral_push") else {
+        return Ok(None);
+    };
+    let out = run_experiment(exp, Feedback::Truth, false)?;
+    let layout = exp.model_vehicle.layout();
+    let tilt = out
+        .engine
+        .truth
+        .iter()
+        .flat_map(|x| layout.tilt().map(|i| x[i].abs()))
+        .fold(0.0f64, f64::max)
+        .to_degrees();
+    Ok(Some(ClaimRow {
+        claim: "full actuation: 1 m sideways, then a 3 N lateral push".into(),
+        paper: "(beyond the paper) held with the base level within 0.5°".into(),
+        cells: vec![Cell {
+            configuration: "true-state feedback".into(),
+            measured: format!(
+                "max tilt {tilt:.3}° over the flight; criteria {}",
+                if out.passed { "met" } else { "not met" }
+            ),
+            holds: out.passed && tilt < 0.5,
+        }],
+    }))
 }
 
 /// "Integral action removes the steady-state error": `payload_mismatch` (plant links 10 %

@@ -152,6 +152,7 @@ pub struct RawImu {
 pub struct RawVehicle {
     pub urdf: String,
     pub plant_urdf: Option<String>,
+    pub full_actuation: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]

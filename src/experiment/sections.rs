@@ -74,6 +74,17 @@ pub(super) fn vehicles(
                     ),
                 ));
             }
+            if raw.vehicle.full_actuation == Some(true) {
+                let rank = crate::vehicle::allocation::rank(&v.allocation_matrix());
+                if rank < 6 {
+                    return Err(does_not_fit(
+                        v,
+                        format!(
+                            "written for a fully actuated vehicle (vehicle.full_actuation: allocation rank 6), this one's allocation has rank {rank}"
+                        ),
+                    ));
+                }
+            }
             return Ok((v.clone(), v.clone(), true));
         }
         Some(v) => v.clone(),
