@@ -263,6 +263,8 @@ fn no_finding_on_correct_models() {
         "tests/data/arm_3dof.urdf",
         "tests/data/muav_wrist.urdf",
         "tests/data/muav_yaw_shoulder.urdf",
+        "urdf/hexa_firefly.urdf",
+        "urdf/hexa_tilted.urdf",
     ] {
         let v = vehicle(path);
         let d = diagnose_vehicle(&v, &v);
@@ -439,4 +441,36 @@ fn a_model_with_another_arm_is_bad_input() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("arm_1dof.urdf"));
+}
+
+/// On the hexacopter: a model with rotor_2's yaw coefficient 20 % high and link_1 10 % heavy
+/// gets both named and recovered to the plant's values, with the other five rotors' left
+/// alone.
+#[test]
+fn the_hexacopters_parameter_errors_are_named_and_recovered() {
+    let plant = vehicle("urdf/hexa_firefly.urdf");
+    let mut model_vehicle = plant.clone();
+    model_vehicle.rotors[1].yaw_moment_coefficient *= 1.2;
+    model_vehicle.bodies[1].inertial.mass *= 1.1;
+    let d = diagnose_vehicle(&plant, &model_vehicle);
+    assert_eq!(d.verdict, DiagnosisVerdict::Explained, "{:?}", d.parameters);
+    let got: Vec<(&str, Quantity)> = d
+        .parameters
+        .iter()
+        .map(|p| (p.owner.as_str(), p.quantity))
+        .collect();
+    assert_eq!(got.len(), 2, "{got:?}");
+    assert!(
+        got.contains(&("rotor_2", Quantity::ReactionCoefficient)),
+        "{got:?}"
+    );
+    assert!(got.contains(&("link_1", Quantity::Mass)), "{got:?}");
+    for p in &d.parameters {
+        let truth = plant_value(&plant, &p.owner, p.quantity);
+        assert!(
+            (p.identified - truth).abs() <= 0.01 * truth.abs(),
+            "{}",
+            p.line()
+        );
+    }
 }

@@ -72,6 +72,9 @@ pub enum ExperimentError {
         vehicle: String,
         /// Why it does not fit.
         reason: String,
+        /// The experiment needs a capability the vehicle lacks (full actuation), rather than
+        /// being written for another geometry: no default set is generated in its place.
+        needs_capability: bool,
     },
 }
 
@@ -465,6 +468,7 @@ pub fn parse_experiment_for(
                     model_vehicle.source.display()
                 ),
                 reason: format!("{}: {}", m.key, m.problem),
+                needs_capability: false,
             },
             false => ctx.invalid(&m.key, m.problem),
         });

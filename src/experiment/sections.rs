@@ -51,6 +51,7 @@ pub(super) fn vehicles(
         path: ctx.path.to_path_buf(),
         vehicle: format!("{} ({})", v.name, v.source.display()),
         reason,
+        needs_capability: false,
     };
     let written = resolve(&raw.vehicle.urdf);
     let model_vehicle = match given {
@@ -77,12 +78,14 @@ pub(super) fn vehicles(
             if raw.vehicle.full_actuation == Some(true) {
                 let rank = crate::vehicle::allocation::rank(&v.allocation_matrix());
                 if rank < 6 {
-                    return Err(does_not_fit(
-                        v,
-                        format!(
+                    return Err(ExperimentError::DoesNotFit {
+                        path: ctx.path.to_path_buf(),
+                        vehicle: format!("{} ({})", v.name, v.source.display()),
+                        reason: format!(
                             "written for a fully actuated vehicle (vehicle.full_actuation: allocation rank 6), this one's allocation has rank {rank}"
                         ),
-                    ));
+                        needs_capability: true,
+                    });
                 }
             }
             return Ok((v.clone(), v.clone(), true));

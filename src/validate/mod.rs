@@ -48,7 +48,7 @@ pub struct ValidateOptions {
     pub out: PathBuf,
     /// Experiment files to fly, each of which must fit the vehicle. Empty: every `*.toml` in
     /// `experiments_dir` that fits it (the others skipped, with the reason), plus the default
-    /// set generated for the vehicle when any does not fit.
+    /// set generated for the vehicle when any does not fit its geometry.
     pub experiments: Vec<PathBuf>,
     /// Where the shipped experiments are looked for when `experiments` is empty.
     pub experiments_dir: PathBuf,
@@ -410,10 +410,19 @@ fn experiments_for(
     let explicit = !opts.experiments.is_empty();
     let mut flown = Vec::new();
     let mut skipped = Vec::new();
+    // A shipped experiment written for another geometry calls for the generated set; one
+    // that needs a capability the vehicle lacks (full actuation) does not.
+    let mut geometry_skipped = false;
     for path in experiment_files(opts) {
         match load_experiment_for(&path, Some(vehicle)) {
             Ok(e) => flown.push(e),
-            Err(ExperimentError::DoesNotFit { path, reason, .. }) if !explicit => {
+            Err(ExperimentError::DoesNotFit {
+                path,
+                reason,
+                needs_capability,
+                ..
+            }) if !explicit => {
+                geometry_skipped |= !needs_capability;
                 skipped.push(SkippedExperiment {
                     source: path.display().to_string(),
                     reason,
@@ -422,7 +431,7 @@ fn experiments_for(
             Err(e) => return Err(e.into()),
         }
     }
-    let generate = !skipped.is_empty() || (flown.is_empty() && !explicit);
+    let generate = geometry_skipped || (flown.is_empty() && !explicit);
     if generate {
         let set = crate::analysis::prediction::generated_set(vehicle)
             .map_err(|e| ValidateError::Generated(e.to_string()))?;
