@@ -176,5 +176,56 @@ fn disturbance_and_imu(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, estimators);
+/// Issue 37: the UKF step (RK4 prediction and a pose update) for the Firefly hexacopter with
+/// its 3-joint arm (n = 18, six rotors), with the paper case's filter settings.
+fn hexacopter_ukf(c: &mut Criterion) {
+    use muav_validate::sensor::pose::PoseSensor;
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let exp = load_experiment(&root.join("experiments/paper_case.toml")).unwrap();
+    let v = muav_validate::vehicle::load_urdf(&root.join("urdf/hexa_firefly.urdf")).unwrap();
+    let model = Model::new(&v, 9.81);
+    let l = model.layout();
+    let mut x = vec![0.0; l.nx()];
+    x[l.position().start + 2] = 2.0;
+    let x0 = DVector::from_vec(x);
+    let p0 = DMatrix::from_diagonal_element(l.nx(), l.nx(), 1e-4);
+    let channels = pose_channels(&l);
+    let y: Vec<f64> = channels.iter().map(|&i| x0[i] + 0.01).collect();
+    let variance: Vec<f64> = channels
+        .iter()
+        .map(|&i| if l.is_angular(i) { 3e-5 } else { 1e-4 })
+        .collect();
+    let mut pose = PoseSensor::new(&l, 0.01, &variance, 0.0, 1);
+    let hover = v.hover_thrust_per_rotor(9.81);
+    let mut u = vec![hover; v.n_rotors()];
+    u.extend([0.05, 0.02, 0.0]);
+    let cfg = exp.estimator.clone().unwrap().config;
+    let views: Vec<&dyn Sensor> = vec![&pose];
+    let mut f = build_estimator(&model, &cfg, &views).unwrap();
+    c.bench_function(
+        &format!(
+            "hexacopter {} predict + update (n = {}, RK4)",
+            f.name(),
+            l.nx()
+        ),
+        |b| {
+            b.iter(|| {
+                let e = Estimate {
+                    x: x0.clone(),
+                    p: p0.clone(),
+                };
+                let e = f.predict(black_box(e), &u, 0.01).unwrap();
+                let m = Measurement {
+                    index: 0,
+                    sensor: &mut pose,
+                    y: black_box(&y),
+                    inputs: &u,
+                };
+                f.update(e, m, 0.01).unwrap()
+            })
+        },
+    );
+}
+
+criterion_group!(benches, estimators, hexacopter_ukf);
 criterion_main!(benches);

@@ -179,3 +179,28 @@ fn rotor_layout_defects_are_caught_on_the_hexacopters() {
         }
     }
 }
+
+/// The arm's tree and joint kinds: a slider's axis flipped and the second arm hung from the
+/// first arm's link are each caught at ≥ 10× the tolerance, and each shipped vehicle's own
+/// model stays inside it.
+#[test]
+fn defects_of_the_arm_tree_are_caught() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (file, defect) in [
+        ("urdf/muav_slider.urdf", PlantedDefect::PrismaticAxisFlipped),
+        (
+            "urdf/octo_coaxial_dual_arm.urdf",
+            PlantedDefect::BranchOnWrongParent,
+        ),
+    ] {
+        let v = load_urdf(&root.join(file)).unwrap();
+        let own = acceleration_discrepancy(&v, &Model::new(&v, 9.81), 10, 12).unwrap();
+        assert!(own < ACCELERATION_TOLERANCE, "{file}: own model {own:.3e}");
+        let e = acceleration_discrepancy(&v, &defect.model(&v, 9.81), 10, 12).unwrap();
+        println!("{file} {defect:?}: acceleration discrepancy {e:.3e} (own model {own:.1e})");
+        assert!(
+            e > 10.0 * ACCELERATION_TOLERANCE,
+            "{file} {defect:?}: acceleration discrepancy {e:.3e}"
+        );
+    }
+}

@@ -79,12 +79,45 @@ fn malformed_xml_is_reported_with_its_position() {
 #[test]
 fn topology_errors_name_the_links() {
     rejects("two_roots.urdf", &["base_link", "link_1", "one base link"]);
-    rejects("no_base.urdf", &["no base link"]);
+    // Every link the child of a joint: the loop through the base is named.
     rejects(
-        "branch.urdf",
-        &["link 'base_link'", "branches", "joint_1", "joint_3"],
+        "no_base.urdf",
+        &["form a loop", "joint_1", "joint_2", "loop"],
     );
-    rejects("prismatic_joint.urdf", &["joint 'joint_2'", "Prismatic"]);
+    rejects(
+        "joint_loop.urdf",
+        &["form a loop", "joint_a", "joint_b", "tree"],
+    );
+    rejects(
+        "fixed_joint.urdf",
+        &["joint 'joint_2'", "Fixed", "prismatic"],
+    );
+}
+
+#[test]
+fn trees_and_sliders_load_depth_first_with_their_parents_and_kinds() {
+    use muav_validate::vehicle::JointKind;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    // base_link carries joint_1 (→ link_1 → joint_2 → link_2) and joint_3 (→ link_3).
+    let v = load_urdf(&dir.join("branch.urdf")).unwrap();
+    let names: Vec<&str> = v.joints.iter().map(|j| j.name.as_str()).collect();
+    let parents: Vec<usize> = v.joints.iter().map(|j| j.parent).collect();
+    assert_eq!(names, ["joint_1", "joint_2", "joint_3"]);
+    assert_eq!(parents, [0, 1, 0]);
+    assert!(!v.is_serial());
+    let v = load_urdf(&dir.join("prismatic_joint.urdf")).unwrap();
+    assert_eq!(v.joints[1].kind, JointKind::Prismatic);
+    assert!(v.is_serial() && v.has_prismatic_joint());
+    let layout = v.layout();
+    assert_eq!(layout.channel_unit(layout.joint(1)), "m");
+    assert_eq!(layout.channel_unit(layout.rate_of(layout.joint(1))), "m/s");
+    assert_eq!(layout.channel_unit(layout.joint(0)), "rad");
+    // A slider moves its child along the axis, without turning it.
+    let poses = v.body_poses(&[0.0, 0.3]);
+    let rest = v.body_poses(&[0.0, 0.0]);
+    let moved = poses[2].translation.vector - rest[2].translation.vector;
+    assert!((moved - v.joints[1].axis * 0.3).norm() < 1e-12, "{moved}");
+    assert!(poses[2].rotation.angle_to(&rest[2].rotation) < 1e-12);
 }
 
 #[test]

@@ -227,3 +227,63 @@ fn many_random_vehicles() {
         );
     }
 }
+
+/// Random multirotors with arm trees (`common::random_vehicle::random_tree`: 4–8 rotors,
+/// planar or tilted, 1–4 joints hung from random earlier bodies, some prismatic): the correct
+/// model is called Agree by the whole check, per term and along the trajectories, and a link
+/// mass 5 % off is a Mismatch at ≥ 10× (tolerance + E).
+#[test]
+fn random_multirotors_with_arm_trees_agree() {
+    use common::random_vehicle::random_tree;
+    let cfg = LadderConfig::default();
+    let (mut branched, mut sliding) = (0, 0);
+    for seed in 0..8 {
+        let drawn = random_tree(seed);
+        let path = common::manifest(&format!("tests/data/random_tree_{seed}.urdf"));
+        let v = parse_urdf(&drawn.urdf, &path)
+            .unwrap_or_else(|e| panic!("seed {seed}: the loader refuses a valid vehicle: {e}"));
+        branched += usize::from(!v.is_serial());
+        sliding += usize::from(v.has_prismatic_joint());
+        let model = Model::new(&v, 9.81);
+        let runs = engine_runs(&v, &model, &cfg).unwrap();
+        let check = check_against(&v, &model, &runs, &cfg).unwrap();
+        assert_eq!(
+            check.verdict,
+            Verdict::Agree,
+            "seed {seed} ({} rotors, tilt {:.1}°, parents {:?}, prismatic {:?}): per term {:?}, \
+             mismatched {:?}",
+            drawn.n_rotors,
+            drawn.tilt.to_degrees(),
+            drawn.parents,
+            drawn.prismatic,
+            check.per_term.verdict,
+            check.trajectories.mismatched_channels,
+        );
+        let (what, heavier) = the_lightest_link_heavier(&v);
+        let r = judged(&heavier, &runs);
+        let ratio = r.largest_detection_ratio();
+        println!(
+            "tree seed {seed}: {} rotors, tilt {:.1}°, parents {:?}, prismatic {:?}: Agree \
+             (worst (D0 + E)/tol {:.2e}); {what} caught at {ratio:.3e}×",
+            drawn.n_rotors,
+            drawn.tilt.to_degrees(),
+            drawn.parents,
+            drawn.prismatic,
+            check.trajectories.largest_bound_ratio(),
+        );
+        assert_eq!(
+            r.verdict,
+            Verdict::Mismatch,
+            "seed {seed}: {what} went unnoticed"
+        );
+        assert!(
+            ratio >= DETECTION,
+            "seed {seed}: {what} caught at only {ratio:.2}×"
+        );
+    }
+    // The seeds cover what the test is for.
+    assert!(
+        branched >= 2 && sliding >= 2,
+        "{branched} branched, {sliding} with a slider"
+    );
+}

@@ -233,7 +233,54 @@ pub fn measure(experiments: &[&Experiment]) -> Result<Vec<ClaimRow>, RunError> {
     if let Some(row) = lateral_push(experiments)? {
         rows.push(row);
     }
+    if let Some(row) = rotor_failure(experiments)? {
+        rows.push(row);
+    }
     Ok(rows)
+}
+
+/// "A hexacopter with a fault-tolerant spin layout survives losing a rotor" (beyond the
+/// paper): `rotor_failure` (loaded only for a vehicle that stays controllable with the
+/// rotor stopped) flown with true-state feedback; it holds when the run passes, i.e. the
+/// position is within 0.5 m of the reference from 5 s after the failure.
+fn rotor_failure(experiments: &[&Experiment]) -> Result<Option<ClaimRow>, RunError> {
+    let Some(exp) = experiments.iter().find(|e| e.name == "rotor_failure") else {
+        return Ok(None);
+    };
+    let Some(failure) = exp.plant_effects.rotor_failures.first() else {
+        return Ok(None);
+    };
+    let out = run_experiment(exp, Feedback::Truth, false)?;
+    let layout = exp.model_vehicle.layout();
+    let after = out
+        .engine
+        .time
+        .iter()
+        .zip(out.engine.truth.iter().zip(&out.engine.setpoint))
+        .filter(|(t, _)| **t >= failure.time)
+        .map(|(_, (x, r))| {
+            layout
+                .position()
+                .map(|i| (x[i] - r[i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0f64, f64::max);
+    Ok(Some(ClaimRow {
+        claim: format!(
+            "rotor failure: {} stops at {} s",
+            exp.model_vehicle.rotors[failure.rotor].name, failure.time
+        ),
+        paper: "(beyond the paper) hover held within 0.5 m from 5 s after".into(),
+        cells: vec![Cell {
+            configuration: "true-state feedback".into(),
+            measured: format!(
+                "max |Δp| {after:.3} m after the failure; criteria {}",
+                if out.passed { "met" } else { "not met" }
+            ),
+            holds: out.passed,
+        }],
+    }))
 }
 
 /// "A fully actuated vehicle holds a lateral force with its base level" (not a claim of the

@@ -484,7 +484,7 @@ pub fn generated_bounds(exp: &Experiment) -> Result<Bounds, RunError> {
     let n = window.len().max(1) as f64;
     let worst = |g: Group, of: &dyn Fn(&ChannelFloor) -> f64, transient: bool| {
         let predicted = layout
-            .group(g)
+            .group_in_unit(g)
             .map(|i| {
                 let t = if transient {
                     window.iter().map(|e| e[i] * e[i]).sum::<f64>() / n

@@ -105,8 +105,17 @@ impl PrioritisedAllocation {
         self.full.ncols()
     }
 
+    /// The same layout with rotor `rotor` stopped: its thrust held at zero.
+    pub fn with_rotor_stopped(&self, rotor: usize) -> Self {
+        let (mut lower, mut upper) = (self.lower.clone(), self.upper.clone());
+        lower[rotor] = 0.0;
+        upper[rotor] = 0.0;
+        Self::new(&self.full, &lower, &upper)
+    }
+
     /// Brings `thrust` (n_r) within the limits by giving up wrench axes in order (module doc).
-    /// Returns whether anything was limited.
+    /// Returns whether any of the wrench was given up: thrusts moved among redundant rotors
+    /// that still make the whole wrench (s = 1 at the first level) are not a limit.
     pub fn limit(&self, thrust: &mut [f64]) -> bool {
         let within = thrust
             .iter()
@@ -125,10 +134,20 @@ impl PrioritisedAllocation {
         let yaw = [0.0, 0.0, 0.0, 0.0, 0.0, w[5]];
         let thrust_only = [0.0, 0.0, w[2], 0.0, 0.0, 0.0];
         let rest = [w[0], w[1], 0.0, w[3], w[4], 0.0];
-        for (keep, scaled) in [(yaw_free, yaw), (thrust_only, rest)] {
-            if let Some(t) = self.largest_step(&keep, &scaled, thrust) {
+        for (level, (keep, scaled)) in [(yaw_free, yaw), (thrust_only, rest)].iter().enumerate() {
+            if let Some(t) = self.largest_step(keep, scaled, thrust) {
                 thrust.copy_from_slice(&t);
-                return true;
+                let mut made = [0.0; 6];
+                for (r, m) in made.iter_mut().enumerate() {
+                    *m = (0..t.len()).map(|c| self.full[(r, c)] * t[c]).sum();
+                }
+                // The whole wrench made, to the solver's accuracy relative to its size.
+                let size = w.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                let whole = made
+                    .iter()
+                    .zip(&w)
+                    .all(|(m, c)| (m - c).abs() <= 1e-6 * size);
+                return !(level == 0 && whole);
             }
         }
         for (t, (lo, hi)) in thrust.iter_mut().zip(self.lower.iter().zip(&self.upper)) {

@@ -47,6 +47,8 @@ pub struct LqrController {
     error: Vec<f64>,
     /// Offset-free control: per waypoint, −G⁺ D (nu × nq) and the residual map (I − G G⁺) D.
     cancellation: Option<Vec<(nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>)>>,
+    /// Rotor failures the controller is told of, (time in s, rotor index), not yet applied.
+    known_failures: Vec<(f64, usize)>,
 }
 
 /// −G⁺ D and (I − G G⁺) D at the pose ξ: the input correction that cancels a disturbance
@@ -136,7 +138,18 @@ impl LqrController {
             allocation,
             error: vec![0.0; na],
             cancellation: None,
+            known_failures: Vec::new(),
         })
+    }
+
+    /// The same controller told of rotor failures, (time in s, rotor index) each: from a
+    /// failure's time on it allocates the wrench its gain commands over the working rotors
+    /// (the failed one held at zero thrust), giving up yaw first where they cannot make it.
+    /// This is ideal fault detection and isolation: the failure is known the moment it
+    /// happens. The gain and the trims stay those of the full vehicle.
+    pub fn with_known_rotor_failures(mut self, failures: Vec<(f64, usize)>) -> Self {
+        self.known_failures = failures;
+        self
     }
 
     /// Offset-free control: also cancel the estimated disturbance through the input map (see
@@ -200,6 +213,15 @@ impl Controller for LqrController {
     ) -> Result<ControlStatus, ControllerError> {
         let t = input.time;
         let x = input.state;
+        if self.known_failures.iter().any(|(time, _)| t >= *time) {
+            // Once per failure: the allocation loses the rotor.
+            let (now, later): (Vec<_>, Vec<_>) =
+                self.known_failures.iter().partition(|(time, _)| t >= *time);
+            for (_, rotor) in now {
+                self.allocation = self.allocation.with_rotor_stopped(rotor);
+            }
+            self.known_failures = later;
+        }
         let segment = self.schedule.segment(t);
         self.x_star.copy_from_slice(input.reference);
         if self.schedule.interpolation == Interpolation::Linear

@@ -350,14 +350,30 @@ fn initial_estimate(
     for (i, v) in layout.attitude().zip(att) {
         initial_error[i] = v * deg;
     }
-    let default_joint_error: Vec<f64> = (0..n)
-        .map(|j| if j % 2 == 0 { 1.0 } else { -1.0 })
-        .collect();
-    let je = ctx.joints(
-        "estimator.initial_joint_error_deg",
-        e.initial_joint_error_deg
-            .as_deref()
-            .unwrap_or(&default_joint_error),
+    // Defaults: ±1° alternating on the revolute joints, ±5 mm on the prismatic ones.
+    let slides = layout.prismatic.count_ones() as usize;
+    let alternate = |k: usize, size: f64| -> Vec<f64> {
+        (0..k)
+            .map(|j| if j % 2 == 0 { size } else { -size })
+            .collect()
+    };
+    let default_joint_error = alternate(n - slides, 1.0);
+    let default_slide_error = alternate(slides, 0.005);
+    let je = ctx.joint_values(
+        (
+            "estimator.initial_joint_error_deg",
+            e.initial_joint_error_deg
+                .as_deref()
+                .unwrap_or(&default_joint_error),
+        ),
+        (
+            "estimator.initial_joint_error_m",
+            e.initial_joint_error_m
+                .as_deref()
+                .or((slides > 0).then_some(&default_slide_error[..])),
+        ),
+        None,
+        layout.prismatic,
         n,
         deg,
     )?;
@@ -376,6 +392,11 @@ fn initial_estimate(
         "estimator.initial_std_joints_deg",
         e.initial_std_joints_deg.unwrap_or(2.0),
     )? * deg;
+    // A slider's: 1 cm by default.
+    let sj_m = ctx.positive(
+        "estimator.initial_std_joints_m",
+        e.initial_std_joints_m.unwrap_or(0.01),
+    )?;
     let sv = ctx.positive(
         "estimator.initial_std_velocity",
         e.initial_std_velocity.unwrap_or(0.1),
@@ -389,8 +410,11 @@ fn initial_estimate(
             let s = match layout.group_of(i) {
                 Group::Position => sp,
                 Group::Attitude => sa,
+                Group::Joints if !layout.is_angular(i) => sj_m,
                 Group::Joints => sj,
                 Group::Velocity => sv,
+                // A slider's rate: 5 cm/s, the linear counterpart of the 5°/s default.
+                Group::JointRates if !layout.is_angular(i) => 0.05,
                 Group::AttitudeRate | Group::JointRates => sr,
             };
             s * s

@@ -44,7 +44,11 @@ fn joint_poses(vehicle: &Vehicle) -> (Vec<f64>, Vec<f64>) {
         }
         let margin = 0.1 * (hi - lo);
         let h = 0.0f64.clamp(lo + margin, hi - margin);
-        let size = (0.25 * (hi - lo)).min(30f64.to_radians());
+        // A quarter of the range, at most 30° for a revolute joint.
+        let size = match joint.kind {
+            crate::vehicle::JointKind::Revolute => (0.25 * (hi - lo)).min(30f64.to_radians()),
+            crate::vehicle::JointKind::Prismatic => 0.25 * (hi - lo),
+        };
         let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
         // Step away from the nearer limit when the preferred direction has no room.
         let target = if h + sign * size > hi - margin || h + sign * size < lo + margin {
@@ -58,9 +62,28 @@ fn joint_poses(vehicle: &Vehicle) -> (Vec<f64>, Vec<f64>) {
     (home, step)
 }
 
-fn degrees(v: &[f64]) -> String {
-    let parts: Vec<String> = v.iter().map(|x| format!("{:.3}", x.to_degrees())).collect();
-    format!("[{}]", parts.join(", "))
+/// `joints_deg = [..]` (the revolute joints, in degrees) and, for an arm with sliders,
+/// `joints_m = [..]` (the prismatic joints, in metres), from one value per joint (SI).
+fn joint_fields(vehicle: &Vehicle, v: &[f64]) -> String {
+    let prismatic = |j: usize| vehicle.joints[j].kind == crate::vehicle::JointKind::Prismatic;
+    let list = |slides: bool| -> String {
+        let parts: Vec<String> = (0..v.len())
+            .filter(|&j| prismatic(j) == slides)
+            .map(|j| {
+                if slides {
+                    format!("{:.4}", v[j])
+                } else {
+                    format!("{:.3}", v[j].to_degrees())
+                }
+            })
+            .collect();
+        format!("[{}]", parts.join(", "))
+    };
+    if vehicle.has_prismatic_joint() {
+        format!("joints_deg = {}\njoints_m = {}", list(false), list(true))
+    } else {
+        format!("joints_deg = {}", list(false))
+    }
 }
 
 fn header(s: &mut String, name: &str, description: &str, vehicle: &Vehicle) {
@@ -69,14 +92,14 @@ fn header(s: &mut String, name: &str, description: &str, vehicle: &Vehicle) {
     let _ = writeln!(s, "[vehicle]\nurdf = {urdf}\n");
 }
 
-fn waypoint(s: &mut String, time: f64, position: [f64; 3], joints: &[f64]) {
+fn waypoint(s: &mut String, vehicle: &Vehicle, time: f64, position: [f64; 3], joints: &[f64]) {
     let _ = writeln!(
         s,
-        "[[reference.waypoint]]\ntime = {time:.1}\nposition = [{:.3}, {:.3}, {:.3}]\nyaw_deg = 0.0\njoints_deg = {}\n",
+        "[[reference.waypoint]]\ntime = {time:.1}\nposition = [{:.3}, {:.3}, {:.3}]\nyaw_deg = 0.0\n{}\n",
         position[0],
         position[1],
         position[2],
-        degrees(joints)
+        joint_fields(vehicle, joints)
     );
 }
 
@@ -169,13 +192,13 @@ fn hover_hold(vehicle: &Vehicle, home: &[f64], bounds: Option<&Bounds>) -> Strin
     );
     let _ = writeln!(
         s,
-        "[initial]\nposition = [0.3, -0.3, 1.7]\nattitude_deg = [2.0, -2.0, 10.0]\njoints_deg = {}\n",
-        degrees(home)
+        "[initial]\nposition = [0.3, -0.3, 1.7]\nattitude_deg = [2.0, -2.0, 10.0]\n{}\n",
+        joint_fields(vehicle, home)
     );
     let _ = writeln!(
         s,
-        "[reference]\nposition = [0.0, 0.0, 2.0]\nyaw_deg = 0.0\njoints_deg = {}\n",
-        degrees(home)
+        "[reference]\nposition = [0.0, 0.0, 2.0]\nyaw_deg = 0.0\n{}\n",
+        joint_fields(vehicle, home)
     );
     s.push_str(
         "[simulation]\nduration = 15.0\nfeedback = \"truth\"\n\n[controller]\nkind = \"lqr_i\"\n\n",
@@ -204,8 +227,8 @@ fn arm_step(
     );
     let _ = writeln!(
         s,
-        "[initial]\nposition = [0.0, 0.0, 2.0]\nattitude_deg = [0.0, 0.0, 0.0]\njoints_deg = {}\n",
-        degrees(home)
+        "[initial]\nposition = [0.0, 0.0, 2.0]\nattitude_deg = [0.0, 0.0, 0.0]\n{}\n",
+        joint_fields(vehicle, home)
     );
     s.push_str("[reference]\ninterpolation = \"linear\"\n\n");
     let p = [0.0, 0.0, 2.0];
@@ -222,10 +245,10 @@ fn arm_step(
         for k in 0..n {
             let f = k as f64 / n as f64;
             let q: Vec<f64> = a.iter().zip(b).map(|(x, y)| x + f * (y - x)).collect();
-            waypoint(&mut s, t0 + f * (t1 - t0), p, &q);
+            waypoint(&mut s, vehicle, t0 + f * (t1 - t0), p, &q);
         }
     }
-    waypoint(&mut s, 14.0, p, home);
+    waypoint(&mut s, vehicle, 14.0, p, home);
     // A quarter of 1/(0.1 N·m)²: the joint loop well inside the 100 Hz sample rate for any
     // link inertia the loader accepts (the shipped arm_swing uses 1/(0.1 N·m)²).
     s.push_str("[simulation]\nduration = 14.0\nfeedback = \"truth\"\n\n[controller]\nkind = \"lqr_i\"\n\n[controller.r]\njoint_torque = 100.0\n\n");
@@ -243,8 +266,8 @@ fn waypoint_leg(vehicle: &Vehicle, home: &[f64], bounds: Option<&Bounds>) -> Str
     );
     let _ = writeln!(
         s,
-        "[initial]\nposition = [0.0, 0.0, 2.0]\nattitude_deg = [0.0, 0.0, 0.0]\njoints_deg = {}\n",
-        degrees(home)
+        "[initial]\nposition = [0.0, 0.0, 2.0]\nattitude_deg = [0.0, 0.0, 0.0]\n{}\n",
+        joint_fields(vehicle, home)
     );
     s.push_str("[reference]\ninterpolation = \"linear\"\n\n");
     for (t, p) in [
@@ -253,7 +276,7 @@ fn waypoint_leg(vehicle: &Vehicle, home: &[f64], bounds: Option<&Bounds>) -> Str
         (5.0, [1.0, 0.5, 2.5]),
         (16.0, [1.0, 0.5, 2.5]),
     ] {
-        waypoint(&mut s, t, p, home);
+        waypoint(&mut s, vehicle, t, p, home);
     }
     s.push_str("[simulation]\nduration = 16.0\nfeedback = \"estimate\"\n\n[controller]\nkind = \"lqr_i\"\n\n");
     s.push_str("[estimator]\nkind = \"ukf\"\nrate = 100.0\nseed = 1\nrmse_from_time = 2.0\n\n");

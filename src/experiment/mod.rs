@@ -149,6 +149,11 @@ pub struct ControllerSpec {
     pub control_dt: f64,
     /// Cancel the estimated disturbance through the input map (offset-free control).
     pub offset_free: bool,
+    /// The controller learns of each `[[plant.rotor_failure]]` at its time (ideal fault
+    /// detection and isolation) and allocates over the working rotors.
+    pub rotor_failure_known: bool,
+    /// s: how long after a failure the controller learns of it (0: at once).
+    pub rotor_failure_detection_delay: f64,
 }
 
 /// A validated experiment.
@@ -259,8 +264,24 @@ impl Experiment {
             self.controller.domain,
             self.controller.control_dt,
         )?;
-        Ok(if self.controller.offset_free {
+        let c = if self.controller.offset_free {
             c.with_disturbance_cancellation()
+        } else {
+            c
+        };
+        Ok(if self.controller.rotor_failure_known {
+            c.with_known_rotor_failures(
+                self.plant_effects
+                    .rotor_failures
+                    .iter()
+                    .map(|f| {
+                        (
+                            f.time + self.controller.rotor_failure_detection_delay,
+                            f.rotor,
+                        )
+                    })
+                    .collect(),
+            )
         } else {
             c
         })
@@ -358,6 +379,74 @@ impl Ctx<'_> {
             .collect()
     }
 
+    /// One value per arm joint (SI) from a `_deg` list, one value per revolute joint in
+    /// order (times `deg_scale`), and its `_m` sibling, one per prismatic joint in order
+    /// (`prismatic` bit j: joint j slides). An arm without sliders takes the `_deg` list
+    /// alone, as [`Self::joints`]; a missing `_m` list is `default_m` if given.
+    #[allow(clippy::too_many_arguments)]
+    fn joint_values(
+        &self,
+        (key_deg, deg): (&str, &[f64]),
+        (key_m, m): (&str, Option<&[f64]>),
+        default_m: Option<f64>,
+        prismatic: u64,
+        n: usize,
+        deg_scale: f64,
+    ) -> Result<Vec<f64>, ExperimentError> {
+        let slides = (0..n).filter(|j| prismatic >> j & 1 == 1).count();
+        if slides == 0 {
+            if m.is_some() {
+                return Err(self.invalid(key_m, "the arm has no prismatic joint"));
+            }
+            return self.joints(key_deg, deg, n, deg_scale);
+        }
+        let turns = n - slides;
+        if deg.len() != turns {
+            return Err(self.invalid(
+                key_deg,
+                format!(
+                    "needs {turns} values, one per revolute joint (the arm's {slides} prismatic joints take theirs, in m, from {key_m}), got {}",
+                    deg.len()
+                ),
+            ));
+        }
+        let defaults;
+        let m = match (m, default_m) {
+            (Some(m), _) => m,
+            (None, Some(d)) => {
+                defaults = vec![d; slides];
+                &defaults[..]
+            }
+            (None, None) => {
+                return Err(self.invalid(
+                    key_m,
+                    format!("needs {slides} values (m), one per prismatic joint"),
+                ))
+            }
+        };
+        if m.len() != slides {
+            return Err(self.invalid(
+                key_m,
+                format!(
+                    "needs {slides} values (m), one per prismatic joint, got {}",
+                    m.len()
+                ),
+            ));
+        }
+        let (mut turn, mut slide) = (deg.iter(), m.iter());
+        (0..n)
+            .map(|j| {
+                if prismatic >> j & 1 == 1 {
+                    let v = *slide.next().expect("counted above");
+                    self.finite(key_m, v)
+                } else {
+                    let v = *turn.next().expect("counted above");
+                    self.finite(key_deg, v).map(|v| v * deg_scale)
+                }
+            })
+            .collect()
+    }
+
     fn weight(
         &self,
         key: &str,
@@ -437,12 +526,11 @@ pub fn parse_experiment_for(
     })?;
     let ctx = Ctx { path };
     let (model_vehicle, plant_vehicle, substituted) = sections::vehicles(&ctx, &raw, vehicle)?;
-    let n = model_vehicle.n_joints();
     let layout = model_vehicle.layout();
     let initial_state = sections::initial_state(&ctx, &raw.initial, &layout)?;
     let sim = sections::simulation(&ctx, &raw.simulation)?;
     let (duration, engine_dt) = (sim.duration, sim.plant.dt);
-    let reference = sections::reference(&ctx, &raw.reference, n, duration)?;
+    let reference = sections::reference(&ctx, &raw.reference, &layout, duration)?;
     let controller = sections::controller(&ctx, &raw.controller, &layout, sim.control_dt)?;
     let criteria = sections::criteria(&ctx, &raw.criteria, duration)?;
     // Every pose inside the joint limits; on a vehicle the experiment was not written for,
@@ -487,11 +575,17 @@ pub fn parse_experiment_for(
             &ctx,
             p,
             engine_dt,
-            n,
-            reference.waypoints[0].pose.position[2],
+            &plant_vehicle,
+            (reference.waypoints[0].pose.position[2], duration),
             &sensor_names,
         )?,
     };
+    if controller.rotor_failure_known && plant_effects.rotor_failures.is_empty() {
+        return Err(ctx.invalid(
+            "controller.rotor_failure_known",
+            "no [[plant.rotor_failure]] is given for the controller to know of",
+        ));
+    }
     let has_rmse = criteria.max_position_rmse.is_some()
         || criteria.max_attitude_rmse.is_some()
         || criteria.max_joint_rmse.is_some();

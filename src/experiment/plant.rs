@@ -31,10 +31,11 @@ pub(super) fn plant_effects(
     ctx: &Ctx,
     p: &RawPlant,
     engine_dt: f64,
-    n_joints: usize,
-    height: f64,
+    vehicle: &crate::vehicle::Vehicle,
+    (height, duration): (f64, f64),
     sensors: &[&str],
 ) -> Result<PlantEffects, ExperimentError> {
+    let n_joints = vehicle.n_joints();
     let nonneg = |key: &str, v: f64| -> Result<f64, ExperimentError> {
         let v = ctx.finite(key, v)?;
         if v < 0.0 {
@@ -133,7 +134,52 @@ pub(super) fn plant_effects(
             "plant.joint_coulomb_friction",
             &p.joint_coulomb_friction,
         )?,
+        rotor_failures: rotor_failures(ctx, p, vehicle, duration)?,
     })
+}
+
+/// `[[plant.rotor_failure]]`: each names a rotor of the vehicle, at most once, and a time
+/// within the run.
+fn rotor_failures(
+    ctx: &Ctx,
+    p: &RawPlant,
+    vehicle: &crate::vehicle::Vehicle,
+    duration: f64,
+) -> Result<Vec<crate::plant::actuated::RotorFailure>, ExperimentError> {
+    let mut out: Vec<crate::plant::actuated::RotorFailure> = Vec::new();
+    for (k, f) in p.rotor_failure.iter().flatten().enumerate() {
+        let key = format!("plant.rotor_failure[{k}]");
+        let rotor = vehicle
+            .rotors
+            .iter()
+            .position(|r| r.name == f.rotor)
+            .ok_or_else(|| {
+                let names: Vec<&str> = vehicle.rotors.iter().map(|r| r.name.as_str()).collect();
+                ctx.invalid(
+                    &format!("{key}.rotor"),
+                    format!(
+                        "\"{}\" is not a rotor of the vehicle ({})",
+                        f.rotor,
+                        names.join(", ")
+                    ),
+                )
+            })?;
+        if out.iter().any(|o| o.rotor == rotor) {
+            return Err(ctx.invalid(
+                &format!("{key}.rotor"),
+                format!("\"{}\" already fails", f.rotor),
+            ));
+        }
+        let time = ctx.finite(&format!("{key}.time"), f.time)?;
+        if !(0.0..=duration).contains(&time) {
+            return Err(ctx.invalid(
+                &format!("{key}.time"),
+                format!("{time} s is not within the run (0 to {duration} s)"),
+            ));
+        }
+        out.push(crate::plant::actuated::RotorFailure { rotor, time });
+    }
+    Ok(out)
 }
 
 /// `[plant.turbulence]`: intensities and scale lengths given, or the low-altitude form at the

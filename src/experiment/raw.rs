@@ -53,9 +53,13 @@ pub struct RawEstimator {
     pub initial_position_error: Option<Vec<f64>>,
     pub initial_attitude_error_deg: Option<Vec<f64>>,
     pub initial_joint_error_deg: Option<Vec<f64>>,
+    /// Prismatic joints' initial estimation errors (m), one per slider.
+    pub initial_joint_error_m: Option<Vec<f64>>,
     pub initial_std_position: Option<f64>,
     pub initial_std_attitude_deg: Option<f64>,
     pub initial_std_joints_deg: Option<f64>,
+    /// Prismatic joints' initial standard deviation (m).
+    pub initial_std_joints_m: Option<f64>,
     pub initial_std_velocity: Option<f64>,
     pub initial_std_rates_deg: Option<f64>,
     pub rmse_from_time: Option<f64>,
@@ -94,6 +98,15 @@ pub struct RawPlant {
     pub ground_effect: Option<bool>,
     pub joint_viscous_friction: Option<Weight>,
     pub joint_coulomb_friction: Option<Weight>,
+    pub rotor_failure: Option<Vec<RawRotorFailure>>,
+}
+
+/// `[[plant.rotor_failure]]`: a rotor (by name) stopping at a time.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRotorFailure {
+    pub rotor: String,
+    pub time: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -161,9 +174,13 @@ pub struct RawInitial {
     pub position: Vec<f64>,
     pub attitude_deg: Vec<f64>,
     pub joints_deg: Vec<f64>,
+    /// Prismatic joints' positions (m), one per slider, when the arm has any.
+    pub joints_m: Option<Vec<f64>>,
     pub velocity: Option<Vec<f64>>,
     pub attitude_rate_deg: Option<Vec<f64>>,
     pub joint_rates_deg: Option<Vec<f64>>,
+    /// Prismatic joints' rates (m/s).
+    pub joint_rates_m: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -172,6 +189,7 @@ pub struct RawReference {
     pub position: Option<Vec<f64>>,
     pub yaw_deg: Option<f64>,
     pub joints_deg: Option<Vec<f64>>,
+    pub joints_m: Option<Vec<f64>>,
     pub interpolation: Option<Interpolation>,
     pub waypoint: Option<Vec<RawWaypoint>>,
 }
@@ -183,6 +201,7 @@ pub struct RawWaypoint {
     pub position: Vec<f64>,
     pub yaw_deg: f64,
     pub joints_deg: Vec<f64>,
+    pub joints_m: Option<Vec<f64>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -202,6 +221,8 @@ pub struct RawController {
     pub kind: Option<ControllerKind>,
     pub design: Option<DesignDomain>,
     pub offset_free: Option<bool>,
+    pub rotor_failure_known: Option<bool>,
+    pub rotor_failure_detection_delay: Option<f64>,
     pub q: Option<RawStateWeights>,
     pub r: Option<RawInputWeights>,
 }

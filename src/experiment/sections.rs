@@ -65,7 +65,19 @@ pub(super) fn vehicles(
                     ),
                 ));
             }
-            let written_joints = raw.initial.joints_deg.len();
+            let written_slides = raw.initial.joints_m.as_ref().map_or(0, Vec::len);
+            let slides = v.layout().prismatic.count_ones() as usize;
+            if written_slides != slides
+                && raw.initial.joints_deg.len() + written_slides == v.n_joints()
+            {
+                return Err(does_not_fit(
+                    v,
+                    format!(
+                        "written for an arm with {written_slides} prismatic joints (initial.joints_m), the vehicle's has {slides}"
+                    ),
+                ));
+            }
+            let written_joints = raw.initial.joints_deg.len() + written_slides;
             if written_joints != v.n_joints() {
                 return Err(does_not_fit(
                     v,
@@ -74,6 +86,33 @@ pub(super) fn vehicles(
                         v.n_joints()
                     ),
                 ));
+            }
+            // A rotor failure written for a vehicle that survives it flies only on another
+            // that does (inspect's single-failure verdict), as the written vehicle would.
+            for f in raw
+                .plant
+                .iter()
+                .flat_map(|p| p.rotor_failure.iter().flatten())
+            {
+                let actuation =
+                    crate::vehicle::allocation::Actuation::of(v, crate::vehicle::STANDARD_GRAVITY);
+                let verdict = actuation
+                    .single_failure
+                    .iter()
+                    .find(|(name, _)| *name == f.rotor)
+                    .map(|(_, m)| m.as_ref().is_some_and(|m| m.controllable()));
+                if verdict != Some(true) {
+                    return Err(ExperimentError::DoesNotFit {
+                        path: ctx.path.to_path_buf(),
+                        vehicle: format!("{} ({})", v.name, v.source.display()),
+                        reason: format!(
+                            "written for a vehicle that stays controllable with {} stopped, which this one {}",
+                            f.rotor,
+                            if verdict.is_none() { "does not have" } else { "does not (see inspect)" }
+                        ),
+                        needs_capability: true,
+                    });
+                }
             }
             if raw.vehicle.full_actuation == Some(true) {
                 let rank = crate::vehicle::allocation::rank(&v.allocation_matrix());
@@ -120,6 +159,7 @@ pub(super) fn initial_state(
     layout: &StateLayout,
 ) -> Result<Vec<f64>, ExperimentError> {
     let n = layout.n_joints;
+    let slides = layout.prismatic.count_ones() as usize;
     let mut x0 = vec![0.0; layout.nx()];
     let zeros = vec![0.0; n];
     let parts: [(std::ops::Range<usize>, Vec<f64>); 6] = [
@@ -135,7 +175,14 @@ pub(super) fn initial_state(
         ),
         (
             layout.joints(),
-            ctx.joints("initial.joints_deg", &i.joints_deg, n, DEG)?,
+            ctx.joint_values(
+                ("initial.joints_deg", &i.joints_deg),
+                ("initial.joints_m", i.joints_m.as_deref()),
+                None,
+                layout.prismatic,
+                n,
+                DEG,
+            )?,
         ),
         (
             layout.linear_velocity(),
@@ -156,12 +203,20 @@ pub(super) fn initial_state(
         ),
         (
             layout.joint_rates(),
-            ctx.joints(
-                "initial.joint_rates_deg",
-                i.joint_rates_deg.as_deref().unwrap_or(&zeros),
-                n,
-                DEG,
-            )?,
+            match (&i.joint_rates_deg, &i.joint_rates_m) {
+                (None, None) => zeros,
+                (deg, m) => ctx.joint_values(
+                    (
+                        "initial.joint_rates_deg",
+                        deg.as_deref().unwrap_or(&vec![0.0; n - slides]),
+                    ),
+                    ("initial.joint_rates_m", m.as_deref()),
+                    Some(0.0),
+                    layout.prismatic,
+                    n,
+                    DEG,
+                )?,
+            },
         ),
     ];
     for (range, values) in parts {
@@ -231,18 +286,28 @@ pub(super) fn simulation(ctx: &Ctx, s: &RawSimulation) -> Result<Simulation, Exp
 pub(super) fn reference(
     ctx: &Ctx,
     r: &RawReference,
-    n: usize,
+    layout: &StateLayout,
     duration: f64,
 ) -> Result<ReferenceSchedule, ExperimentError> {
+    let n = layout.n_joints;
+    let slides = layout.prismatic.count_ones() as usize;
     let pose = |key: &str,
                 p: &[f64],
                 yaw: f64,
-                joints: &[f64]|
+                joints: &[f64],
+                joints_m: (Option<&[f64]>, Option<f64>)|
      -> Result<ReferencePose, ExperimentError> {
         Ok(ReferencePose {
             position: ctx.vec3(&format!("{key}.position"), p)?,
             yaw: ctx.finite(&format!("{key}.yaw_deg"), yaw)? * DEG,
-            joints: ctx.joints(&format!("{key}.joints_deg"), joints, n, DEG)?,
+            joints: ctx.joint_values(
+                (&format!("{key}.joints_deg"), joints),
+                (&format!("{key}.joints_m"), joints_m.0),
+                joints_m.1,
+                layout.prismatic,
+                n,
+                DEG,
+            )?,
         })
     };
     let waypoints = match (&r.position, &r.waypoint) {
@@ -252,7 +317,8 @@ pub(super) fn reference(
                 "reference",
                 p,
                 r.yaw_deg.unwrap_or(0.0),
-                r.joints_deg.as_deref().unwrap_or(&vec![0.0; n]),
+                r.joints_deg.as_deref().unwrap_or(&vec![0.0; n - slides]),
+                (r.joints_m.as_deref(), Some(0.0)),
             )?,
         }],
         (None, Some(list)) if !list.is_empty() => {
@@ -282,7 +348,13 @@ pub(super) fn reference(
                 }
                 out.push(Waypoint {
                     time,
-                    pose: pose(&key, &w.position, w.yaw_deg, &w.joints_deg)?,
+                    pose: pose(
+                        &key,
+                        &w.position,
+                        w.yaw_deg,
+                        &w.joints_deg,
+                        (w.joints_m.as_deref(), None),
+                    )?,
                 });
             }
             out
@@ -409,6 +481,21 @@ pub(super) fn controller(
         },
         control_dt,
         offset_free: c.offset_free.unwrap_or(false),
+        rotor_failure_known: c.rotor_failure_known.unwrap_or(false),
+        rotor_failure_detection_delay: match c.rotor_failure_detection_delay {
+            None => 0.0,
+            Some(d) => {
+                let key = "controller.rotor_failure_detection_delay";
+                let d = ctx.finite(key, d)?;
+                if d < 0.0 {
+                    return Err(ctx.invalid(key, format!("{d} s must not be negative")));
+                }
+                if c.rotor_failure_known != Some(true) {
+                    return Err(ctx.invalid(key, "needs rotor_failure_known = true"));
+                }
+                d
+            }
+        },
     })
 }
 

@@ -78,6 +78,10 @@ struct BodyParams {
 
 #[derive(Clone, Debug)]
 struct JointParams {
+    /// The body it hangs from (0 the base), less than its child's index.
+    parent: usize,
+    /// A slider: q is a length along the axis, the child keeps the joint frame's orientation.
+    prismatic: bool,
     translation: Vector3<f64>,
     rotation: Matrix3<f64>,
     axis: Vector3<f64>,
@@ -222,9 +226,11 @@ pub struct ModelData<T: Real> {
     jv: Vec<Vector3<T>>,
     /// Columns of J_ω,k.
     jw: Vec<Vector3<T>>,
-    /// Columns of J_v of the frame origin of the current body (recursion scratch).
+    /// Columns of J_v of every body's frame origin, body-major as `jv` (recursion scratch).
     jv_origin: Vec<Vector3<T>>,
-    jv_origin_next: Vec<Vector3<T>>,
+    /// Velocity and bias acceleration (at ξ̈ = 0) of every body's frame origin, world.
+    v_origin: Vec<Vector3<T>>,
+    a_origin_bias: Vec<Vector3<T>>,
     /// B(ξ).
     pub mass_matrix: DMatrix<T>,
     /// Schur complement of the translation block of B (scratch of the acceleration solve).
@@ -249,6 +255,8 @@ impl Model {
             .joints
             .iter()
             .map(|j| JointParams {
+                parent: j.parent,
+                prismatic: j.kind == crate::vehicle::JointKind::Prismatic,
                 translation: j.origin.translation.vector,
                 rotation: *j.origin.rotation.to_rotation_matrix().matrix(),
                 axis: j.axis,
@@ -323,15 +331,12 @@ impl Model {
         let z3 = Vector3::zeros();
         // Constant columns (see `kinematics`): translations e_i with J_ω = 0, the rest zero.
         let mut jv = vec![z3; nb * nq];
-        let mut jv_origin = vec![z3; nq];
         for k in 0..nb {
             for (axis, i) in position.clone().enumerate() {
                 jv[k * nq + i][axis] = T::one();
             }
         }
-        for (axis, i) in position.enumerate() {
-            jv_origin[i][axis] = T::one();
-        }
+        let jv_origin = jv.clone();
         ModelData {
             nq,
             rot: vec![Matrix3::identity(); nb],
@@ -344,8 +349,9 @@ impl Model {
             a_com_bias: vec![z3; nb],
             jv,
             jw: vec![z3; nb * nq],
-            jv_origin_next: jv_origin.clone(),
             jv_origin,
+            v_origin: vec![z3; nb],
+            a_origin_bias: vec![z3; nb],
             mass_matrix: DMatrix::zeros(nq, nq),
             schur: DMatrix::zeros(nr, nr),
             payload_jv: vec![z3; nq],
@@ -355,9 +361,13 @@ impl Model {
     /// Forward kinematics, Jacobians and bias accelerations of every body at (ξ, ξ̇).
     ///
     /// Base: R₀ = R_b(Φ), ω₀ = T Φ̇ = φ̇ a₁ + θ̇ a₂ + ψ̇ a₃, J̇_ω,0 ξ̇ = θ̇ (ψ̇ a₃ × a₂) + φ̇ ((ψ̇ a₃ + θ̇ a₂) × a₁).
-    /// Joint j (body j → j+1): r = R_j t_j, z = R_j R_o,j a_j, R_{j+1} = R_j R_o,j Rot(a_j, q_j),
-    /// ω_{j+1} = ω_j + z q̇_j, α_{j+1} = α_j + (ω_j × z) q̇_j,
-    /// o_{j+1} = o_j + r, a_o,{j+1} = a_o,j + α_j × r + ω_j × (ω_j × r).
+    /// Joint j (parent body p → body j+1): z = R_p R_o,j a_j.
+    /// Revolute: r = R_p t_j, R_{j+1} = R_p R_o,j Rot(a_j, q_j),
+    /// ω_{j+1} = ω_p + z q̇_j, α_{j+1} = α_p + (ω_p × z) q̇_j,
+    /// o_{j+1} = o_p + r, a_o,{j+1} = a_o,p + α_p × r + ω_p × (ω_p × r).
+    /// Prismatic: r = R_p t_j + z q_j, R_{j+1} = R_p R_o,j, ω and α the parent's,
+    /// v_o,{j+1} = v_o,p + ω_p × r + z q̇_j, a_o,{j+1} = a_o,p + α_p × r + ω_p × (ω_p × r) + 2 (ω_p × z) q̇_j
+    /// (ż = ω_p × z); its Jacobian column is J_v = z, J_ω = 0.
     /// CoM: d = R_k c_k, a_c = a_o + α × d + ω × (ω × d), J_v,c = J_v,o + J_ω × d.
     #[inline(always)]
     pub fn kinematics<T: Real>(&self, xi: &[T], xi_dot: &[T], d: &mut ModelData<T>) {
@@ -397,8 +407,9 @@ impl Model {
             a_com_bias: out_a_com,
             jv,
             jw,
-            jv_origin,
-            jv_origin_next,
+            jv_origin: jvo,
+            v_origin: out_v_origin,
+            a_origin_bias: out_a_origin,
             ..
         } = d;
         let (out_rot, out_origin, out_com, out_inertia) = (
@@ -413,72 +424,82 @@ impl Model {
             &mut out_alpha[..nb],
             &mut out_a_com[..nb],
         );
-        let (jv, jw) = (&mut jv[..nb * nq], &mut jw[..nb * nq]);
-        // The recursion's two origin-Jacobian buffers, swapped per joint (their position rows
-        // hold the constant e_i, the rest is written before it is read).
-        let (mut jvo, mut jvo_next) = (&mut jv_origin[..nq], &mut jv_origin_next[..nq]);
+        let (out_v_origin, out_a_origin) = (&mut out_v_origin[..nb], &mut out_a_origin[..nb]);
+        let (jv, jw, jvo) = (&mut jv[..nb * nq], &mut jw[..nb * nq], &mut jvo[..nb * nq]);
         let (phi, theta, psi) = (xi[roll], xi[pitch], xi[yaw]);
         let (dphi, dtheta, dpsi) = (xi_dot[roll], xi_dot[pitch], xi_dot[yaw]);
         let (sc_phi, sc_theta, sc_psi) = (sin_cos(phi), sin_cos(theta), sin_cos(psi));
         let [a1, a2, a3] = euler_rate_axes_from(sc_theta, sc_psi);
-        let zero3 = Vector3::zeros();
 
-        let mut rot = if self.defects.printed_rotation {
+        let base_rot = if self.defects.printed_rotation {
             rotation_zyx_as_printed(phi, theta, psi)
         } else {
             rotation_zyx_from(sc_phi, sc_theta, sc_psi)
         };
-        let base_rot = rot;
-        let mut origin = Vector3::from_column_slice(&xi[position.clone()]);
-        let mut omega = a1 * dphi + a2 * dtheta + a3 * dpsi;
-        let mut alpha =
-            cross(&a3, &a2) * (dpsi * dtheta) + cross(&(a3 * dpsi + a2 * dtheta), &a1) * dphi;
-        let mut v_origin = Vector3::from_column_slice(&xi_dot[position]);
-        let mut a_origin = zero3;
-
-        // Base columns. The translation columns are J_v = e_i, J_ω = 0 for every body and the
-        // columns of joints beyond body k are zero for it: both are set once in
-        // [`Self::data`] and never written here, so only the attitude columns and those of
-        // joints 0 .. k are computed.
-        for i in rotational.clone() {
-            jvo[i] = zero3;
-        }
+        // Base columns. The translation columns are J_v = e_i, J_ω = 0 for every body, the
+        // base origin's attitude columns are zero, and the columns of joints that are not a
+        // body's ancestors are zero for it: all are set once in [`Self::data`] and never
+        // written here, so only the attitude columns and those of ancestor joints are computed.
         jw[roll] = a1;
         jw[pitch] = a2;
         jw[yaw] = a3;
 
         for k in 0..nb {
-            if k > 0 {
-                // Body k hangs from joint k − 1.
+            let (rot, origin, omega, alpha, v_origin, a_origin) = if k == 0 {
+                (
+                    base_rot,
+                    Vector3::from_column_slice(&xi[position.clone()]),
+                    a1 * dphi + a2 * dtheta + a3 * dpsi,
+                    cross(&a3, &a2) * (dpsi * dtheta)
+                        + cross(&(a3 * dpsi + a2 * dtheta), &a1) * dphi,
+                    Vector3::from_column_slice(&xi_dot[position.clone()]),
+                    Vector3::zeros(),
+                )
+            } else {
+                // Body k hangs from joint k − 1, whose parent p < k is already done.
                 let j = &joints[k - 1];
+                let p = j.parent;
                 let joint = l.joint(k - 1);
-                let qj = xi[joint];
-                let dqj = xi_dot[joint];
-                let r = mat_vec(&rot, &lift(&j.translation));
-                let joint_frame = mul3_const(&rot, &j.rotation);
+                let (qj, dqj) = (xi[joint], xi_dot[joint]);
+                let (p_rot, p_omega, p_alpha) = (out_rot[p], out_omega[p], out_alpha[p]);
+                let joint_frame = mul3_const(&p_rot, &j.rotation);
                 let z = mat_vec(&joint_frame, &lift(&j.axis));
-                // Velocity-level quantities of the child, from the parent's (still in locals).
-                let new_alpha = alpha + cross(&omega, &z) * dqj;
-                a_origin += cross(&alpha, &r) + cross(&omega, &cross(&omega, &r));
-                v_origin += cross(&omega, &r);
-                omega += z * dqj;
-                alpha = new_alpha;
-                origin += r;
-                rot = mul3(
-                    &joint_frame,
-                    &axis_angle_from(&j.axis_cross, &j.axis_cross2, sin_cos(qj)),
-                );
-                // Jacobian columns: origin moves with the parent; the child's ω gains z.
-                let (prev, next) = (k - 1, k);
-                for i in rotational.start..joint {
-                    let jw_prev = jw[prev * nq + i];
-                    jvo_next[i] = jvo[i] + cross(&jw_prev, &r);
-                    jw[next * nq + i] = jw_prev;
+                let mut r = mat_vec(&p_rot, &lift(&j.translation));
+                if j.prismatic {
+                    r += z * qj;
                 }
-                jvo_next[joint] = zero3;
-                jw[next * nq + joint] = z;
-                std::mem::swap(&mut jvo, &mut jvo_next);
-            }
+                // Summed as a_p + (α × r + ω × (ω × r)), the order of the serial recursion.
+                let mut a_origin =
+                    out_a_origin[p] + (cross(&p_alpha, &r) + cross(&p_omega, &cross(&p_omega, &r)));
+                let mut v_origin = out_v_origin[p] + cross(&p_omega, &r);
+                // Jacobian columns of the ancestors: the origin moves with the parent's.
+                for i in rotational.start..l.joint(p) {
+                    let jw_p = jw[p * nq + i];
+                    jvo[k * nq + i] = jvo[p * nq + i] + cross(&jw_p, &r);
+                    jw[k * nq + i] = jw_p;
+                }
+                let kinematics = if j.prismatic {
+                    // Slides along z: ṙ gains z q̇, whose rate ω × z q̇ doubles the Coriolis term.
+                    a_origin += cross(&p_omega, &z) * (dqj + dqj);
+                    v_origin += z * dqj;
+                    jvo[k * nq + joint] = z;
+                    jw[k * nq + joint] = Vector3::zeros();
+                    (joint_frame, p_omega, p_alpha)
+                } else {
+                    jvo[k * nq + joint] = Vector3::zeros();
+                    jw[k * nq + joint] = z;
+                    (
+                        mul3(
+                            &joint_frame,
+                            &axis_angle_from(&j.axis_cross, &j.axis_cross2, sin_cos(qj)),
+                        ),
+                        p_omega + z * dqj,
+                        p_alpha + cross(&p_omega, &z) * dqj,
+                    )
+                };
+                let (rot, omega, alpha) = kinematics;
+                (rot, out_origin[p] + r, omega, alpha, v_origin, a_origin)
+            };
             let body = &bodies[k];
             let dcom = mat_vec(&rot, &lift(&body.com));
             out_rot[k] = rot;
@@ -495,12 +516,14 @@ impl Model {
                 congruence3(&rot, &body.inertia)
             };
             out_omega[k] = omega;
+            out_v_origin[k] = v_origin;
+            out_a_origin[k] = a_origin;
             out_v_com[k] = v_origin + cross(&omega, &dcom);
             out_alpha[k] = alpha;
             out_a_com[k] = a_origin + cross(&alpha, &dcom) + cross(&omega, &cross(&omega, &dcom));
-            // Body k moves with the attitude and joints 0 .. k (up to, excluding, joint k).
+            // Body k moves with the attitude and its ancestor joints, all before joint k.
             for i in rotational.start..l.joint(k) {
-                jv[k * nq + i] = jvo[i] + cross(&jw[k * nq + i], &dcom);
+                jv[k * nq + i] = jvo[k * nq + i] + cross(&jw[k * nq + i], &dcom);
             }
         }
     }
@@ -512,7 +535,13 @@ impl Model {
             (self.bodies.len(), self.layout)
         } else {
             debug_assert_eq!(self.bodies.len(), NB);
-            (NB, StateLayout::new(self.layout.n_rotors, NB - 1))
+            (
+                NB,
+                StateLayout {
+                    n_joints: NB - 1,
+                    ..self.layout
+                },
+            )
         }
     }
 

@@ -28,17 +28,19 @@ pub struct JointSummary {
     pub parent: String,
     /// Name of the child body.
     pub child: String,
-    /// Unit rotation axis in the joint frame.
+    /// Revolute (q in rad, input in N·m) or prismatic (q in m, input in N).
+    pub kind: crate::vehicle::JointKind,
+    /// Unit axis in the joint frame.
     pub axis: [f64; 3],
     /// Joint frame's origin in the parent link frame (m).
     pub origin_xyz: [f64; 3],
-    /// rad
+    /// rad, or m for a prismatic joint
     pub lower: f64,
-    /// rad
+    /// rad, or m for a prismatic joint
     pub upper: f64,
-    /// N·m
+    /// N·m, or N for a prismatic joint
     pub effort: f64,
-    /// rad/s
+    /// rad/s, or m/s for a prismatic joint
     pub velocity: f64,
 }
 
@@ -141,8 +143,9 @@ impl VehicleSummary {
                 .enumerate()
                 .map(|(j, jt)| JointSummary {
                     name: jt.name.clone(),
-                    parent: vehicle.bodies[j].name.clone(),
+                    parent: vehicle.bodies[jt.parent].name.clone(),
                     child: vehicle.bodies[j + 1].name.clone(),
+                    kind: jt.kind,
                     axis: arr(&jt.axis),
                     origin_xyz: arr(&jt.origin.translation.vector),
                     lower: jt.limits.lower,
@@ -198,9 +201,13 @@ impl VehicleSummary {
         }
         let _ = writeln!(s, "  joints:");
         for j in &self.joints {
+            let (kind, unit, effort) = match j.kind {
+                crate::vehicle::JointKind::Revolute => ("", "rad", "N·m"),
+                crate::vehicle::JointKind::Prismatic => ("  prismatic", "m", "N"),
+            };
             let _ = writeln!(
                 s,
-                "    {:<12} {} → {}  axis ({:+.3}, {:+.3}, {:+.3})  limits [{:.3}, {:.3}] rad  effort {} N·m",
+                "    {:<12} {} → {}{kind}  axis ({:+.3}, {:+.3}, {:+.3})  limits [{:.3}, {:.3}] {unit}  effort {} {effort}",
                 j.name, j.parent, j.child, j.axis[0], j.axis[1], j.axis[2], j.lower, j.upper, j.effort
             );
         }

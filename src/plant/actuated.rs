@@ -62,6 +62,18 @@ pub struct PlantEffects {
     pub joint_viscous_friction: Vec<f64>,
     /// Per joint: Coulomb friction (N·m).
     pub joint_coulomb_friction: Vec<f64>,
+    /// Rotors that stop in flight: from its time on, a failed rotor gives no thrust and no
+    /// reaction torque (its column of the allocation matrix drops out).
+    pub rotor_failures: Vec<RotorFailure>,
+}
+
+/// One rotor stopping at a time: a motor or propeller failure.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RotorFailure {
+    /// The rotor's position in the vehicle's rotor list (0 for rotor 1).
+    pub rotor: usize,
+    /// s: when it stops.
+    pub time: f64,
 }
 
 impl PlantEffects {
@@ -224,6 +236,14 @@ impl<'a> ActuatedPlant<'a> {
                 None => self.delayed[i],
             };
             self.applied[i] = self.thrust[i];
+        }
+        // A stopped rotor, from the step that starts at or after its failure time.
+        let now = self.plant.time() + 0.5 * dt;
+        for f in &self.effects.rotor_failures {
+            if now >= f.time && f.rotor < self.thrust.len() {
+                self.thrust[f.rotor] = 0.0;
+                self.applied[f.rotor] = 0.0;
+            }
         }
         if self.effects.ground_effect {
             let k = self.plant.base_kinematics();

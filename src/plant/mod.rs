@@ -23,7 +23,7 @@
 
 use crate::math::rotation::{euler_rate_matrix, euler_zyx_from_matrix, rotation_zyx, unwrap_near};
 use crate::vehicle::state::StateLayout;
-use crate::vehicle::{Vehicle, STANDARD_GRAVITY};
+use crate::vehicle::{JointKind, Vehicle, STANDARD_GRAVITY};
 use nalgebra::{DMatrix, Matrix3, UnitQuaternion, Vector3};
 use rapier3d_f64::glamx::{DQuat, DVec3};
 use rapier3d_f64::prelude::*;
@@ -185,6 +185,9 @@ pub struct EnginePlant {
     joint_dofs: Vec<usize>,
     /// Joint axis in each parent's rapier frame.
     joint_axes_parent: Vec<Vector3<f64>>,
+    /// Each joint's parent body (0 the base) and whether it slides (its input a force).
+    joint_parents: Vec<usize>,
+    joint_prismatic: Vec<bool>,
     rotors: Vec<RotorForce>,
     /// Base CoM in the base frame.
     base_com: Vector3<f64>,
@@ -306,21 +309,30 @@ impl EnginePlant {
         let mut joint_axes_parent = Vec::new();
         for (j, joint) in vehicle.joints.iter().enumerate() {
             // Parent rapier frame relative to the parent URDF frame: the base's is shifted to its CoM.
-            let parent_shift = if j == 0 { -base_com } else { Vector3::zeros() };
+            let parent_shift = if joint.parent == 0 {
+                -base_com
+            } else {
+                Vector3::zeros()
+            };
             let align = align_x_to(&joint.axis);
             let frame1_t = parent_shift + joint.origin.translation.vector;
             let frame1_r = joint.origin.rotation * align;
-            let mut builder = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            // The joint's free axis is the aligned frame's X: AngX turns, LinX slides.
+            let (mask, free) = match joint.kind {
+                JointKind::Revolute => (JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX),
+                JointKind::Prismatic => (JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX),
+            };
+            let mut builder = GenericJointBuilder::new(mask)
                 .local_frame1(pose(&frame1_t, &frame1_r))
                 .local_frame2(pose(&Vector3::zeros(), &align));
             let (lo, hi) = (joint.limits.lower, joint.limits.upper);
             if lo.is_finite() && hi.is_finite() {
-                builder = builder.limits(JointAxis::AngX, [lo, hi]);
+                builder = builder.limits(free, [lo, hi]);
             }
             let data = builder.build();
             world
                 .multibody_joints
-                .insert(bodies[j], bodies[j + 1], data, true)
+                .insert(bodies[joint.parent], bodies[j + 1], data, true)
                 .ok_or_else(|| PlantError::Build {
                     joint: joint.name.clone(),
                 })?;
@@ -353,6 +365,12 @@ impl EnginePlant {
             multibody,
             joint_dofs: Vec::new(),
             joint_axes_parent,
+            joint_parents: vehicle.joints.iter().map(|j| j.parent).collect(),
+            joint_prismatic: vehicle
+                .joints
+                .iter()
+                .map(|j| j.kind == JointKind::Prismatic)
+                .collect(),
             rotors,
             base_com,
             time: 0.0,
@@ -543,19 +561,8 @@ impl EnginePlant {
     }
 
     fn joint_angles(&self) -> Vec<f64> {
-        let mb = self.multibody();
-        (1..self.bodies.len())
-            .map(|k| {
-                let id = self
-                    .world
-                    .multibody_joints
-                    .rigid_body_link(self.bodies[k])
-                    .map(|l| l.id)
-                    .unwrap_or(0);
-                mb.link(id)
-                    .map(|l| l.joint().coords()[3])
-                    .unwrap_or(f64::NAN)
-            })
+        (0..self.joint_parents.len())
+            .map(|j| self.joint_angle(j))
             .collect()
     }
 
@@ -633,16 +640,24 @@ impl EnginePlant {
             rb.add_force(v(&force), true);
             rb.add_torque(v(&torque), true);
         }
-        // Joint torques: +τ z on the child, −τ z on the parent.
+        // Joint inputs: a torque +τ z on the child and −τ z on the parent, or for a slider a
+        // force +τ z on the child and −τ z on the parent, both at the child's frame origin
+        // (one line of action, so that the pair has no moment).
         for (j, &tau) in inputs[self.layout.n_rotors..].iter().enumerate() {
-            let parent = self.bodies[j];
+            let parent = self.bodies[self.joint_parents[j]];
             let child = self.bodies[j + 1];
             let pr = self.world.bodies[parent].rotation();
             let prot =
                 UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(pr.w, pr.x, pr.y, pr.z));
             let z = prot * self.joint_axes_parent[j];
-            self.world.bodies[child].add_torque(v(&(z * tau)), true);
-            self.world.bodies[parent].add_torque(v(&(-z * tau)), true);
+            if self.joint_prismatic[j] {
+                let point = self.world.bodies[child].translation();
+                self.world.bodies[child].add_force_at_point(v(&(z * tau)), point, true);
+                self.world.bodies[parent].add_force_at_point(v(&(-z * tau)), point, true);
+            } else {
+                self.world.bodies[child].add_torque(v(&(z * tau)), true);
+                self.world.bodies[parent].add_torque(v(&(-z * tau)), true);
+            }
         }
         let v_before = self.base_origin_velocity(&rot);
         {
@@ -713,7 +728,8 @@ impl EnginePlant {
         }
     }
 
-    /// Joint `j`'s angle (rad), from the multibody's coordinates.
+    /// Joint `j`'s coordinate (rad, or m for a slider), from the multibody's coordinates
+    /// (rapier's are [linear X, Y, Z, angular X, Y, Z]; the free axis is X).
     fn joint_angle(&self, j: usize) -> f64 {
         let id = self
             .world
@@ -721,9 +737,10 @@ impl EnginePlant {
             .rigid_body_link(self.bodies[j + 1])
             .map(|l| l.id)
             .unwrap_or(0);
+        let coordinate = if self.joint_prismatic[j] { 0 } else { 3 };
         self.multibody()
             .link(id)
-            .map(|l| l.joint().coords()[3])
+            .map(|l| l.joint().coords()[coordinate])
             .unwrap_or(f64::NAN)
     }
 

@@ -132,11 +132,11 @@ pub fn run_metrics(layout: &StateLayout, trace: &Trace, from_time: f64) -> RunMe
             })
             .fold(0.0f64, f64::max)
     };
-    let group = |g: Group| -> Vec<usize> { layout.group(g).collect() };
+    let group = |g: Group| -> Vec<usize> { layout.group_in_unit(g).collect() };
     let count = window.len().max(1) as f64;
     let worst_rms = |g: Group| -> f64 {
         layout
-            .group(g)
+            .group_in_unit(g)
             .map(|i| {
                 (window
                     .iter()
@@ -154,9 +154,10 @@ pub fn run_metrics(layout: &StateLayout, trace: &Trace, from_time: f64) -> RunMe
         peak_rotor_thrust: max_t,
         min_rotor_thrust: min_t,
         saturation_time,
-        max_position_error_in_window: max_over(&group(Group::Position), true),
-        max_attitude_error_in_window: max_over(&group(Group::Attitude), false),
-        max_joint_error_in_window: max_over(&group(Group::Joints), false),
+        // A run stopped before the window opens has no sample in it: it met no bound.
+        max_position_error_in_window: or_infinite(max_over(&group(Group::Position), true)),
+        max_attitude_error_in_window: or_infinite(max_over(&group(Group::Attitude), false)),
+        max_joint_error_in_window: or_infinite(max_over(&group(Group::Joints), false)),
         rms_position_error_in_window: or_infinite(worst_rms(Group::Position)),
         rms_attitude_error_in_window: or_infinite(worst_rms(Group::Attitude)),
         rms_joint_error_in_window: or_infinite(worst_rms(Group::Joints)),
@@ -234,7 +235,7 @@ impl EstimationMetrics {
     /// The largest RMSE over the channels of group `g`.
     pub fn worst_rmse(&self, layout: &StateLayout, g: Group) -> f64 {
         layout
-            .group(g)
+            .group_in_unit(g)
             .map(|i| self.rmse[i].1)
             .fold(0.0f64, f64::max)
     }

@@ -87,31 +87,76 @@ pub struct Body {
     pub collisions: Vec<Shape>,
 }
 
-/// Joint limits from the URDF `<limit>` element.
+/// Joint limits from the URDF `<limit>` element, in the joint's unit (rad or m).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointLimits {
-    /// Lower and upper position limits (rad); infinite for a continuous joint.
+    /// Lower position limit (rad, or m for a prismatic joint); infinite for a continuous joint.
     pub lower: f64,
-    /// Upper position limit (rad); infinite for a continuous joint.
+    /// Upper position limit (rad or m); infinite for a continuous joint.
     pub upper: f64,
-    /// Largest torque magnitude the actuator gives (N·m).
+    /// Largest torque (N·m), or force for a prismatic joint (N), the actuator gives.
     pub effort: f64,
-    /// Largest speed (rad/s).
+    /// Largest speed (rad/s or m/s).
     pub velocity: f64,
 }
 
-/// A revolute arm joint: joint `j` connects body `j` (0 = base) to body `j + 1`.
+/// What a joint's coordinate q moves: an angle about its axis or a length along it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointKind {
+    /// q (rad) turns the child about the axis (URDF `revolute` or `continuous`); its input is
+    /// a torque (N·m).
+    Revolute,
+    /// q (m) slides the child along the axis (URDF `prismatic`); its input is a force (N).
+    Prismatic,
+}
+
+impl JointKind {
+    /// The SI unit of the coordinate, for messages and tables.
+    pub fn unit(self) -> &'static str {
+        match self {
+            JointKind::Revolute => "rad",
+            JointKind::Prismatic => "m",
+        }
+    }
+}
+
+/// An arm joint: joint `j` connects body `parent` (0 = base, always `< j + 1`) to body `j + 1`.
+/// The joints form a tree rooted at the base, numbered depth first in the URDF's order, so
+/// that every branch's joints are consecutive and a serial arm has `parent == j`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ArmJoint {
     /// Joint name from the URDF.
     pub name: String,
+    /// The body the joint hangs from (0 the base); less than the child's index `j + 1`.
+    pub parent: usize,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
     /// Pose of the joint frame in the parent link frame (URDF `<origin>`). The child link frame
-    /// is the joint frame rotated by q about `axis`: X_child = origin · Rot(axis, q).
+    /// is the joint frame moved by q along or about `axis`:
+    /// X_child = origin · Rot(axis, q) (revolute) or origin · Trans(q axis) (prismatic).
     pub origin: Isometry3<f64>,
-    /// Unit rotation axis in the joint frame; positive q is right-handed about it.
+    /// Unit axis in the joint frame; positive q is right-handed about it or along it.
     pub axis: Vector3<f64>,
     /// Position, effort and velocity limits.
     pub limits: JointLimits,
+}
+
+impl ArmJoint {
+    /// The child frame relative to the joint's parent frame at coordinate `q`.
+    pub fn transform(&self, q: f64) -> Isometry3<f64> {
+        let motion = match self.kind {
+            JointKind::Revolute => Isometry3::from_parts(
+                Translation3::identity(),
+                UnitQuaternion::from_scaled_axis(self.axis * q),
+            ),
+            JointKind::Prismatic => Isometry3::from_parts(
+                Translation3::from(self.axis * q),
+                UnitQuaternion::identity(),
+            ),
+        };
+        self.origin * motion
+    }
 }
 
 /// Sense of rotation of a rotor, seen from above along its thrust axis.
@@ -179,7 +224,8 @@ pub struct Vehicle {
     pub source: PathBuf,
     /// `bodies[0]` is the base, `bodies[j + 1]` the child of `joints[j]`.
     pub bodies: Vec<Body>,
-    /// The arm joints, from the base outwards; `joints[j]` connects `bodies[j]` to `bodies[j + 1]`.
+    /// The arm joints, a tree numbered depth first from the base; `joints[j]` connects
+    /// `bodies[joints[j].parent]` to `bodies[j + 1]`.
     pub joints: Vec<ArmJoint>,
     /// Sorted by index 1..n_r, n_r ≥ 4.
     pub rotors: Vec<Rotor>,
@@ -212,7 +258,13 @@ impl Vehicle {
 
     /// The state and input layout: x = [ξ; ξ̇] with ξ = [p; Φ; q], F = [T₁ … T_{n_r}, τ₁ … τ_n].
     pub fn layout(&self) -> state::StateLayout {
-        state::StateLayout::new(self.n_rotors(), self.n_joints())
+        let prismatic = self
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.kind == JointKind::Prismatic)
+            .fold(0u64, |mask, (i, _)| mask | 1 << i);
+        state::StateLayout::new(self.n_rotors(), self.n_joints()).with_prismatic(prismatic)
     }
 
     /// The base body, `bodies[0]`.
@@ -225,22 +277,33 @@ impl Vehicle {
         self.bodies.iter().map(|b| b.inertial.mass).sum()
     }
 
-    /// Poses of every body frame in the base frame at joint angles `q` (forward kinematics):
-    /// X_0 = I, X_{j+1} = X_j · origin_j · Rot(axis_j, q_j).
+    /// Poses of every body frame in the base frame at joint coordinates `q` (forward
+    /// kinematics): X_0 = I, X_{j+1} = X_parent(j) · [`ArmJoint::transform`](q_j).
     ///
     /// # Panics
     /// If `q.len()` differs from the number of joints (a programming error, not user input).
     pub fn body_poses(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
-        assert_eq!(q.len(), self.n_joints(), "one angle per joint");
+        assert_eq!(q.len(), self.n_joints(), "one coordinate per joint");
         let mut poses = Vec::with_capacity(self.bodies.len());
-        let mut x = Isometry3::identity();
-        poses.push(x);
+        poses.push(Isometry3::identity());
         for (joint, &qj) in self.joints.iter().zip(q) {
-            let rot = UnitQuaternion::from_scaled_axis(joint.axis * qj);
-            x = x * joint.origin * Isometry3::from_parts(Translation3::identity(), rot);
+            let x = poses[joint.parent] * joint.transform(qj);
             poses.push(x);
         }
         poses
+    }
+
+    /// Whether any joint is prismatic.
+    pub fn has_prismatic_joint(&self) -> bool {
+        self.joints.iter().any(|j| j.kind == JointKind::Prismatic)
+    }
+
+    /// Whether the arm is one serial chain (every joint hangs from the previous one's child).
+    pub fn is_serial(&self) -> bool {
+        self.joints
+            .iter()
+            .enumerate()
+            .all(|(j, joint)| joint.parent == j)
     }
 
     /// Total mass, centre of mass and inertia about it (base frame) at joint angles `q`:

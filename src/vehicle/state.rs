@@ -48,13 +48,30 @@ pub struct StateLayout {
     pub n_rotors: usize,
     /// Number of arm joints n.
     pub n_joints: usize,
+    /// Bit j set: joint j is prismatic, its coordinate a length (m) and its rate m/s.
+    pub prismatic: u64,
 }
+
+/// The most arm joints a layout describes (one bit each in [`StateLayout::prismatic`]).
+pub const MAX_JOINTS: usize = 64;
 
 impl StateLayout {
     /// The layout for `n_rotors` rotors and `n_joints` arm joints.
     #[inline]
     pub fn new(n_rotors: usize, n_joints: usize) -> Self {
-        Self { n_rotors, n_joints }
+        Self {
+            n_rotors,
+            n_joints,
+            prismatic: 0,
+        }
+    }
+    /// The same layout with the joints whose bits are set in `mask` prismatic.
+    #[inline]
+    pub fn with_prismatic(self, mask: u64) -> Self {
+        Self {
+            prismatic: mask,
+            ..self
+        }
     }
     /// The state layout with `nq` = 6 + n generalized coordinates, for code handed only a state
     /// (a state of length nx has `from_nq(nx / 2)`). `nq` must be at least 6. It knows no
@@ -207,11 +224,18 @@ impl StateLayout {
             Group::JointRates => self.joint_rates(),
         }
     }
+    /// The channels of group `g` in the group's own unit: for the joints and their rates the
+    /// revolute ones (rad, rad/s; a prismatic joint's are m, m/s), every channel otherwise.
+    /// The criteria on a group judge these, so that no figure mixes radians and metres.
+    pub fn group_in_unit(&self, g: Group) -> impl Iterator<Item = usize> + '_ {
+        self.group(g)
+            .filter(move |&i| self.is_angular(i) == g.is_angular())
+    }
     /// Whether channel `i` is an angle or angular rate (rad, rad/s) rather than m, m/s.
     #[inline]
     pub fn is_angular(&self, i: usize) -> bool {
         let k = i % self.nq();
-        k >= 3
+        k >= 3 && !(k >= 6 && self.prismatic >> (k - 6) & 1 == 1)
     }
     /// Channel name: X Y Z phi theta psi q1.. then the same with a `d` prefix for rates.
     pub fn channel_name(&self, i: usize) -> String {

@@ -3,7 +3,8 @@
 //! `<inertial>`, which urdf-rs silently defaults to zero), then parsed by urdf-rs and validated.
 
 use super::{
-    rotation_from_rpy, ArmJoint, Body, Geometry, Inertial, JointLimits, Rotor, Shape, Spin, Vehicle,
+    rotation_from_rpy, ArmJoint, Body, Geometry, Inertial, JointKind, JointLimits, Rotor, Shape,
+    Spin, Vehicle,
 };
 use crate::vehicle::error::VehicleError;
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
@@ -60,13 +61,13 @@ pub fn parse_urdf(text: &str, path: &Path) -> Result<Vehicle, VehicleError> {
         path: path.to_path_buf(),
         reason: e.to_string(),
     })?;
-    let (base_name, chain) = serial_chain(&robot, path)?;
+    let (base_name, tree) = joint_tree(&robot, path)?;
     let links: HashMap<&str, &urdf_rs::Link> =
         robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
     let mut bodies = vec![make_body(links[base_name], &has_inertial, path)?];
     let mut joints = Vec::new();
-    for joint in chain {
-        joints.push(make_joint(joint, path)?);
+    for (joint, parent) in tree {
+        joints.push(make_joint(joint, parent, path)?);
         bodies.push(make_body(
             links[joint.child.link.as_str()],
             &has_inertial,
@@ -169,12 +170,14 @@ fn parse_document<'t>(text: &'t str, path: &Path) -> Result<roxmltree::Document<
     Ok(doc)
 }
 
-/// The topology: exactly one root link (the base) and a serial chain of joints below it,
-/// every link on it, every link defined once and every joint's links defined.
-fn serial_chain<'r>(
+/// The topology: exactly one root link (the base) and a tree of joints below it, every link
+/// on it, every link defined once and every joint's links defined. The joints come depth
+/// first, each link's children in the file's order, so that every branch is consecutive;
+/// each with the index of its parent body (0 the base).
+fn joint_tree<'r>(
     robot: &'r urdf_rs::Robot,
     path: &Path,
-) -> Result<(&'r str, Vec<&'r urdf_rs::Joint>), VehicleError> {
+) -> Result<(&'r str, Vec<(&'r urdf_rs::Joint, usize)>), VehicleError> {
     let err = |element: String, problem: String| invalid(path, element, problem);
     let mut names = std::collections::HashSet::new();
     for link in &robot.links {
@@ -204,38 +207,73 @@ fn serial_chain<'r>(
             .or_default()
             .push(joint);
     }
-    let base_name = base_link(robot, &parent_joint, path)?;
-    let mut chain = Vec::new();
-    let mut current = base_name;
-    loop {
-        let kids = children_of.get(current).map(Vec::as_slice).unwrap_or(&[]);
-        let joint = match kids {
-            [] => break,
-            [one] => *one,
-            many => {
-                return Err(err(
-                    format!("link '{current}'"),
-                    format!(
-                        "branches into {} joints ({}); only a serial arm is modelled",
-                        many.len(),
-                        many.iter()
-                            .map(|j| j.name.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    ),
-                ))
-            }
-        };
-        chain.push(joint);
-        current = &joint.child.link;
+    if let Some(cycle) = joint_cycle(&parent_joint) {
+        return Err(err(
+            format!("joint '{}'", cycle[0]),
+            format!(
+                "the joints {} form a loop: an arm must be a tree",
+                cycle.join(" → ")
+            ),
+        ));
     }
-    if chain.len() + 1 != robot.links.len() {
+    let base_name = base_link(robot, &parent_joint, path)?;
+    let mut tree = Vec::new();
+    // Depth first, bodies numbered in visiting order: children are pushed in reverse so that
+    // they pop in the file's order, and a parent is always numbered before its children.
+    let mut body_of: HashMap<&str, usize> = HashMap::from([(base_name, 0)]);
+    let mut stack: Vec<&urdf_rs::Joint> = children_of
+        .get(base_name)
+        .map(|k| k.iter().rev().copied().collect())
+        .unwrap_or_default();
+    while let Some(joint) = stack.pop() {
+        let parent = body_of[joint.parent.link.as_str()];
+        tree.push((joint, parent));
+        body_of.insert(joint.child.link.as_str(), tree.len());
+        if let Some(kids) = children_of.get(joint.child.link.as_str()) {
+            stack.extend(kids.iter().rev().copied());
+        }
+    }
+    if tree.len() > crate::vehicle::state::MAX_JOINTS {
+        return Err(err(
+            "<robot>".into(),
+            format!(
+                "{} arm joints, more than the {} a vehicle may have",
+                tree.len(),
+                crate::vehicle::state::MAX_JOINTS
+            ),
+        ));
+    }
+    if tree.len() + 1 != robot.links.len() {
         return Err(err(
             "<robot>".into(),
             "some links are not connected to the base".into(),
         ));
     }
-    Ok((base_name, chain))
+    Ok((base_name, tree))
+}
+
+/// The joints of a loop in the parent relation, if there is one (each link has at most one
+/// parent joint here, so following parents from any link either ends at a root or loops).
+fn joint_cycle(parent_joint: &HashMap<&str, &urdf_rs::Joint>) -> Option<Vec<String>> {
+    let mut starts: Vec<&str> = parent_joint.keys().copied().collect();
+    starts.sort_unstable();
+    for start in starts {
+        let mut seen: Vec<&str> = Vec::new();
+        let mut link = start;
+        while let Some(joint) = parent_joint.get(link) {
+            if let Some(at) = seen.iter().position(|l| *l == link) {
+                let mut names: Vec<String> = seen[at..]
+                    .iter()
+                    .map(|l| parent_joint[l].name.clone())
+                    .collect();
+                names.reverse();
+                return Some(names);
+            }
+            seen.push(link);
+            link = joint.parent.link.as_str();
+        }
+    }
+    None
 }
 
 /// The one link that is no joint's child.
@@ -429,18 +467,23 @@ fn make_body(
     })
 }
 
-fn make_joint(joint: &urdf_rs::Joint, path: &Path) -> Result<ArmJoint, VehicleError> {
+fn make_joint(
+    joint: &urdf_rs::Joint,
+    parent: usize,
+    path: &Path,
+) -> Result<ArmJoint, VehicleError> {
     let err = |problem: String| VehicleError::Invalid {
         path: path.to_path_buf(),
         element: format!("joint '{}'", joint.name),
         problem,
     };
-    let continuous = match joint.joint_type {
-        urdf_rs::JointType::Revolute => false,
-        urdf_rs::JointType::Continuous => true,
+    let (kind, continuous) = match joint.joint_type {
+        urdf_rs::JointType::Revolute => (JointKind::Revolute, false),
+        urdf_rs::JointType::Continuous => (JointKind::Revolute, true),
+        urdf_rs::JointType::Prismatic => (JointKind::Prismatic, false),
         ref other => {
             return Err(err(format!(
-                "type {other:?} is not modelled: the arm must be a chain of revolute or continuous joints"
+                "type {other:?} is not modelled: an arm joint must be revolute, continuous or prismatic"
             )))
         }
     };
@@ -457,8 +500,8 @@ fn make_joint(joint: &urdf_rs::Joint, path: &Path) -> Result<ArmJoint, VehicleEr
     } else {
         if !finite(&[l.lower, l.upper]) || l.lower >= l.upper {
             return Err(err(format!(
-                "<limit lower=\"{}\" upper=\"{}\">: a revolute joint needs finite limits with lower < upper",
-                l.lower, l.upper
+                "<limit lower=\"{}\" upper=\"{}\">: a {} joint needs finite limits with lower < upper",
+                l.lower, l.upper, if kind == JointKind::Prismatic { "prismatic" } else { "revolute" }
             )));
         }
         (l.lower, l.upper)
@@ -477,6 +520,8 @@ fn make_joint(joint: &urdf_rs::Joint, path: &Path) -> Result<ArmJoint, VehicleEr
     }
     Ok(ArmJoint {
         name: joint.name.clone(),
+        parent,
+        kind,
         origin: pose(&joint.origin),
         axis: axis.normalize(),
         limits: JointLimits {

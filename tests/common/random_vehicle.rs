@@ -135,3 +135,150 @@ pub fn random_vehicle(seed: u64) -> RandomVehicle {
         masses,
     }
 }
+
+/// One drawn multirotor with a tree arm: its URDF text and what was drawn.
+#[derive(Clone, Debug)]
+pub struct RandomTree {
+    pub seed: u64,
+    pub urdf: String,
+    pub n_rotors: usize,
+    /// Rotor tilt about its arm (rad; 0 for a planar layout).
+    pub tilt: f64,
+    /// Per joint: its parent body (0 the base) and whether it slides.
+    pub parents: Vec<usize>,
+    pub prismatic: Vec<bool>,
+}
+
+/// A seeded multirotor of any layout with an arm tree: 4–8 rotors evenly on a circle of
+/// 0.2–0.35 m with alternating spins, planar or each tilted alternately ±(10–30°) about its
+/// arm (then fully actuated from 6 rotors on), thrust limits 3× the equal share of the
+/// weight; a base of 2.5–4 kg; an arm of 1–4 joints, each hung from a random earlier body
+/// (so trees with branches off the base and off links), prismatic with probability 0.3
+/// (±0.05–0.2 m along a drawn axis) and revolute otherwise, thin-tube links of 0.05–0.3 kg
+/// (lighter than above: a tree's links may all reach out on one side, and the hover trim at
+/// the profiles' poses must stay within the rotors' limits). A
+/// branch off a link with a child already starts 3 cm to the side of the tip.
+pub fn random_tree(seed: u64) -> RandomTree {
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x7ee5);
+    let n_rotors = rng.random_range(4..=8usize);
+    let radius = rng.random_range(0.2..0.35);
+    let tilt = if rng.random_bool(0.5) {
+        rng.random_range(10f64..30.0).to_radians()
+    } else {
+        0.0
+    };
+    let base_mass = rng.random_range(2.5..4.0);
+    let n = rng.random_range(1..=4usize);
+    let parents: Vec<usize> = (0..n).map(|j| rng.random_range(0..=j)).collect();
+    let prismatic: Vec<bool> = (0..n).map(|_| rng.random_bool(0.3)).collect();
+    let axes: Vec<[f64; 3]> = (0..n).map(|_| axis(&mut rng)).collect();
+    let lengths: Vec<f64> = (0..n).map(|_| rng.random_range(0.08..0.25)).collect();
+    let masses: Vec<f64> = (0..n).map(|_| rng.random_range(0.05..0.3)).collect();
+    let ranges: Vec<f64> = (0..n)
+        .map(|j| {
+            if prismatic[j] {
+                rng.random_range(0.05..0.2)
+            } else {
+                rng.random_range(1.5..2.8)
+            }
+        })
+        .collect();
+    let shoulders: Vec<[f64; 3]> = (0..n)
+        .map(|_| {
+            [
+                rng.random_range(-0.08..0.08),
+                rng.random_range(-0.08..0.08),
+                rng.random_range(-0.08..-0.03),
+            ]
+        })
+        .collect();
+    let total: f64 = base_mass + masses.iter().sum::<f64>();
+    let thrust_max = 3.0 * total * 9.81 / n_rotors as f64;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "<?xml version=\"1.0\"?>\n<!-- A random multirotor with an arm tree (seed {seed}): tests/common/random_vehicle.rs. -->\n<robot name=\"random_tree_{seed}\">"
+    );
+    let _ = writeln!(
+        s,
+        "  <link name=\"base_link\">\n    <inertial><origin xyz=\"0 0 0\" rpy=\"0 0 0\"/><mass value=\"{base_mass:.6}\"/>\n      <inertia ixx=\"{i:.6e}\" ixy=\"0\" ixz=\"0\" iyy=\"{i:.6e}\" iyz=\"0\" izz=\"{iz:.6e}\"/></inertial>\n    <collision name=\"hub\"><origin xyz=\"0 0 0\" rpy=\"0 0 0\"/><geometry><box size=\"0.14 0.14 0.05\"/></geometry></collision>\n  </link>",
+        i = 0.25 * base_mass * radius * radius,
+        iz = 0.45 * base_mass * radius * radius,
+    );
+    for r in 0..n_rotors {
+        let angle = std::f64::consts::TAU * r as f64 / n_rotors as f64;
+        let sign = if r % 2 == 0 { 1.0 } else { -1.0 };
+        let spin = if r % 2 == 0 { "ccw" } else { "cw" };
+        let _ = writeln!(
+            s,
+            "  <muav_rotor name=\"rotor_{k}\" link=\"base_link\" index=\"{k}\" spin=\"{spin}\" yaw_moment_coefficient=\"0.016\" thrust_min=\"0\" thrust_max=\"{thrust_max:.6}\" radius=\"0.08\"><origin xyz=\"{x:.6} {y:.6} 0.03\" rpy=\"{roll:.6} 0 {angle:.6}\"/></muav_rotor>",
+            k = r + 1,
+            x = radius * angle.cos(),
+            y = radius * angle.sin(),
+            roll = sign * tilt,
+        );
+    }
+    // The mass each joint carries: its child and every body below it.
+    let mut carried = masses.clone();
+    for j in (0..n).rev() {
+        if parents[j] > 0 {
+            carried[parents[j] - 1] += carried[j];
+        }
+    }
+    let reach: f64 = lengths.iter().sum::<f64>() + 0.1;
+    let mut has_child = vec![false; n + 1];
+    for j in 0..n {
+        let (l, m) = (lengths[j], masses[j]);
+        let transverse = m * (3.0 * (OUTER * OUTER + INNER * INNER) + l * l) / 12.0;
+        let axial = m * (OUTER * OUTER + INNER * INNER) / 2.0;
+        let _ = writeln!(
+            s,
+            "  <link name=\"link_{k}\">\n    <inertial><origin xyz=\"0 0 {c:.6}\" rpy=\"0 0 0\"/><mass value=\"{m:.6}\"/>\n      <inertia ixx=\"{t:.6e}\" ixy=\"0\" ixz=\"0\" iyy=\"{t:.6e}\" iyz=\"0\" izz=\"{a:.6e}\"/></inertial>\n    <collision><origin xyz=\"0 0 {c:.6}\" rpy=\"0 0 0\"/><geometry><cylinder radius=\"{OUTER}\" length=\"{l:.6}\"/></geometry></collision>\n  </link>",
+            k = j + 1,
+            c = -0.5 * l,
+            t = transverse,
+            a = axial,
+        );
+        let p = parents[j];
+        let mut origin = if p == 0 {
+            shoulders[j]
+        } else {
+            [0.0, 0.0, -lengths[p - 1]]
+        };
+        if p > 0 && has_child[p] {
+            origin[1] += 0.03;
+        }
+        has_child[p] = true;
+        let parent = if p == 0 {
+            "base_link".to_string()
+        } else {
+            format!("link_{p}")
+        };
+        let (kind, effort) = if prismatic[j] {
+            ("prismatic", (3.0 * carried[j] * 9.81).max(2.0))
+        } else {
+            ("revolute", (3.0 * carried[j] * 9.81 * reach).max(1.0))
+        };
+        let [ax, ay, az] = axes[j];
+        let velocity = if prismatic[j] { 1.0 } else { 10.0 };
+        let _ = writeln!(
+            s,
+            "  <joint name=\"joint_{k}\" type=\"{kind}\">\n    <origin xyz=\"{:.6} {:.6} {:.6}\" rpy=\"0 0 0\"/><parent link=\"{parent}\"/><child link=\"link_{k}\"/>\n    <axis xyz=\"{ax:.6} {ay:.6} {az:.6}\"/><limit lower=\"{lo:.6}\" upper=\"{hi:.6}\" effort=\"{effort:.6}\" velocity=\"{velocity}\"/>\n  </joint>",
+            origin[0],
+            origin[1],
+            origin[2],
+            k = j + 1,
+            lo = -ranges[j],
+            hi = ranges[j],
+        );
+    }
+    s.push_str("</robot>\n");
+    RandomTree {
+        seed,
+        urdf: s,
+        n_rotors,
+        tilt,
+        parents,
+        prismatic,
+    }
+}

@@ -31,6 +31,11 @@ pub enum PlantedDefect {
     SpinSwapped,
     /// Rotor 1 placed 2 cm further out along its arm.
     RotorMisplaced,
+    /// The first prismatic joint's axis with its sign flipped (a no-op without a slider).
+    PrismaticAxisFlipped,
+    /// The second branch off the base attached to the first branch's first link instead, at
+    /// the same offset from its new parent (a no-op on a serial arm).
+    BranchOnWrongParent,
 }
 
 impl PlantedDefect {
@@ -39,6 +44,12 @@ impl PlantedDefect {
         PlantedDefect::RotorTiltFlipped,
         PlantedDefect::SpinSwapped,
         PlantedDefect::RotorMisplaced,
+    ];
+
+    /// The defects of the arm's tree and joint kinds, checked on the slider and two-arm vehicles.
+    pub const ARM_TREE: [PlantedDefect; 2] = [
+        PlantedDefect::PrismaticAxisFlipped,
+        PlantedDefect::BranchOnWrongParent,
     ];
 
     /// Every planted defect of the model's terms and parameters, in declaration order.
@@ -65,6 +76,8 @@ impl PlantedDefect {
             PlantedDefect::RotorTiltFlipped => "rotor 1's tilt flipped",
             PlantedDefect::SpinSwapped => "spins of rotors 1 and 2 exchanged",
             PlantedDefect::RotorMisplaced => "rotor 1 2 cm out along its arm",
+            PlantedDefect::PrismaticAxisFlipped => "prismatic axis sign flipped",
+            PlantedDefect::BranchOnWrongParent => "second branch on the wrong parent",
         }
     }
 
@@ -101,6 +114,21 @@ impl PlantedDefect {
                 let radial = nalgebra::Vector3::new(r.x, r.y, 0.0);
                 if radial.norm() > 0.0 {
                     *r += radial.normalize() * 0.02;
+                }
+            }
+            PlantedDefect::PrismaticAxisFlipped => {
+                if let Some(j) = v
+                    .joints
+                    .iter_mut()
+                    .find(|j| j.kind == crate::vehicle::JointKind::Prismatic)
+                {
+                    j.axis = -j.axis;
+                }
+            }
+            PlantedDefect::BranchOnWrongParent => {
+                // Depth first, the first branch's first link is body 1, before any later one.
+                if let Some(j) = v.joints.iter_mut().skip(1).find(|j| j.parent == 0) {
+                    j.parent = 1;
                 }
             }
         }

@@ -53,6 +53,19 @@ const BANDS: [(f64, f64); 4] = [(0.3, 1.5), (0.5, 2.0), (0.4, 1.7), (0.6, 2.2)];
 /// rad: the swing each joint's chirp torque aims at, at the middle of its band.
 const SWING: f64 = 0.2;
 
+/// The swing a joint's excitation aims at, in the joint's unit: `angle` (rad) for a revolute
+/// joint; for a slider, whose stroke may be a few centimetres, an eighth of its stroke (m)
+/// times `angle / SWING`, so that it stays clear of its stops as a revolute joint's 0.2 rad
+/// does of a range of radians.
+fn swing(joint: &crate::vehicle::ArmJoint, angle: f64) -> f64 {
+    match joint.kind {
+        crate::vehicle::JointKind::Revolute => angle,
+        crate::vehicle::JointKind::Prismatic => {
+            0.125 * (joint.limits.upper - joint.limits.lower) * angle / SWING
+        }
+    }
+}
+
 /// s: the step the stabilizing feedback is designed at.
 const FEEDBACK_STEP: f64 = 1e-3;
 
@@ -406,7 +419,7 @@ pub fn profile(
             let (f0, f1) = BANDS[j % BANDS.len()];
             let w = TAU * 0.5 * (f0 + f1);
             let row = layout.joints().nth(j).unwrap_or(0);
-            scale * (b[(row, row)] * SWING * w * w).min(0.5 * joint.limits.effort)
+            scale * (b[(row, row)] * swing(joint, SWING) * w * w).min(0.5 * joint.limits.effort)
         })
         .collect();
     let feedback = stabilizing_feedback(model, vehicle, &trim.state, &trim.inputs, level)?;
@@ -455,7 +468,8 @@ pub fn identification_profile(
             let w = TAU * BANDS[j % BANDS.len()].0;
             let row = layout.joint(j);
             level.amplitude_scale
-                * (b[(row, row)] * IDENTIFICATION_SWING * w * w).min(0.5 * joint.limits.effort)
+                * (b[(row, row)] * swing(joint, IDENTIFICATION_SWING) * w * w)
+                    .min(0.5 * joint.limits.effort)
         })
         .collect();
     p.name = format!("identification_{which}");
