@@ -59,6 +59,11 @@ fn every_effect() -> PlantEffects {
         ground_effect: true,
         joint_viscous_friction: vec![0.01; 2],
         joint_coulomb_friction: vec![0.02; 2],
+        // A failure far beyond the benchmark's steps: its check still runs every step.
+        rotor_failures: vec![muav_validate::plant::actuated::RotorFailure {
+            rotor: 0,
+            time: 1e6,
+        }],
     }
 }
 

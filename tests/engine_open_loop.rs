@@ -123,9 +123,8 @@ fn every_shipped_vehicle_s_engine_follows_its_model_open_loop_at_first_order() {
             })
             .collect();
         let mut worst = 0.0f64;
-        for i in 0..l.nx() {
+        for (i, ((&d1, &d2), &d3)) in d[0].iter().zip(&d[1]).zip(&d[2]).enumerate() {
             let tol = if i < l.nq() { 2e-5 } else { 1e-4 };
-            let (d1, d2, d3) = (d[0][i], d[1][i], d[2][i]);
             for (a, b) in [(d1, d2), (d2, d3)] {
                 if b > 1e-9 {
                     let ratio = a / b;
@@ -144,7 +143,7 @@ fn every_shipped_vehicle_s_engine_follows_its_model_open_loop_at_first_order() {
             );
             worst = worst.max(extrapolated / tol);
         }
-        let largest = (0..l.nx()).map(|i| d[0][i]).fold(0.0, f64::max);
+        let largest = d[0].iter().copied().fold(0.0, f64::max);
         println!("{file}: D(1 ms) up to {largest:.3e}, D(dt→0) at most {worst:.3e}× its tolerance");
     }
 }

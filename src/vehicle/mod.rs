@@ -278,7 +278,7 @@ impl Vehicle {
     }
 
     /// Poses of every body frame in the base frame at joint coordinates `q` (forward
-    /// kinematics): X_0 = I, X_{j+1} = X_parent(j) · [`ArmJoint::transform`](q_j).
+    /// kinematics): X_0 = I, X_{j+1} = X_parent(j) · T_j(q_j), T_j being [`ArmJoint::transform`].
     ///
     /// # Panics
     /// If `q.len()` differs from the number of joints (a programming error, not user input).

@@ -170,6 +170,9 @@ fn parse_document<'t>(text: &'t str, path: &Path) -> Result<roxmltree::Document<
     Ok(doc)
 }
 
+/// The joints depth first, each with its parent body's index (0 the base).
+type JointTree<'r> = Vec<(&'r urdf_rs::Joint, usize)>;
+
 /// The topology: exactly one root link (the base) and a tree of joints below it, every link
 /// on it, every link defined once and every joint's links defined. The joints come depth
 /// first, each link's children in the file's order, so that every branch is consecutive;
@@ -177,7 +180,7 @@ fn parse_document<'t>(text: &'t str, path: &Path) -> Result<roxmltree::Document<
 fn joint_tree<'r>(
     robot: &'r urdf_rs::Robot,
     path: &Path,
-) -> Result<(&'r str, Vec<(&'r urdf_rs::Joint, usize)>), VehicleError> {
+) -> Result<(&'r str, JointTree<'r>), VehicleError> {
     let err = |element: String, problem: String| invalid(path, element, problem);
     let mut names = std::collections::HashSet::new();
     for link in &robot.links {
