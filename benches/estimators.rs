@@ -199,7 +199,10 @@ fn hexacopter_ukf(c: &mut Criterion) {
     let hover = v.hover_thrust_per_rotor(9.81);
     let mut u = vec![hover; v.n_rotors()];
     u.extend([0.05, 0.02, 0.0]);
-    let cfg = exp.estimator.clone().unwrap().config;
+    // The paper case's filter settings, with Q* and R* sized for this vehicle.
+    let mut cfg = exp.estimator.clone().unwrap().config;
+    cfg.process_noise = muav_validate::estimate::paper_process_noise(l.nx());
+    cfg.measurement_noise = vec![muav_validate::sensor::pose::paper_measurement_noise(&l)];
     let views: Vec<&dyn Sensor> = vec![&pose];
     let mut f = build_estimator(&model, &cfg, &views).unwrap();
     c.bench_function(

@@ -65,27 +65,21 @@ pub(super) fn vehicles(
                     ),
                 ));
             }
-            let written_slides = raw.initial.joints_m.as_ref().map_or(0, Vec::len);
-            let slides = v.layout().prismatic.count_ones() as usize;
-            if written_slides != slides
-                && raw.initial.joints_deg.len() + written_slides == v.n_joints()
-            {
-                return Err(does_not_fit(
-                    v,
-                    format!(
-                        "written for an arm with {written_slides} prismatic joints (initial.joints_m), the vehicle's has {slides}"
-                    ),
-                ));
-            }
-            let written_joints = raw.initial.joints_deg.len() + written_slides;
-            if written_joints != v.n_joints() {
-                return Err(does_not_fit(
-                    v,
-                    format!(
-                        "written for {written_joints} arm joints (initial.joints_deg), the vehicle has {}",
-                        v.n_joints()
-                    ),
-                ));
+            // What the experiment needs of the vehicle's actuation comes first: a vehicle
+            // without it is skipped for a capability, not for its geometry, and so does not
+            // call for the set generated for the geometry.
+            if raw.vehicle.full_actuation == Some(true) {
+                let rank = crate::vehicle::allocation::rank(&v.allocation_matrix());
+                if rank < 6 {
+                    return Err(ExperimentError::DoesNotFit {
+                        path: ctx.path.to_path_buf(),
+                        vehicle: format!("{} ({})", v.name, v.source.display()),
+                        reason: format!(
+                            "written for a fully actuated vehicle (vehicle.full_actuation: allocation rank 6), this one's allocation has rank {rank}"
+                        ),
+                        needs_capability: true,
+                    });
+                }
             }
             // A rotor failure written for a vehicle that survives it flies only on another
             // that does (inspect's single-failure verdict), as the written vehicle would.
@@ -114,18 +108,27 @@ pub(super) fn vehicles(
                     });
                 }
             }
-            if raw.vehicle.full_actuation == Some(true) {
-                let rank = crate::vehicle::allocation::rank(&v.allocation_matrix());
-                if rank < 6 {
-                    return Err(ExperimentError::DoesNotFit {
-                        path: ctx.path.to_path_buf(),
-                        vehicle: format!("{} ({})", v.name, v.source.display()),
-                        reason: format!(
-                            "written for a fully actuated vehicle (vehicle.full_actuation: allocation rank 6), this one's allocation has rank {rank}"
-                        ),
-                        needs_capability: true,
-                    });
-                }
+            let written_slides = raw.initial.joints_m.as_ref().map_or(0, Vec::len);
+            let slides = v.layout().prismatic.count_ones() as usize;
+            if written_slides != slides
+                && raw.initial.joints_deg.len() + written_slides == v.n_joints()
+            {
+                return Err(does_not_fit(
+                    v,
+                    format!(
+                        "written for an arm with {written_slides} prismatic joints (initial.joints_m), the vehicle's has {slides}"
+                    ),
+                ));
+            }
+            let written_joints = raw.initial.joints_deg.len() + written_slides;
+            if written_joints != v.n_joints() {
+                return Err(does_not_fit(
+                    v,
+                    format!(
+                        "written for {written_joints} arm joints (initial.joints_deg), the vehicle has {}",
+                        v.n_joints()
+                    ),
+                ));
             }
             return Ok((v.clone(), v.clone(), true));
         }

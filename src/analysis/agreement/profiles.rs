@@ -573,8 +573,9 @@ pub fn leaves_bounds(
                 let margin = bounds::JOINT_MARGIN * (hi - lo);
                 if q < lo + margin || q > hi - margin {
                     return fail(format!(
-                        "joint '{}' at {q:.3} rad, within {:.0} % of its range of its limits [{lo}, {hi}]",
+                        "joint '{}' at {q:.3} {}, within {:.0} % of its range of its limits [{lo}, {hi}]",
                         joint.name,
+                        joint.kind.unit(),
                         100.0 * bounds::JOINT_MARGIN
                     ));
                 }
@@ -582,8 +583,10 @@ pub fn leaves_bounds(
             let rate = x[layout.rate_of(layout.joint(j))].abs();
             if rate > joint.limits.velocity {
                 return fail(format!(
-                    "joint '{}' at {rate:.3} rad/s, beyond its speed limit {} rad/s",
-                    joint.name, joint.limits.velocity
+                    "joint '{}' at {rate:.3} {unit}/s, beyond its speed limit {} {unit}/s",
+                    joint.name,
+                    joint.limits.velocity,
+                    unit = joint.kind.unit()
                 ));
             }
         }
