@@ -44,7 +44,21 @@ struct GroupPlot {
     scale: f64,
 }
 
-fn group_plot(group: Group) -> GroupPlot {
+/// The plot of `group`, or with `slides` of its prismatic joints' channels (m, m/s).
+fn group_plot(group: Group, slides: bool) -> GroupPlot {
+    if slides {
+        let (key, title, unit) = match group {
+            Group::JointRates => ("slide_rates", "prismatic joint rates", "m/s"),
+            _ => ("slides", "prismatic joints", "m"),
+        };
+        return GroupPlot {
+            group,
+            key,
+            title,
+            unit,
+            scale: 1.0,
+        };
+    }
     let (key, title) = match group {
         Group::Position => ("position", "position"),
         Group::Attitude => ("attitude", "attitude"),
@@ -67,6 +81,24 @@ fn group_plot(group: Group) -> GroupPlot {
         unit,
         scale,
     }
+}
+
+/// The plotted state groups of `layout`, each with its channels: every group in its own unit
+/// and, for an arm with sliders, their coordinates and rates as groups of their own (m, m/s),
+/// so that no plot mixes degrees and metres.
+fn plotted(layout: &StateLayout) -> Vec<(GroupPlot, Vec<usize>)> {
+    let mut out = Vec::new();
+    for g in Group::ALL {
+        out.push((group_plot(g, false), layout.group_in_unit(g).collect()));
+        let slides: Vec<usize> = layout
+            .group(g)
+            .filter(|&i| layout.is_angular(i) != g.is_angular())
+            .collect();
+        if !slides.is_empty() {
+            out.push((group_plot(g, true), slides));
+        }
+    }
+    out
 }
 
 /// A channel's legend name: the state layout's name with Greek letters for the angles.
@@ -149,20 +181,25 @@ fn blueprint(
     outcome: &RunOutcome,
     has_wind: bool,
 ) -> Blueprint {
-    let coordinates = [Group::Position, Group::Attitude, Group::Joints];
-    let rates = [Group::Velocity, Group::AttitudeRate, Group::JointRates];
+    const COORDINATES: &[Group] = &[Group::Position, Group::Attitude, Group::Joints];
+    const RATES: &[Group] = &[Group::Velocity, Group::AttitudeRate, Group::JointRates];
     let title = |p: &GroupPlot, what: &str| format!("{}{what} [{}]", p.title, p.unit);
+    let plots = plotted(layout);
+    let of = |groups: &'static [Group]| {
+        plots
+            .iter()
+            .map(|(p, _)| p)
+            .filter(move |p| groups.contains(&p.group))
+    };
     let mut grid: Vec<Layout> = Vec::new();
-    for g in coordinates {
-        let p = group_plot(g);
-        grid.push(View::time_series(title(&p, ""), format!("/plots/{}", p.key)).into());
+    for p in of(COORDINATES) {
+        grid.push(View::time_series(title(p, ""), format!("/plots/{}", p.key)).into());
     }
     if outcome.engine.estimation.is_some() {
-        for g in coordinates {
-            let p = group_plot(g);
+        for p in of(COORDINATES) {
             grid.push(
                 View::time_series(
-                    title(&p, " estimation error ±3σ"),
+                    title(p, " estimation error ±3σ"),
                     format!("/plots/estimation_error/{}", p.key),
                 )
                 .into(),
@@ -171,19 +208,22 @@ fn blueprint(
     }
     grid.push(View::time_series("rotor thrust [N]", "/plots/thrust").into());
     if layout.n_joints > 0 {
-        grid.push(View::time_series("joint torque [N·m]", "/plots/joint_torque").into());
+        let unit = if layout.prismatic != 0 {
+            "joint torque [N·m] and slider force [N]"
+        } else {
+            "joint torque [N·m]"
+        };
+        grid.push(View::time_series(unit, "/plots/joint_torque").into());
     }
     let mut more: Vec<Layout> = Vec::new();
-    for g in rates {
-        let p = group_plot(g);
-        more.push(View::time_series(title(&p, ""), format!("/plots/{}", p.key)).into());
+    for p in of(RATES) {
+        more.push(View::time_series(title(p, ""), format!("/plots/{}", p.key)).into());
     }
     if outcome.engine.estimation.is_some() {
-        for g in rates {
-            let p = group_plot(g);
+        for p in of(RATES) {
             more.push(
                 View::time_series(
-                    title(&p, " estimation error ±3σ"),
+                    title(p, " estimation error ±3σ"),
                     format!("/plots/estimation_error/{}", p.key),
                 )
                 .into(),
@@ -191,8 +231,7 @@ fn blueprint(
         }
     }
     if outcome.shadow.is_some() {
-        for g in Group::ALL {
-            let p = group_plot(g);
+        for p in of(&Group::ALL) {
             more.push(
                 View::time_series(
                     format!("engine − model {} [{}]", p.title, p.unit),
@@ -245,9 +284,8 @@ fn log_styles(
     n_rotors: usize,
 ) {
     let estimation = outcome.engine.estimation.is_some();
-    for g in Group::ALL {
-        let p = group_plot(g);
-        for (k, i) in layout.group(g).enumerate() {
+    for (p, channels) in plotted(layout) {
+        for (k, &i) in channels.iter().enumerate() {
             let name = layout.channel_name(i);
             let label = display_name(layout, i);
             let c = channel_color(k);
@@ -363,7 +401,7 @@ struct RunLog<'a> {
     outcome: &'a RunOutcome,
     layout: StateLayout,
     limits: InputLimits,
-    groups: Vec<(GroupPlot, std::ops::Range<usize>)>,
+    groups: Vec<(GroupPlot, Vec<usize>)>,
     has_wind: bool,
 }
 
@@ -377,10 +415,7 @@ struct Trails {
 impl<'a> RunLog<'a> {
     fn new(exp: &'a Experiment, outcome: &'a RunOutcome) -> Self {
         let layout = exp.plant_vehicle.layout();
-        let groups = Group::ALL
-            .iter()
-            .map(|g| (group_plot(*g), layout.group(*g)))
-            .collect();
+        let groups = plotted(&layout);
         Self {
             exp,
             outcome,
@@ -455,8 +490,8 @@ impl<'a> RunLog<'a> {
                 [240, 90, 200, 255],
             );
         }
-        for (p, range) in &self.groups {
-            for i in range.clone() {
+        for (p, channels) in &self.groups {
+            for &i in channels {
                 let base = format!("plots/{}/{}", p.key, layout.channel_name(i));
                 rec.log_scalar(&format!("{base}/truth"), p.scale * x[i]);
                 rec.log_scalar(&format!("{base}/reference"), p.scale * tr.setpoint[k][i]);
@@ -523,8 +558,8 @@ impl<'a> RunLog<'a> {
             &exp.model_vehicle,
             &world_poses(&exp.model_vehicle, xm),
         );
-        for (p, range) in &self.groups {
-            for i in range.clone() {
+        for (p, channels) in &self.groups {
+            for &i in channels {
                 rec.log_scalar(
                     &format!("plots/engine_vs_model/{}/{}", p.key, layout.channel_name(i)),
                     p.scale * (x[i] - xm[i]),
@@ -546,8 +581,8 @@ impl<'a> RunLog<'a> {
             &exp.model_vehicle,
             &world_poses(&exp.model_vehicle, xe),
         );
-        for (p, range) in &self.groups {
-            for i in range.clone() {
+        for (p, channels) in &self.groups {
+            for &i in channels {
                 let name = layout.channel_name(i);
                 rec.log_scalar(&format!("plots/{}/{name}/estimate", p.key), p.scale * xe[i]);
                 let error = if p.group == Group::Attitude {

@@ -150,7 +150,7 @@ pub struct RandomTree {
 }
 
 /// A seeded multirotor of any layout with an arm tree: 4–8 rotors evenly on a circle of
-/// 0.2–0.35 m with alternating spins, planar or each tilted alternately ±(10–30°) about its
+/// 0.2–0.35 m with alternating spins, planar or (from six rotors on) each tilted alternately ±(10–30°) about its
 /// arm (then fully actuated from 6 rotors on), thrust limits 3× the equal share of the
 /// weight; a base of 2.5–4 kg; an arm of 1–4 joints, each hung from a random earlier body
 /// (so trees with branches off the base and off links), prismatic with probability 0.3
@@ -167,6 +167,10 @@ pub fn random_tree(seed: u64) -> RandomTree {
     } else {
         0.0
     };
+    // Tilted rotors only from six on: four or five tilted rotors cannot in general hold the
+    // base level when the arm moves the centre of mass (their lateral forces no longer
+    // cancel), so a level trim does not exist; that is the vehicle, not the harness.
+    let tilt = if n_rotors >= 6 { tilt } else { 0.0 };
     let base_mass = rng.random_range(2.5..4.0);
     let n = rng.random_range(1..=4usize);
     let parents: Vec<usize> = (0..n).map(|j| rng.random_range(0..=j)).collect();
