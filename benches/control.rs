@@ -1,7 +1,8 @@
 //! Control hot paths (issue 4 targets): CARE and DARE on the 22-state LQR-I problem
 //! (≤ 2 ms each), one controller update, and a whole 20 s paper-case run with true-state
 //! feedback, engine at 1 kHz and control at 100 Hz (≤ 0.3 s). Issue 37: the prioritised
-//! allocation under thrust limits for eight rotors (≤ 20 µs), and for four (the closed form).
+//! allocation under thrust limits for eight rotors (≤ 20 µs), warm and cold, and for four (the
+//! closed form).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use muav_validate::control::linearize::{discretize, linearize};
@@ -84,19 +85,40 @@ fn coaxial_octocopter() -> DMatrix<f64> {
 fn allocation(c: &mut Criterion) {
     use muav_validate::control::allocation::PrioritisedAllocation;
     let a = coaxial_octocopter();
-    let alloc = PrioritisedAllocation::new(&a, &[0.0; 8], &[10.0; 8]);
+    let mut alloc = PrioritisedAllocation::new(&a, &[0.0; 8], &[10.0; 8]);
     // A hover at 5 N per rotor with a yaw demand that pushes four rotors past their limit:
     // the first level (yaw scaled) decides.
     let command: Vec<f64> = (0..8)
         .map(|k| if (k + k / 2) % 2 == 0 { 11.0 } else { 1.0 })
         .collect();
+    // Warm: the same saturated command on every step, so each call starts from the last
+    // one's set of rotors on a limit (a flight saturated over several control steps).
     c.bench_function("allocation under limits (8 rotors, yaw saturated)", |b| {
+        let mut t = command.clone();
         b.iter(|| {
-            let mut t = command.clone();
+            t.copy_from_slice(&command);
             alloc.limit(black_box(&mut t));
-            t
+            black_box(t[0])
         })
     });
+    // Cold: every call starts with every rotor free (the first saturated step).
+    c.bench_function(
+        "allocation under limits (8 rotors, yaw saturated, cold)",
+        |b| {
+            let mut t = command.clone();
+            b.iter(|| {
+                t.copy_from_slice(&command);
+                alloc.forget_warm_start();
+                alloc.limit(black_box(&mut t));
+                black_box(t[0])
+            })
+        },
+    );
+    assert_eq!(
+        alloc.last_path(),
+        muav_validate::control::allocation::AllocationPath::ActiveSet,
+        "the benchmark's programme is answered by the active-set solver"
+    );
     let mut quad = DMatrix::zeros(6, 4);
     for (k, (x, y, sigma)) in [
         (0.33, 0.0, -1.0),
@@ -112,7 +134,7 @@ fn allocation(c: &mut Criterion) {
         quad[(4, k)] = -x;
         quad[(5, k)] = sigma * 8e-4;
     }
-    let alloc4 = PrioritisedAllocation::new(&quad, &[0.0; 4], &[25.0; 4]);
+    let mut alloc4 = PrioritisedAllocation::new(&quad, &[0.0; 4], &[25.0; 4]);
     let command4 = [26.0, 10.0, 26.0, 10.0];
     c.bench_function("allocation under limits (4 rotors, closed form)", |b| {
         b.iter(|| {

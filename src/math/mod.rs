@@ -2,6 +2,7 @@
 //! over, rotations, the seeded-stream mixer, the small quadratic programmes of rotor allocation, and the explicit-SIMD kernels with their plain
 //! twins.
 
+pub mod active_set;
 pub(crate) mod avx;
 pub(crate) mod batch;
 pub mod qp;

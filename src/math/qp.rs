@@ -4,8 +4,10 @@
 //!
 //! solved by `clarabel` (an interior-point solver in pure Rust). This is the one place the
 //! harness calls it: rotor allocation under thrust limits (trim with more rotors than the
-//! wrench needs, prioritised saturation in the controller, the attainable-wrench checks of a
-//! rotor layout) is a programme of this form with at most a few tens of variables.
+//! wrench needs, the attainable-wrench checks of a rotor layout, and the controller's
+//! prioritised saturation when the warm-started [`crate::math::active_set`] solver, which
+//! answers there first, does not settle) is a programme of this form with at most a few tens
+//! of variables.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
