@@ -635,3 +635,38 @@ fn an_experiment_without_criteria_exits_2_instead_of_passing() {
         assert!(err.contains("cannot fail"), "{err}");
     }
 }
+
+/// A reader that closes the pipe early (`muav-validate linearize … --json | head -c 1`) ends
+/// the program quietly, by SIGPIPE as the shell's own tools end, never with a panic. The
+/// pipe is shrunk to one page so that the 25 kB report cannot fit in it before it closes.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_closed_output_pipe_ends_the_program_without_a_panic() {
+    use std::io::Read;
+    use std::os::fd::AsRawFd;
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let (mut reader, writer) = std::io::pipe().unwrap();
+    // SAFETY: fcntl on a pipe descriptor this test owns; F_SETPIPE_SZ takes an int.
+    let size = unsafe { libc::fcntl(writer.as_raw_fd(), libc::F_SETPIPE_SZ, 4096) };
+    assert!(size >= 4096, "F_SETPIPE_SZ gave {size}");
+    let child = bin()
+        .args(["linearize", "--json", "--experiment"])
+        .arg(root("experiments/paper_case.toml"))
+        .stdout(Stdio::from(writer))
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 1];
+    reader.read_exact(&mut first).unwrap();
+    drop(reader);
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(
+        out.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?}: {stderr}",
+        out.status
+    );
+}
