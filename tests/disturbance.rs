@@ -318,6 +318,61 @@ fn the_mismatch_campaign_in_small() {
     assert_eq!(nominal[paper], 8);
 }
 
+/// The hexacopter's mismatch campaign (`hexa_mismatch.toml`: the quadcopter's factors,
+/// samples and seeds, all 40) converges with LQR-I and the disturbance-aware UKF at least as
+/// often as the quadcopter's: the quadcopter's rate is inside or below the hexacopter's 95 %
+/// Wilson interval. The check can fail: with the paper's joint-rate process noise (1e-6,
+/// which the hexacopter file scales to its lighter arm) the hexacopter's interval lies
+/// wholly below the quadcopter's rate.
+#[test]
+fn the_hexacopter_converges_at_least_as_often_as_the_quadcopter() {
+    use muav_validate::campaign::roa::{wilson_interval, Z95};
+    use muav_validate::campaign::{run_campaign, CampaignSpec, Outcome};
+    let converged = |exp: &muav_validate::experiment::Experiment| -> usize {
+        let mut spec = CampaignSpec::from_experiment(exp).unwrap();
+        spec.configurations
+            .retain(|c| c.label() == "lqr_i / ukf+disturbance");
+        assert_eq!(spec.configurations.len(), 1);
+        let trials = run_campaign(exp, &spec, None, None, &|| {}).unwrap();
+        assert_eq!(trials.len(), 40);
+        trials
+            .iter()
+            .filter(|t| t.outcome == Outcome::Converged)
+            .count()
+    };
+    let load = |name: &str| {
+        muav_validate::experiment::load_experiment(&common::manifest(&format!(
+            "experiments/campaigns/{name}"
+        )))
+        .unwrap()
+    };
+    let quad = converged(&load("paper_case_mismatch.toml"));
+    let hexa_exp = load("hexa_mismatch.toml");
+    let hexa = converged(&hexa_exp);
+    let mut untuned = hexa_exp.clone();
+    let filter = untuned.estimator.as_mut().unwrap();
+    let nx = filter.config.process_noise.len();
+    filter.config.process_noise = muav_validate::estimate::paper_process_noise(nx);
+    assert_ne!(
+        filter.config.process_noise,
+        hexa_exp.estimator.as_ref().unwrap().config.process_noise
+    );
+    let paper_noise = converged(&untuned);
+    let rate = quad as f64 / 40.0;
+    let (_, hexa_upper) = wilson_interval(hexa, 40, Z95);
+    let (_, untuned_upper) = wilson_interval(paper_noise, 40, Z95);
+    println!(
+        "converged of 40: quadcopter {quad}, hexacopter {hexa} (upper {hexa_upper:.3}), \
+         with the paper's joint-rate noise {paper_noise} (upper {untuned_upper:.3})"
+    );
+    assert!(quad >= 36, "the quadcopter's own campaign: {quad} of 40");
+    assert!(hexa_upper >= rate, "hexacopter {hexa} of 40 against {quad}");
+    assert!(
+        untuned_upper < rate,
+        "the check cannot fail: {paper_noise} of 40 with the paper's noise"
+    );
+}
+
 /// With the IMU (and the weights the LQG prediction chose), the closed loop from 15 s over
 /// ten seeds meets the bounds the paper's sensors cannot: position < 1 cm RMS per axis,
 /// attitude < 0.3°, joints < 0.2°; and "attitude better than 2°" (maximum) on every seed.
