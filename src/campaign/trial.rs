@@ -227,6 +227,11 @@ pub fn trial_experiment(
         _ => {}
     }
     e.controller.kind = configuration.controller;
+    if let Some(path) = &mut e.reference.path {
+        for k in 0..3 {
+            path.center[k] += plan.reference_position[k];
+        }
+    }
     for w in &mut e.reference.waypoints {
         for k in 0..3 {
             w.pose.position[k] += plan.reference_position[k];
@@ -234,6 +239,12 @@ pub fn trial_experiment(
         w.pose.yaw += plan.reference_yaw;
         for (q, d) in w.pose.joints.iter_mut().zip(&plan.reference_joints) {
             *q += d;
+        }
+    }
+    if e.reference.splines.is_some() {
+        // The same times, new values: the splines again (on failure, built at each call).
+        if let Ok(rebuilt) = e.reference.clone().with_splines() {
+            e.reference = rebuilt;
         }
     }
     // Initial state: the hover at the first reference pose (level, at rest) plus the offset.

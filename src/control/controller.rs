@@ -21,7 +21,7 @@
 
 use crate::control::allocation::PrioritisedAllocation;
 use crate::control::lqr::{design_lqr, ControllerKind, DesignDomain, LqrDesign, LqrWeights};
-use crate::control::reference::{Interpolation, ReferenceSchedule};
+use crate::control::reference::ReferenceSchedule;
 use crate::control::trim::{static_trim, InputLimits, Trim};
 use crate::control::{ControlInput, ControlStatus, Controller, ControllerError};
 use crate::model::Model;
@@ -224,9 +224,7 @@ impl Controller for LqrController {
         }
         let segment = self.schedule.segment(t);
         self.x_star.copy_from_slice(input.reference);
-        if self.schedule.interpolation == Interpolation::Linear
-            && segment + 1 < self.schedule.waypoints.len()
-        {
+        if self.schedule.is_moving(t) {
             let l = self.model.layout();
             let r = input.reference;
             let position = r[l.position()]

@@ -38,6 +38,7 @@ pub mod lqr;
 pub mod riccati;
 pub mod robustness;
 pub mod schedule;
+pub mod trajectory;
 pub mod trim;
 
 use crate::control::lqr::DesignError;

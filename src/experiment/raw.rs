@@ -192,6 +192,28 @@ pub struct RawReference {
     pub joints_m: Option<Vec<f64>>,
     pub interpolation: Option<Interpolation>,
     pub waypoint: Option<Vec<RawWaypoint>>,
+    pub path: Option<RawPath>,
+}
+
+/// `[reference.path]`: a parametric path for the base.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPath {
+    pub kind: PathKind,
+    pub center: Vec<f64>,
+    pub radius: f64,
+    pub period: f64,
+    pub phase_deg: Option<f64>,
+    pub ramp: Option<f64>,
+    pub rise: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum PathKind {
+    Circle,
+    Lemniscate,
+    Helix,
 }
 
 #[derive(Debug, Deserialize)]

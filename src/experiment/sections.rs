@@ -2,12 +2,13 @@
 //! out, every error naming its key. [`super::parse_experiment_for`] strings them together.
 
 use super::raw::{
-    RawController, RawCriteria, RawDisturbance, RawExperiment, RawInitial, RawReference,
-    RawSimulation,
+    PathKind, RawController, RawCriteria, RawDisturbance, RawExperiment, RawInitial, RawPath,
+    RawReference, RawSimulation,
 };
 use super::{default_weights as dw, ControllerSpec, Criteria, Ctx, ExperimentError};
 use crate::control::lqr::{integrated_outputs, ControllerKind, DesignDomain, LqrWeights};
 use crate::control::reference::{Interpolation, ReferencePose, ReferenceSchedule, Waypoint};
+use crate::control::trajectory::{Curve, ParametricPath, TrajectoryError};
 use crate::plant::actuated::Disturbance;
 use crate::plant::PlantConfig;
 use crate::vehicle::state::StateLayout;
@@ -313,6 +314,27 @@ pub(super) fn reference(
             )?,
         })
     };
+    let path = r.path.as_ref().map(|p| path(ctx, p)).transpose()?;
+    if let Some(path) = &path {
+        if r.position.is_some() || r.waypoint.is_some() || r.interpolation.is_some() {
+            return Err(ctx.invalid(
+                "reference.path",
+                "a path gives the base's position: leave out reference.position, \
+                 [[reference.waypoint]] and reference.interpolation (yaw_deg and joints_deg hold)",
+            ));
+        }
+        let start = path.position_jets(0.0).map(|j| j[0]);
+        let pose = pose(
+            "reference",
+            &start,
+            r.yaw_deg.unwrap_or(0.0),
+            r.joints_deg.as_deref().unwrap_or(&vec![0.0; n - slides]),
+            (r.joints_m.as_deref(), Some(0.0)),
+        )?;
+        let mut schedule = ReferenceSchedule::constant(pose);
+        schedule.path = Some(path.clone());
+        return Ok(schedule);
+    }
     let waypoints = match (&r.position, &r.waypoint) {
         (Some(p), None) => vec![Waypoint {
             time: 0.0,
@@ -381,10 +403,50 @@ pub(super) fn reference(
             "only meaningful with [[reference.waypoint]]",
         ));
     }
-    Ok(ReferenceSchedule {
-        waypoints,
-        interpolation: r.interpolation.unwrap_or(Interpolation::Step),
-    })
+    let interpolation = r.interpolation.unwrap_or(Interpolation::Step);
+    if interpolation.spline_order().is_some() && waypoints.len() < 2 {
+        return Err(ctx.invalid(
+            "reference.interpolation",
+            "a spline needs two or more [[reference.waypoint]]",
+        ));
+    }
+    ReferenceSchedule::new(waypoints, interpolation)
+        .map_err(|e| ctx.invalid("reference.waypoint", e.to_string()))
+}
+
+/// `[reference.path]`: the parametric path, its parameters checked.
+fn path(ctx: &Ctx, p: &RawPath) -> Result<ParametricPath, ExperimentError> {
+    let curve = match (p.kind, p.rise) {
+        (PathKind::Helix, Some(rise)) => Curve::Helix {
+            rise: ctx.finite("reference.path.rise", rise)?,
+        },
+        (PathKind::Helix, None) => {
+            return Err(ctx.invalid("reference.path.rise", "a helix needs its rise per turn (m)"))
+        }
+        (_, Some(_)) => {
+            return Err(ctx.invalid(
+                "reference.path.rise",
+                "only a helix rises (kind = \"helix\")",
+            ))
+        }
+        (PathKind::Circle, None) => Curve::Circle,
+        (PathKind::Lemniscate, None) => Curve::Lemniscate,
+    };
+    let path = ParametricPath {
+        curve,
+        center: ctx.vec3("reference.path.center", &p.center)?,
+        radius: p.radius,
+        period: p.period,
+        phase: ctx.finite("reference.path.phase_deg", p.phase_deg.unwrap_or(0.0))? * DEG,
+        ramp: p.ramp.unwrap_or(0.0),
+    };
+    path.validate().map_err(|e| match e {
+        TrajectoryError::Parameter { name, .. } => {
+            ctx.invalid(&format!("reference.path.{name}"), e.to_string())
+        }
+        other => ctx.invalid("reference.path", other.to_string()),
+    })?;
+    Ok(path)
 }
 
 /// `[controller]`: kind, design domain and the diagonal weights per group (defaults from
