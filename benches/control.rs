@@ -40,6 +40,7 @@ fn control(c: &mut Criterion) {
     let mut ctl = controller;
     let x = exp.initial_state.clone();
     let reference = exp.reference.setpoint(&model.layout(), 1.0);
+    let jets = exp.reference.jets(1.0);
     let mut u = vec![0.0; model.layout().nu()];
     c.bench_function("LQR-I controller update", |b| {
         b.iter(|| {
@@ -48,6 +49,7 @@ fn control(c: &mut Criterion) {
                 state: black_box(&x),
                 disturbance: None,
                 reference: &reference,
+                derivatives: &jets,
             };
             ctl.update(&input, &mut u).unwrap()
         })

@@ -2,7 +2,8 @@
 //! prediction for every filter (UKF ≤ 150 µs), and a whole 20 s paper case with UKF feedback
 //! (≤ 0.5 s). Issue 14: the UKF step ≤ 50 µs, with disturbance states ≤ 80 µs, the EKF step
 //! ≤ 50 µs, the paper case ≤ 200 ms; issue 11: the disturbance-aware step ≤ 150 µs, one IMU
-//! update ≤ 20 µs, the 20 s `paper_case_imu` run ≤ 1 s.
+//! update ≤ 20 µs, the 20 s `paper_case_imu` run ≤ 1 s; issue 38: the 20 s `circle_tracking`
+//! run with the same filter within 1.2× of `paper_case_imu`'s.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use muav_validate::estimate::{build_estimator, Estimate, Measurement};
@@ -172,6 +173,16 @@ fn disturbance_and_imu(c: &mut Criterion) {
     group.bench_function(
         "20 s run, disturbance-aware UKF + IMU at 200 Hz, engine 1 kHz",
         |b| b.iter(|| run_experiment(black_box(&imu_exp), Feedback::Estimate, false).unwrap()),
+    );
+    // Issue 38: the 20 s circle with the same filter, within 1.2× of the hover above (the
+    // trajectory's trim is tabulated once per run, then looked up at each control step).
+    let circle = load_experiment(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/circle_tracking.toml"),
+    )
+    .unwrap();
+    group.bench_function(
+        "20 s circle_tracking, disturbance-aware UKF + IMU at 200 Hz, engine 1 kHz",
+        |b| b.iter(|| run_experiment(black_box(&circle), Feedback::Estimate, false).unwrap()),
     );
     group.finish();
 }

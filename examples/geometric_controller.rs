@@ -3,8 +3,8 @@
 //! SE(3)", CDC 2010) for the base, and a model-based PD on the arm joints, written only
 //! against the crate's public API.
 //!
-//! It flies `experiments/paper_case.toml` (true-state feedback) and
-//! `experiments/waypoint_tour.toml` on the engine plant, judges each against the experiment's
+//! It flies `experiments/paper_case.toml` and `experiments/circle_tracking.toml` (true-state
+//! feedback) and `experiments/waypoint_tour.toml` on the engine plant, judges each against the experiment's
 //! own criteria, writes `geometric_<experiment>.rrd` recordings and runs a small Monte Carlo
 //! campaign of initial offsets on plants with base-mass errors:
 //!
@@ -20,13 +20,16 @@
 //! Base (Lee et al. 2010, eqs. 15–20, in this crate's Z-up world frame, so gravity enters
 //! with the opposite sign): with e_x = p − p_d, e_v = ṗ − ṗ_d and the position integral e_i,
 //!
-//! - F_d = −k_x e_x − k_v e_v − k_i e_i + m g e₃ (m the whole vehicle's mass), its tilt from
+//! - F_d = −k_x e_x − k_v e_v − k_i e_i + m g e₃ + m ẍ_d (m the whole vehicle's mass, ẍ_d the
+//!   reference's acceleration), its tilt from
 //!   e₃ limited to `max_tilt`; e_i = ∫ e_x dt, bounded and held while an input saturates (the
 //!   integral of Lee's later papers; the 2010 controller has none);
 //! - b₃d = F_d / |F_d|, b₁d = (cos ψ_d, sin ψ_d, 0), R_d = [b₂d × b₃d, b₂d, b₃d] with
 //!   b₂d = b₃d × b₁d / |b₃d × b₁d|; thrust f = F_d · R e₃;
-//! - e_R = ½ (R_dᵀ R − Rᵀ R_d)^∨, e_Ω = Ω − Rᵀ R_d Ω_d, Ω_d = R_dᵀ e₃ ψ̇_d (the reference's yaw
-//!   rate; its Ω̇_d is zero: the references are piecewise linear);
+//! - e_R = ½ (R_dᵀ R − Rᵀ R_d)^∨, e_Ω = Ω − Rᵀ R_d Ω_d, Ω_d = (R_dᵀ Ṙ_d)^∨ with Ṙ_d from
+//!   Ḟ_d = m j_d − k_x e_v (the reference's jerk j_d from [`ControlInput::derivatives`], and
+//!   the position error's rate; the velocity error's rate is an unmeasured acceleration and
+//!   is left out); Ω̇_d is taken as zero (it would need the snap and the error's jerk);
 //! - M = −J (K_R e_R + K_Ω e_Ω) + Ω × J Ω − J (Ω̂ Rᵀ R_d Ω_d) + f (c × e₃), with J the whole
 //!   vehicle's inertia about its centre of mass c (base frame) at the current joint angles.
 //!   The last term is the feedforward of the arm's reaction: the thrust acts at the base
@@ -42,7 +45,9 @@
 //! Rotors: [f; M] = A T with A's columns [a_z; r × a + σ c a] per rotor, inverted once; when
 //! the thrusts leave their limits the yaw moment is scaled down first (to zero if need be:
 //! the axis with the least authority gives way), then the thrusts are clipped, and the
-//! update reports saturation. Joints: τ = g_q(ξ) + (C ξ̇)_q + B_qq(ξ) (ω_q² (q_d − q) + 2 ζ_q ω_q (q̇_d − q̇)),
+//! update reports saturation. Joints:
+//! τ = g_q(ξ) + (C ξ̇)_q + B_qq(ξ) (q̈_d + ω_q² (q_d − q) + 2 ζ_q ω_q (q̇_d − q̇)) + B_qp(ξ) ẍ_d
+//! (ẍ_d the base's reference acceleration, which the arm rides on),
 //! gravity, Coriolis and the joint block of the mass matrix from the analytic model, clipped
 //! to ±effort.
 
@@ -356,7 +361,15 @@ impl Controller for GeometricController {
             let bound = g.position_integral_limit;
             self.integral = (self.integral + e_x * self.period).map(|v| v.clamp(-bound, bound));
         }
-        let mut f_d = -k_x * e_x - k_v * e_v - k_i * self.integral + mass * self.gravity * e3;
+        // The reference's acceleration and jerk (zero for step and linear references). The
+        // command is held for a period, so the acceleration is taken at its middle,
+        // a_d + j_d T/2 (at t it lags by half a period: 1.2 mm on the 10 s circle).
+        let jets = input.derivatives;
+        let j_d = Vector3::from(std::array::from_fn::<f64, 3, _>(|i| jets.position[i][3]));
+        let a_d = Vector3::from(std::array::from_fn::<f64, 3, _>(|i| jets.position[i][2]))
+            + j_d * (0.5 * self.period);
+        let mut f_d =
+            -k_x * e_x - k_v * e_v - k_i * self.integral + mass * (self.gravity * e3 + a_d);
         // Keep the commanded direction within max_tilt of vertical (and pointing up).
         let vertical = f_d.z.max(0.1 * mass * self.gravity);
         let horizontal = Vector3::new(f_d.x, f_d.y, 0.0);
@@ -370,12 +383,23 @@ impl Controller for GeometricController {
         let b3d = f_d.normalize();
         let psi_d = r[l.yaw()];
         let b1d = Vector3::new(psi_d.cos(), psi_d.sin(), 0.0);
-        let b2d = b3d.cross(&b1d).normalize();
+        let cross = b3d.cross(&b1d);
+        let b2d = cross.normalize();
         let rot_d = Matrix3::from_columns(&[b2d.cross(&b3d), b2d, b3d]);
         let f = f_d.dot(&(rot * e3));
 
+        // Ω_d = (R_dᵀ Ṙ_d)^∨, Ṙ_d from the derivative of F_d: the reference's jerk and the
+        // position error's rate (the velocity error's rate, an acceleration, is not measured).
+        let f_d_dot = mass * j_d - k_x * e_v;
+        let b3d_dot = (f_d_dot - b3d * b3d.dot(&f_d_dot)) / f_d.norm();
+        let b1d_dot = Vector3::new(-psi_d.sin(), psi_d.cos(), 0.0) * r[l.yaw_rate()];
+        let cross_dot = b3d_dot.cross(&b1d) + b3d.cross(&b1d_dot);
+        let b2d_dot = (cross_dot - b2d * b2d.dot(&cross_dot)) / cross.norm();
+        let b1c_dot = b2d_dot.cross(&b3d) + b2d.cross(&b3d_dot);
+        let rot_d_dot = Matrix3::from_columns(&[b1c_dot, b2d_dot, b3d_dot]);
+
         // Attitude loop (eqs. 17–20).
-        let omega_d = rot_d.transpose() * e3 * r[l.yaw_rate()];
+        let omega_d = vee(&(rot_d.transpose() * rot_d_dot));
         let e_r = 0.5 * vee(&(rot_d.transpose() * rot - rot.transpose() * rot_d));
         let omega_d_body = rot.transpose() * rot_d * omega_d;
         let e_omega = omega - omega_d_body;
@@ -400,14 +424,19 @@ impl Controller for GeometricController {
         let desired: Vec<f64> = (0..l.n_joints)
             .map(|j| {
                 let (i, di) = (l.joint(j), l.rate_of(l.joint(j)));
-                wq * wq * (r[i] - x[i]) + 2.0 * zq * wq * (r[di] - x[di])
+                jets.joints[j][2] + wq * wq * (r[i] - x[i]) + 2.0 * zq * wq * (r[di] - x[di])
             })
             .collect();
         for j in 0..l.n_joints {
             let i = l.joint(j);
+            // The arm's own acceleration, and the base's that it rides on (the reference's).
             let inertial: f64 = (0..l.n_joints)
                 .map(|k| mass_matrix[(i, l.joint(k))] * desired[k])
-                .sum();
+                .sum::<f64>()
+                + l.position()
+                    .enumerate()
+                    .map(|(axis, p)| mass_matrix[(i, p)] * a_d[axis])
+                    .sum::<f64>();
             let tau = gravity[i] + coriolis[i] + inertial;
             let u = l.joint_input(j);
             out[u] = tau.clamp(self.limits.lower[u], self.limits.upper[u]);
@@ -659,8 +688,8 @@ pub fn campaign(gains: GeometricGains) -> Result<CampaignSummary, Box<dyn Error>
     })
 }
 
-/// Flies the paper case (true-state feedback) and the waypoint tour with the default gains,
-/// recording into `out_dir`, and, if `with_campaign`, the campaign.
+/// Flies the paper case and the circle (true-state feedback) and the waypoint tour with the
+/// default gains, recording into `out_dir`, and, if `with_campaign`, the campaign.
 pub fn run(out_dir: &Path, with_campaign: bool) -> Result<Summary, Box<dyn Error>> {
     let gains = GeometricGains::default();
     let dir = experiments_dir();
@@ -668,6 +697,7 @@ pub fn run(out_dir: &Path, with_campaign: bool) -> Result<Summary, Box<dyn Error
     for (file, feedback) in [
         ("paper_case.toml", Some(Feedback::Truth)),
         ("waypoint_tour.toml", None),
+        ("circle_tracking.toml", Some(Feedback::Truth)),
     ] {
         let exp = load_experiment(&dir.join(file))?;
         let feedback = feedback.unwrap_or(exp.feedback);

@@ -39,7 +39,7 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
     assert_eq!(report["checks"][1]["name"], "engine hover");
     assert_eq!(report["checks"][1]["passed"], true);
     assert_eq!(report["agreement_verdict"], "agree");
-    assert_eq!(report["experiments"].as_array().unwrap().len(), 12);
+    assert_eq!(report["experiments"].as_array().unwrap().len(), 13);
     assert_eq!(report["claims"].as_array().unwrap().len(), 7);
     // One column per configuration of the paper case (the integral-action claim has one).
     assert_eq!(report["claims"][0]["cells"].as_array().unwrap().len(), 3);
@@ -47,6 +47,7 @@ fn main_command_runs_the_whole_validation_and_writes_the_recordings() {
     let expected = [
         "hover.rrd",
         "arm_swing.rrd",
+        "circle_tracking.rrd",
         "hover_gust.rrd",
         "near_ground.rrd",
         "paper_case.rrd",
@@ -496,6 +497,26 @@ fn infeasible_trim_and_unknown_key_exit_2() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+}
+
+/// A trajectory whose trim leaves the input limits is refused before flight, naming the time
+/// and the input.
+#[test]
+fn an_infeasible_trajectory_exits_2_naming_the_time_and_the_input() {
+    let out = bin()
+        .args([
+            "run",
+            "--experiment",
+            &root("tests/data/infeasible_trajectory.toml"),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("the reference at t = ") && err.contains("beyond its limits"),
+        "{err}"
+    );
 }
 
 #[test]

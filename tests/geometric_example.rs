@@ -1,6 +1,8 @@
 //! The geometric-controller example (`examples/geometric_controller.rs`), a user's controller
-//! written against the public API, keeps working: it flies the paper case and the waypoint
-//! tour within their own criteria, writes both recordings and runs its campaign.
+//! written against the public API, keeps working: it flies the paper case, the waypoint tour
+//! and the circle within their own criteria, writes the recordings and runs its campaign; on
+//! the circle, with the reference's acceleration and jerk fed forward, it tracks within 1 mm
+//! RMS per axis.
 
 mod common;
 
@@ -22,7 +24,7 @@ fn the_geometric_example_passes_both_experiments_records_them_and_runs_its_campa
         .iter()
         .map(|e| e.name.as_str())
         .collect();
-    assert_eq!(names, ["paper_case", "waypoint_tour"]);
+    assert_eq!(names, ["paper_case", "waypoint_tour", "circle_tracking"]);
     for e in &summary.experiments {
         assert!(e.passed, "{}: {:?}", e.name, e.criteria);
         assert!(e.diverged.is_none(), "{}: {:?}", e.name, e.diverged);
@@ -58,6 +60,19 @@ fn the_geometric_example_passes_both_experiments_records_them_and_runs_its_campa
     // The paper case judges its estimator too (the file's UKF runs beside the true-state loop),
     // and the joint-limit time that every run is judged on.
     assert_eq!(summary.experiments[0].criteria.len(), 9);
+    // The circle, with acceleration and jerk feedforward: within 1 mm RMS per axis from 5 s
+    // (the file's own bound is 2 cm, set for the estimate feedback).
+    let circle = &summary.experiments[2];
+    let rms = circle
+        .criteria
+        .iter()
+        .find(|c| c.name == "max_position_rms")
+        .expect("the circle bounds the RMS");
+    println!(
+        "geometric, circle, truth: worst per-axis RMS {:.3e} m",
+        rms.value
+    );
+    assert!(rms.value <= 1e-3, "{} m", rms.value);
 
     let campaign = summary.campaign.as_ref().expect("the campaign ran");
     assert_eq!(

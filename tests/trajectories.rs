@@ -6,8 +6,10 @@ mod common;
 
 use common::manifest;
 use muav_validate::control::trajectory::Curve;
-use muav_validate::experiment::{parse_experiment, Experiment, ExperimentError, Feedback};
-use muav_validate::run::run_experiment;
+use muav_validate::experiment::{
+    load_experiment, parse_experiment, Experiment, ExperimentError, Feedback,
+};
+use muav_validate::run::{run_experiment, RunOutcome};
 
 /// `experiments/<file>` with `from` replaced by `to` and its `../urdf/` paths made absolute.
 fn edited(file: &str, from: &str, to: &str) -> Result<Experiment, ExperimentError> {
@@ -58,14 +60,70 @@ fn a_circle_path_parses_into_the_setpoint_and_flies() {
     }
     // The first pose is the path's start: the vehicle starts on the circle.
     assert_eq!(e.reference.waypoints[0].pose.position, [1.0, 0.0, 2.0]);
-    // Flown with the true state for 12 s: it follows the circle, with the lag a reference
-    // without feedforward leaves (the centripetal acceleration is 0.39 m/s²).
+    // Flown with the true state for 12 s (the paper case's weights, about the trim along
+    // the circle; the paper case starts 1.2 m from the circle and its integrators are still
+    // settling at 6 s): it follows the circle.
     e.duration = 12.0;
     e.criteria.from_time = 6.0;
     let out = run_experiment(&e, Feedback::Truth, false).unwrap();
     let worst = out.metrics.max_position_error_in_window;
-    println!("circle, truth feedback, no feedforward: worst position error {worst:.3} m from 6 s");
-    assert!(worst.is_finite() && worst < 0.3, "{worst}");
+    println!("circle, truth feedback, paper weights: worst position error {worst:.4} m from 6 s");
+    assert!(worst.is_finite() && worst < 0.1, "{worst}");
+}
+
+/// The RMS of the base position error per axis (X, Y, Z) from `from` s.
+fn rms_per_axis(out: &RunOutcome, e: &Experiment, from: f64) -> [f64; 3] {
+    let layout = e.model_vehicle.layout();
+    let t = &out.engine;
+    let mut sum = [0.0; 3];
+    let mut n = 0usize;
+    for (k, time) in t.time.iter().enumerate() {
+        if *time < from {
+            continue;
+        }
+        n += 1;
+        for (axis, i) in layout.position().enumerate() {
+            sum[axis] += (t.truth[k][i] - t.setpoint[k][i]).powi(2);
+        }
+    }
+    assert!(n > 100, "{n} samples in the window");
+    sum.map(|s| (s / n as f64).sqrt())
+}
+
+#[test]
+fn the_circle_flown_about_its_trim_tracks_within_2_mm_per_axis_and_the_waypoint_one_does_not() {
+    let e = load_experiment(&manifest("experiments").join("circle_tracking.toml")).unwrap();
+    assert!(e.reference.path.is_some());
+    let out = run_experiment(&e, Feedback::Truth, false).unwrap();
+    assert!(out.diverged.is_none(), "{:?}", out.diverged);
+    let rms = rms_per_axis(&out, &e, 5.0);
+    println!("circle_tracking, LQR-I about the trim, truth: RMS per axis {rms:?} m from 5 s");
+    // The acceptance bound: 2 mm per axis with the default (the fixture's) weights.
+    assert!(rms.iter().all(|r| *r <= 2e-3), "{rms:?}");
+
+    // The same circle as 161 linear waypoints: no acceleration in the reference, the trims
+    // level at rest, so only the error can tilt the vehicle (4.0 cm per axis).
+    let w = load_experiment(&manifest("tests/data").join("circle_waypoints.toml")).unwrap();
+    let out = run_experiment(&w, Feedback::Truth, false).unwrap();
+    let baseline = rms_per_axis(&out, &w, 5.0);
+    println!("circle as linear waypoints, truth: RMS per axis {baseline:?} m from 5 s");
+    assert!(baseline[0] > 0.02 && baseline[1] > 0.02, "{baseline:?}");
+}
+
+#[test]
+fn a_circle_too_fast_for_the_thrust_or_the_tilt_bound_is_refused_naming_time_and_input() {
+    // 2.5 s per lap: 6.3 m/s² toward the centre, a 33° tilt; reached over the 2 s ramp the
+    // roll acceleration needs a rotor to pull first.
+    let e = edited("circle_tracking.toml", "period = 10.0", "period = 2.5").unwrap();
+    let err = e.controller(&muav_validate::model::Model::new(
+        &e.model_vehicle,
+        e.plant.gravity,
+    ));
+    let text = err.err().expect("refused").to_string();
+    assert!(
+        text.contains("the reference at t = ") && text.contains("needs rotor_"),
+        "{text}"
+    );
 }
 
 #[test]

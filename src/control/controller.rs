@@ -20,6 +20,7 @@
 //! tilting.
 
 use crate::control::allocation::PrioritisedAllocation;
+use crate::control::feedforward::{TrajectoryTrim, DEFAULT_STEP};
 use crate::control::lqr::{design_lqr, ControllerKind, DesignDomain, LqrDesign, LqrWeights};
 use crate::control::reference::ReferenceSchedule;
 use crate::control::trim::{static_trim, InputLimits, Trim};
@@ -49,6 +50,8 @@ pub struct LqrController {
     cancellation: Option<Vec<(nalgebra::DMatrix<f64>, nalgebra::DMatrix<f64>)>>,
     /// Rotor failures the controller is told of, (time in s, rotor index), not yet applied.
     known_failures: Vec<(f64, usize)>,
+    /// The trim along a smooth or parametric reference, and its sampled state.
+    feedforward: Option<(TrajectoryTrim, Vec<f64>)>,
 }
 
 /// −G⁺ D and (I − G G⁺) D at the pose ξ: the input correction that cancels a disturbance
@@ -139,6 +142,7 @@ impl LqrController {
             error: vec![0.0; na],
             cancellation: None,
             known_failures: Vec::new(),
+            feedforward: None,
         })
     }
 
@@ -150,6 +154,26 @@ impl LqrController {
     pub fn with_known_rotor_failures(mut self, failures: Vec<(f64, usize)>) -> Self {
         self.known_failures = failures;
         self
+    }
+
+    /// Along a smooth or parametric reference, regulate about the trim along it
+    /// ([`TrajectoryTrim`], tabulated over [0, `horizon`] s): the attitude and inputs that
+    /// realise the reference's accelerations, x_ff(t) and F_ff(t), so that
+    /// u = F_ff − K [x − x_ff; z] with the waypoint's gain. Refused (an error naming the time
+    /// and the input or the tilt) when that trim leaves the limits. Step and linear
+    /// references are unchanged (their trims stay the waypoints' static ones).
+    pub fn with_trajectory_feedforward(mut self, horizon: f64) -> Result<Self, ControllerError> {
+        let s = &self.schedule;
+        if s.path.is_some() || s.interpolation.spline_order().is_some() {
+            let trim = TrajectoryTrim::new(&self.model, &self.limits, s, horizon, DEFAULT_STEP)?;
+            self.feedforward = Some((trim, vec![0.0; self.model.layout().nx()]));
+        }
+        Ok(self)
+    }
+
+    /// The trim along the reference, when the controller regulates about one.
+    pub fn trajectory_trim(&self) -> Option<&TrajectoryTrim> {
+        self.feedforward.as_ref().map(|(t, _)| t)
     }
 
     /// Offset-free control: also cancel the estimated disturbance through the input map (see
@@ -224,7 +248,25 @@ impl Controller for LqrController {
         }
         let segment = self.schedule.segment(t);
         self.x_star.copy_from_slice(input.reference);
-        if self.schedule.is_moving(t) {
+        // The trim's state at t; its inputs at the middle of the hold that starts now (held
+        // for dt, the inputs act on average at t + dt/2: sampled at t they lag the trim by
+        // half a period, 1.3e-4 rad of the tilt on the 10 s circle, 1.2 mm of position).
+        let along = match &mut self.feedforward {
+            Some((trim, state)) => {
+                trim.sample_into(t, state, &mut self.f_star)
+                    && trim.inputs_into((t + 0.5 * self.dt).min(trim.horizon()), &mut self.f_star)
+            }
+            None => false,
+        };
+        if along {
+            // The reference's pose and rates stay; the attitude is the trim's.
+            let (_, state) = self.feedforward.as_ref().expect("sampled above");
+            let l = self.model.layout();
+            for i in l.tilt() {
+                self.x_star[i] = state[i];
+                self.x_star[l.rate_of(i)] = state[l.rate_of(i)];
+            }
+        } else if self.schedule.is_moving(t) {
             let l = self.model.layout();
             let r = input.reference;
             let position = r[l.position()]

@@ -8,6 +8,7 @@
 //!
 //! ```
 //! use muav_validate::control::{ControlInput, ControlStatus, Controller, ControllerError};
+//! use muav_validate::control::reference::ReferenceJets;
 //!
 //! /// Holds a fixed set of inputs (a user's controller implements the same three methods).
 //! struct Hold(Vec<f64>);
@@ -24,7 +25,9 @@
 //! let mut c = Hold(vec![11.6; 6]);
 //! let x = vec![0.0; 16];
 //! let mut u = vec![0.0; 6];
-//! c.update(&ControlInput { time: 0.0, state: &x, disturbance: None, reference: &x }, &mut u).unwrap();
+//! let jets = ReferenceJets::zeros(2);
+//! let input = ControlInput { time: 0.0, state: &x, disturbance: None, reference: &x, derivatives: &jets };
+//! c.update(&input, &mut u).unwrap();
 //! assert_eq!(u[0], 11.6);
 //! ```
 
@@ -32,6 +35,7 @@ pub mod reference;
 
 pub mod allocation;
 pub mod controller;
+pub mod feedforward;
 pub mod linearize;
 pub mod lqg;
 pub mod lqr;
@@ -42,6 +46,7 @@ pub mod trajectory;
 pub mod trim;
 
 use crate::control::lqr::DesignError;
+use crate::control::reference::ReferenceJets;
 use crate::control::trim::TrimError;
 
 /// What a controller is given at one update.
@@ -56,6 +61,10 @@ pub struct ControlInput<'a> {
     pub disturbance: Option<&'a [f64]>,
     /// The setpoint state x*(t) of the reference (see [`crate::control::reference`]).
     pub reference: &'a [f64],
+    /// The reference's value and analytic derivatives at this time: the base position up to
+    /// the fourth (jerk and snap included), yaw and the joints up to the second; zero beyond
+    /// what the reference's kind has (a step has none, a linear segment only a velocity).
+    pub derivatives: &'a ReferenceJets,
 }
 
 /// What a controller did at one update.
@@ -87,6 +96,10 @@ pub enum ControllerError {
         /// Why the design failed.
         source: DesignError,
     },
+    /// The reference cannot be flown: no trim along it within the limits
+    /// ([`feedforward::TrajectoryTrim`]).
+    #[error("trajectory: {0}")]
+    Trajectory(#[from] feedforward::FeedforwardError),
     /// A user controller's own failure.
     #[error("{controller} at t = {time} s: {source}")]
     Other {

@@ -77,6 +77,17 @@ pub struct ReferenceJets {
     pub joints: Vec<Jet>,
 }
 
+impl ReferenceJets {
+    /// All zero, for `n_joints` joints (a buffer for [`ReferenceSchedule::jets_into`]).
+    pub fn zeros(n_joints: usize) -> Self {
+        Self {
+            position: [[0.0; 5]; 3],
+            yaw: [0.0; 5],
+            joints: vec![[0.0; 5]; n_joints],
+        }
+    }
+}
+
 /// Waypoints sorted by time; the first at t = 0.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReferenceSchedule {
@@ -170,38 +181,62 @@ impl ReferenceSchedule {
 
     /// The reference's value and derivatives at `t` (see [`ReferenceJets`]).
     pub fn jets(&self, t: f64) -> ReferenceJets {
-        let pose = self.pose_at(t);
+        let mut out = ReferenceJets::zeros(self.waypoints[0].pose.joints.len());
+        self.jets_into(t, &mut out);
+        out
+    }
+
+    /// [`Self::jets`] into `out`, without allocating once `out` has the schedule's joints
+    /// (and the splines are built, see [`Self::with_splines`]).
+    pub fn jets_into(&self, t: f64, out: &mut ReferenceJets) {
         let still = |v: f64| -> Jet { [v, 0.0, 0.0, 0.0, 0.0] };
-        let mut out = ReferenceJets {
-            position: pose.position.map(still),
-            yaw: still(pose.yaw),
-            joints: pose.joints.iter().map(|q| still(*q)).collect(),
-        };
+        out.joints
+            .resize(self.waypoints[0].pose.joints.len(), still(0.0));
         if let Some(splines) = self.current_splines() {
             let c = &splines.coordinates;
-            out.position = std::array::from_fn(|i| c[i].jet(t));
-            out.yaw = c[3].jet(t);
-            out.joints = c[4..].iter().map(|s| s.jet(t)).collect();
-        } else if self.interpolation == Interpolation::Linear && self.is_moving(t) {
-            let k = self.segment(t);
-            let (a, b) = (&self.waypoints[k], &self.waypoints[k + 1]);
-            let span = b.time - a.time;
-            for (i, jet) in out.position.iter_mut().enumerate() {
-                jet[1] = (b.pose.position[i] - a.pose.position[i]) / span;
+            for (axis, jet) in out.position.iter_mut().enumerate() {
+                *jet = c[axis].jet(t);
             }
-            out.yaw[1] = (b.pose.yaw - a.pose.yaw) / span;
-            for (jet, (qa, qb)) in out
-                .joints
-                .iter_mut()
-                .zip(a.pose.joints.iter().zip(&b.pose.joints))
-            {
-                jet[1] = (qb - qa) / span;
+            out.yaw = c[3].jet(t);
+            for (jet, s) in out.joints.iter_mut().zip(&c[4..]) {
+                *jet = s.jet(t);
+            }
+        } else {
+            let k = self.segment(t);
+            let a = &self.waypoints[k];
+            match (self.interpolation, self.waypoints.get(k + 1)) {
+                (Interpolation::Linear, Some(b)) => {
+                    let span = b.time - a.time;
+                    let s = ((t - a.time) / span).clamp(0.0, 1.0);
+                    let moving = |x: f64, y: f64| -> Jet {
+                        [x + s * (y - x), (y - x) / span, 0.0, 0.0, 0.0]
+                    };
+                    for (axis, jet) in out.position.iter_mut().enumerate() {
+                        *jet = moving(a.pose.position[axis], b.pose.position[axis]);
+                    }
+                    out.yaw = moving(a.pose.yaw, b.pose.yaw);
+                    for (jet, (x, y)) in out
+                        .joints
+                        .iter_mut()
+                        .zip(a.pose.joints.iter().zip(&b.pose.joints))
+                    {
+                        *jet = moving(*x, *y);
+                    }
+                }
+                _ => {
+                    for (jet, p) in out.position.iter_mut().zip(&a.pose.position) {
+                        *jet = still(*p);
+                    }
+                    out.yaw = still(a.pose.yaw);
+                    for (jet, q) in out.joints.iter_mut().zip(&a.pose.joints) {
+                        *jet = still(*q);
+                    }
+                }
             }
         }
         if let Some(path) = &self.path {
             out.position = path.position_jets(t);
         }
-        out
     }
 
     /// Index of the waypoint in force at `t`.

@@ -149,7 +149,7 @@ pub fn static_trim(
 }
 
 /// The first input beyond its limits, as the error, if any is.
-fn out_of_range(f: &[f64], limits: &InputLimits) -> Option<TrimError> {
+pub(crate) fn out_of_range(f: &[f64], limits: &InputLimits) -> Option<TrimError> {
     let excess = |i: usize| (limits.lower[i] - f[i]).max(f[i] - limits.upper[i]);
     let i = (0..f.len()).find(|&i| excess(i) > 0.0)?;
     Some(TrimError::InputOutOfRange {
@@ -164,7 +164,7 @@ fn out_of_range(f: &[f64], limits: &InputLimits) -> Option<TrimError> {
 /// min ½ |F|² subject to G F = g, lower ≤ F ≤ upper, with the equalities on an orthonormal
 /// basis of G's range (independent rows for the solver). The result is checked against the
 /// balance to 1e-9 relative, as the least-squares trim is.
-fn least_thrust_within_limits(
+pub(crate) fn least_thrust_within_limits(
     gmap: &DMatrix<f64>,
     g: &DVector<f64>,
     limits: &InputLimits,

@@ -263,7 +263,8 @@ impl Experiment {
             self.controller.kind,
             self.controller.domain,
             self.controller.control_dt,
-        )?;
+        )?
+        .with_trajectory_feedforward(self.duration)?;
         let c = if self.controller.offset_free {
             c.with_disturbance_cancellation()
         } else {

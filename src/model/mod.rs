@@ -1160,6 +1160,16 @@ impl Model {
             })
             .fold(T::zero(), |a, b| a + b)
     }
+    /// The whole vehicle's centre of mass c = Σ m_k c_k / Σ m_k (world, m), after
+    /// [`Self::kinematics`].
+    pub fn composite_com(&self, d: &ModelData<f64>) -> Vector3<f64> {
+        let weighted = self
+            .bodies
+            .iter()
+            .zip(&d.com)
+            .fold(Vector3::zeros(), |a, (b, c)| a + c * b.mass);
+        weighted / self.total_mass
+    }
 
     /// Linear momentum Σ m_k v_k and angular momentum about the system CoM (world frame).
     pub fn momenta(&self, d: &ModelData<f64>) -> (Vector3<f64>, Vector3<f64>) {

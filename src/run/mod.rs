@@ -106,7 +106,9 @@ impl RunError {
         let design = |e: &ControllerError| {
             matches!(
                 e,
-                ControllerError::Trim { .. } | ControllerError::Design { .. }
+                ControllerError::Trim { .. }
+                    | ControllerError::Design { .. }
+                    | ControllerError::Trajectory(_)
             )
         };
         match self {

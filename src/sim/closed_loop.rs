@@ -10,7 +10,7 @@
 //! step the plant to the next sample.
 
 use super::Feedback;
-use crate::control::reference::ReferenceSchedule;
+use crate::control::reference::{ReferenceJets, ReferenceSchedule};
 use crate::control::{ControlInput, ControlStatus, Controller, ControllerError};
 use crate::estimate::{Estimate, EstimateError, Estimator, Measurement, TrueState, UpdateInfo};
 use crate::model::integrate::Rk4;
@@ -236,7 +236,8 @@ pub struct LoopSample<'a> {
     pub time: f64,
     /// True plant state (paper order).
     pub truth: &'a [f64],
-    /// The reference's setpoint x* in force.
+    /// The reference's setpoint x*(t) at this sample's time (the controller's is the one of
+    /// its last update, held).
     pub setpoint: &'a [f64],
     /// Inputs commanded from this sample on.
     pub inputs: &'a [f64],
@@ -415,6 +416,9 @@ fn fly_samples<P: LoopPlant + ?Sized>(
     }
     let mut bank = SensorBank::new(flight, &rates);
     let mut held = HeldCommand::new(&layout);
+    // The reference at each sample's own time (between control updates the controller's
+    // setpoint is held; the tracking error is against the reference now).
+    let mut setpoint_now = vec![0.0; layout.nx()];
     let gravity = plant.gravity();
     for k in 0..=rates.ticks {
         let t = k as f64 * rates.tick;
@@ -457,15 +461,25 @@ fn fly_samples<P: LoopPlant + ?Sized>(
                 return Ok(finish(trace, filter));
             }
         }
+        flight
+            .reference
+            .setpoint_into(&layout, t, &mut setpoint_now);
         observer.observe(&LoopSample {
             time: t,
             truth: &x,
-            setpoint: &held.reference,
+            setpoint: &setpoint_now,
             inputs: &held.inputs,
             estimate: filter.as_ref().and_then(|f| f.estimate.as_ref()),
         });
         if options.keep_samples {
-            keep_sample(&mut trace, x, &held, plant.actuator_sample(), t);
+            keep_sample(
+                &mut trace,
+                x,
+                &setpoint_now,
+                &held,
+                plant.actuator_sample(),
+                t,
+            );
         }
         if k == rates.ticks {
             break;
@@ -760,6 +774,8 @@ enum Fed<'a> {
 struct HeldCommand {
     inputs: Vec<f64>,
     reference: Vec<f64>,
+    /// The reference's derivatives at the last update.
+    jets: ReferenceJets,
     disturbance: Vec<f64>,
     status: ControlStatus,
 }
@@ -769,6 +785,7 @@ impl HeldCommand {
         Self {
             inputs: vec![0.0; layout.nu()],
             reference: vec![0.0; layout.nx()],
+            jets: ReferenceJets::zeros(layout.n_joints),
             disturbance: vec![0.0; layout.nq()],
             status: ControlStatus::default(),
         }
@@ -787,6 +804,7 @@ impl HeldCommand {
         flight
             .reference
             .setpoint_into(layout, t, &mut self.reference);
+        flight.reference.jets_into(t, &mut self.jets);
         let (state, has_disturbance): (&[f64], bool) = match fed {
             Fed::Truth(feed) => (feed.state(sample, &self.inputs, t)?, false),
             Fed::Filter(Some(f)) => {
@@ -801,6 +819,7 @@ impl HeldCommand {
             state,
             disturbance: has_disturbance.then_some(self.disturbance.as_slice()),
             reference: &self.reference,
+            derivatives: &self.jets,
         };
         self.status = flight.controller.update(&input, &mut self.inputs)?;
         check_inputs(flight.controller.as_ref(), &self.inputs, layout.nu())?;
@@ -817,13 +836,14 @@ impl HeldCommand {
 fn keep_sample(
     trace: &mut Trace,
     x: Vec<f64>,
+    setpoint: &[f64],
     held: &HeldCommand,
     actuators: Option<ActuatorSample>,
     t: f64,
 ) {
     trace.time.push(t);
     trace.truth.push(x);
-    trace.setpoint.push(held.reference.clone());
+    trace.setpoint.push(setpoint.to_vec());
     trace.inputs.push(held.inputs.clone());
     trace.saturated.push(held.status.saturated);
     trace.uncancelled.push(held.status.uncancelled);

@@ -104,7 +104,7 @@ pub struct Trace {
     pub time: Vec<f64>,
     /// True plant state.
     pub truth: Vec<Vec<f64>>,
-    /// The reference's setpoint x* in force (sampled at the control updates, held).
+    /// The reference's setpoint x*(t) at each sample's time.
     pub setpoint: Vec<Vec<f64>>,
     /// Inputs commanded from each sample on.
     pub inputs: Vec<Vec<f64>>,
