@@ -578,9 +578,9 @@ fn main_command_flies_the_vehicle_passed_for_one_and_three_joints() {
         assert_eq!(report["agreement_verdict"], "agree");
         assert_eq!(report["generated_set"], true);
         let skipped = report["skipped"].as_array().unwrap();
-        // Twelve written for the paper vehicle's geometry, lateral_push for a fully actuated
-        // one and rotor_failure for one that survives losing rotor 1.
-        assert_eq!(skipped.len(), 14, "{urdf}: {skipped:?}");
+        // Thirteen written for the paper vehicle's geometry, lateral_push for a fully
+        // actuated one and rotor_failure for one that survives losing rotor 1.
+        assert_eq!(skipped.len(), 15, "{urdf}: {skipped:?}");
         assert!(skipped
             .iter()
             .all(|s| s["reason"].as_str().unwrap().contains("vehicle")));
